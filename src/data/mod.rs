@@ -1,0 +1,4 @@
+//! The dataset format: load, validate, convert raw volts.
+
+mod types;
+pub use types::*;

@@ -1,0 +1,225 @@
+//! In-memory form of a dataset (see README "Dataset format").
+
+use std::path::PathBuf;
+
+/// Rig constants measured directly. Each is optional on disk: an analysis that
+/// needs a missing one reports which and stops.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RigConstants {
+    /// Bob mass m [kg].
+    pub mass_kg: Option<f64>,
+    /// Spring mass m_s [kg].
+    pub spring_mass_kg: Option<f64>,
+    /// Unstretched spring length l [m].
+    pub unstretched_length_m: Option<f64>,
+    /// Gravity g [m/s^2].
+    pub gravity_m_s2: Option<f64>,
+}
+
+/// Prior guesses from `[nominal]` (all optional).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Nominal {
+    /// Spring constant k [N/m].
+    pub k_n_per_m: Option<f64>,
+    /// Pre-tension Ft [N].
+    pub pretension_n: Option<f64>,
+    /// Radial viscous damping c_r [N s/m].
+    pub c_r_n_s_per_m: Option<f64>,
+    /// Pivot viscous damping c_theta [N m s/rad].
+    pub c_theta_n_m_s_per_rad: Option<f64>,
+    /// Pivot Coulomb torque tau_c [N m].
+    pub tau_c_n_m: Option<f64>,
+}
+
+/// Unit a linear sensor calibration produces.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SensorUnit {
+    /// degrees (angle channel)
+    Deg,
+    /// radians (angle channel)
+    Rad,
+    /// millimetres (stretch channel)
+    Mm,
+    /// metres (stretch channel)
+    M,
+}
+
+impl SensorUnit {
+    /// Factor that turns a value in this unit into SI (rad or m).
+    pub fn to_si(self) -> f64 {
+        match self {
+            SensorUnit::Deg => std::f64::consts::PI / 180.0,
+            SensorUnit::Rad | SensorUnit::M => 1.0,
+            SensorUnit::Mm => 1e-3,
+        }
+    }
+    /// Name as written in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SensorUnit::Deg => "deg",
+            SensorUnit::Rad => "rad",
+            SensorUnit::Mm => "mm",
+            SensorUnit::M => "m",
+        }
+    }
+}
+
+/// value = gain * volts + offset, in `unit`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinearSensor {
+    /// Gain [unit / V].
+    pub gain: f64,
+    /// Offset [unit].
+    pub offset: f64,
+    /// Unit of the calibrated value.
+    pub unit: SensorUnit,
+}
+
+impl LinearSensor {
+    /// Convert a reading in volts to SI (rad or m).
+    pub fn volts_to_si(&self, volts: f64) -> f64 {
+        (self.gain * volts + self.offset) * self.unit.to_si()
+    }
+}
+
+/// `[sensors]` of rig.toml.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Sensors {
+    /// Potentiometer (angle) calibration.
+    pub angle: Option<LinearSensor>,
+    /// Ultrasonic (stretch) calibration.
+    pub stretch: Option<LinearSensor>,
+}
+
+/// Loading direction of a pull-test point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Direction {
+    /// force increasing
+    Load,
+    /// force decreasing
+    Unload,
+}
+
+/// One pull-test reading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PullPoint {
+    /// Spring force [N].
+    pub force_n: f64,
+    /// Spring length minus unstretched length [m].
+    pub extension_m: f64,
+    /// Branch, when the file has a `direction` column.
+    pub direction: Option<Direction>,
+    /// 1-based line number in the file (for messages).
+    pub line: usize,
+}
+
+/// A sensor calibration table: volts against a value in `unit`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrationTable {
+    /// File the table came from.
+    pub path: PathBuf,
+    /// Which channel the value column belongs to ("angle" or "stretch").
+    pub quantity: String,
+    /// Unit of the value column.
+    pub unit: SensorUnit,
+    /// Readings [V].
+    pub volts: Vec<f64>,
+    /// Reference values [unit].
+    pub values: Vec<f64>,
+    /// 1-based line numbers.
+    pub lines: Vec<usize>,
+}
+
+/// What a run is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunKind {
+    /// released and left to swing and bounce
+    Free,
+    /// nearly vertical bounce dying out
+    BounceDecay,
+    /// swing with the spring near equilibrium
+    SwingDecay,
+}
+
+impl RunKind {
+    /// Name as written in files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RunKind::Free => "free",
+            RunKind::BounceDecay => "bounce-decay",
+            RunKind::SwingDecay => "swing-decay",
+        }
+    }
+}
+
+/// Known initial state of a run (any subset), SI units.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct InitialState {
+    /// r(0) [m]
+    pub r: Option<f64>,
+    /// theta(0) [rad]
+    pub theta: Option<f64>,
+    /// r'(0) [m/s]
+    pub r_dot: Option<f64>,
+    /// theta'(0) [rad/s]
+    pub theta_dot: Option<f64>,
+}
+
+/// Run metadata from `runs/<run>.toml`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunMeta {
+    /// Kind of run, when declared.
+    pub kind: Option<RunKind>,
+    /// Free text.
+    pub description: Option<String>,
+    /// Role in an investigation: "estimate" or "validate", when declared.
+    pub role: Option<String>,
+    /// Known initial state.
+    pub initial: InitialState,
+}
+
+/// A recorded run in SI units.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Run {
+    /// File stem, e.g. "free-1".
+    pub name: String,
+    /// CSV it was read from.
+    pub path: PathBuf,
+    /// Sample times [s], strictly increasing.
+    pub time_s: Vec<f64>,
+    /// Spring stretch r [m], when recorded.
+    pub stretch_m: Option<Vec<f64>>,
+    /// Angle theta from the downward vertical [rad], when recorded.
+    pub angle_rad: Option<Vec<f64>>,
+    /// True when the file carried volts converted through `[sensors]`.
+    pub from_volts: bool,
+    /// Metadata (defaults when there is no TOML).
+    pub meta: RunMeta,
+}
+
+/// A whole dataset folder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dataset {
+    /// Folder it was loaded from.
+    pub root: PathBuf,
+    /// `name` from rig.toml.
+    pub name: String,
+    /// `description` from rig.toml.
+    pub description: String,
+    /// `[rig]`.
+    pub rig: RigConstants,
+    /// `[nominal]`.
+    pub nominal: Nominal,
+    /// `[sensors]`.
+    pub sensors: Sensors,
+    /// pull-test.csv, when present.
+    pub pull_test: Option<Vec<PullPoint>>,
+    /// sensor-*.csv calibration tables, when present.
+    pub sensor_tables: Vec<CalibrationTable>,
+    /// runs/*.csv, sorted by name.
+    pub runs: Vec<Run>,
+    /// Non-fatal findings (e.g. an angle column that looks like degrees).
+    pub warnings: Vec<String>,
+    /// SHA-256 of every file read, keyed by path relative to `root`.
+    pub input_sha256: std::collections::BTreeMap<String, String>,
+}

@@ -1,0 +1,8 @@
+//! springid: identify a spring pendulum's parameters from recorded experiments
+//! and judge whether the fitted model is adequate.
+//!
+//! Data flows one way: [`data`] -> [`model`]/[`sim`] -> [`fit`] -> [`adequacy`]
+//! -> [`report`]. The binary (`src/main.rs`, [`cli`]) is a thin shell over these.
+#![warn(missing_docs)]
+
+pub mod data;
