@@ -1,0 +1,104 @@
+//! Safe output: atomic writes that never destroy earlier results unasked,
+//! and content hashes for provenance.
+
+use sha2::{Digest, Sha256};
+use std::path::{Path, PathBuf};
+
+/// Why an output file was not written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// The file exists with different content and `force` was not given.
+    #[error("{0} already exists with different content; rerun with --force to replace it")]
+    WouldOverwrite(PathBuf),
+    /// The filesystem refused.
+    #[error("cannot write {path}: {source}")]
+    Io {
+        /// File being written.
+        path: PathBuf,
+        /// Underlying error.
+        source: std::io::Error,
+    },
+}
+
+/// What [`write_output`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WriteOutcome {
+    /// The file did not exist.
+    Created,
+    /// The file existed with identical bytes (same inputs, same results).
+    Unchanged,
+    /// The file existed with other bytes and `force` replaced it.
+    Replaced,
+}
+
+/// Write `bytes` to `path` atomically (temporary file in the same folder, then
+/// rename), creating parent folders. An existing file with different content
+/// is only replaced when `force` is true.
+pub fn write_output(path: &Path, bytes: &[u8], force: bool) -> Result<WriteOutcome, OutputError> {
+    let io_err = |source| OutputError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let outcome = match std::fs::read(path) {
+        Ok(existing) if existing == bytes => return Ok(WriteOutcome::Unchanged),
+        Ok(_) if !force => return Err(OutputError::WouldOverwrite(path.to_path_buf())),
+        Ok(_) => WriteOutcome::Replaced,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => WriteOutcome::Created,
+        Err(e) => return Err(io_err(e)),
+    };
+    if let Some(dir) = path.parent() {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir).map_err(io_err)?;
+        }
+    }
+    let file_name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{file_name}.tmp-{}", std::process::id()));
+    std::fs::write(&tmp, bytes).map_err(io_err)?;
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io_err(e)
+    })?;
+    Ok(outcome)
+}
+
+/// Lower-case hex SHA-256 of `bytes`.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    let digest = Sha256::digest(bytes);
+    digest.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// Version string recorded in every output's provenance.
+pub fn toolkit_version() -> String {
+    format!("springid {}", env!("CARGO_PKG_VERSION"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn refuses_to_overwrite_different_content_without_force() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a/b.json");
+        assert_eq!(write_output(&p, b"one", false).unwrap(), WriteOutcome::Created);
+        assert_eq!(write_output(&p, b"one", false).unwrap(), WriteOutcome::Unchanged);
+        assert!(matches!(
+            write_output(&p, b"two", false),
+            Err(OutputError::WouldOverwrite(_))
+        ));
+        assert_eq!(std::fs::read(&p).unwrap(), b"one");
+        assert_eq!(write_output(&p, b"two", true).unwrap(), WriteOutcome::Replaced);
+        assert_eq!(std::fs::read(&p).unwrap(), b"two");
+    }
+
+    #[test]
+    fn sha256_of_empty_input_is_the_standard_value() {
+        assert_eq!(
+            sha256_hex(b""),
+            "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855"
+        );
+    }
+}
