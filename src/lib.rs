@@ -7,3 +7,5 @@
 
 pub mod data;
 pub mod io;
+pub mod model;
+pub mod sim;

@@ -1,0 +1,110 @@
+//! The model layer: a trait any rig can implement, and the spring pendulum's
+//! hierarchy of MODEL.md.
+//!
+//! The fitter, simulator and reports only see [`Model`]; a user adds another rig
+//! by implementing it, without touching them.
+
+mod spring_pendulum;
+pub use spring_pendulum::{Feature, SpringPendulum, COULOMB_SMOOTHING_RAD_S};
+
+/// One parameter a model uses: name, unit and the physically admissible range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamSpec {
+    /// Name as MODEL.md fixes it (`k`, `Ft`, `c_r`, ...).
+    pub name: &'static str,
+    /// Unit, e.g. `N/m`.
+    pub unit: &'static str,
+    /// Lower bound (inclusive).
+    pub lower: f64,
+    /// Upper bound (inclusive).
+    pub upper: f64,
+    /// True for rig constants measured directly (m, m_s, l, g): fixed unless a user frees them.
+    pub rig_constant: bool,
+}
+
+/// Why a model could not be built from a name.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum ModelError {
+    /// A switch or base name is not known.
+    #[error("unknown model '{name}': expected 'design', 'truth' or 'design+<switch>+...' with switches {known}")]
+    UnknownModel {
+        /// What the user typed.
+        name: String,
+        /// The switches that exist.
+        known: String,
+    },
+}
+
+/// A lumped-parameter ODE model x' = f(x, p) with directly observed states.
+///
+/// Jacobians have a finite-difference default so a new model works at once;
+/// override [`Model::jacobians`] with exact derivatives for fast, exact
+/// sensitivities (and check them against [`fd_jacobians`]).
+pub trait Model: Send + Sync {
+    /// Canonical name (e.g. `truth`, `design+radial-damping`).
+    fn name(&self) -> String;
+    /// Names of the state components, in order.
+    fn state_names(&self) -> &'static [&'static str];
+    /// Parameters in the order of the `p` slices everywhere.
+    fn parameters(&self) -> Vec<ParamSpec>;
+    /// Right-hand side: `dx = f(x, p)`.
+    fn rhs(&self, x: &[f64], p: &[f64], dx: &mut [f64]);
+    /// Which state a recorded channel (`stretch_m`, `angle_rad`) observes.
+    fn observed_state(&self, channel: &str) -> Option<usize>;
+    /// Row-major `df/dx` (n x n) and `df/dp` (n x n_p).
+    fn jacobians(&self, x: &[f64], p: &[f64], dfdx: &mut [f64], dfdp: &mut [f64]) {
+        fd_jacobians(self, x, p, dfdx, dfdp);
+    }
+    /// Total mechanical energy, when the model defines one (used by tests and reports).
+    fn energy(&self, _x: &[f64], _p: &[f64]) -> Option<f64> {
+        None
+    }
+    /// Number of states.
+    fn n_states(&self) -> usize {
+        self.state_names().len()
+    }
+    /// Index of a parameter by name.
+    fn param_index(&self, name: &str) -> Option<usize> {
+        self.parameters().iter().position(|s| s.name == name)
+    }
+}
+
+/// Central finite-difference Jacobians of `model.rhs`, step `h_j = 1e-6 max(|v_j|, 1e-3)`
+/// (relative step near the cube root of machine epsilon is too coarse here: the
+/// default is for models without exact derivatives, the tests use it to check them).
+pub fn fd_jacobians<M: Model + ?Sized>(
+    model: &M,
+    x: &[f64],
+    p: &[f64],
+    dfdx: &mut [f64],
+    dfdp: &mut [f64],
+) {
+    let n = x.len();
+    let np = p.len();
+    let mut fp = vec![0.0; n];
+    let mut fm = vec![0.0; n];
+    let mut xs = x.to_vec();
+    for j in 0..n {
+        let h = 1e-6 * x[j].abs().max(1e-3);
+        xs[j] = x[j] + h;
+        model.rhs(&xs, p, &mut fp);
+        xs[j] = x[j] - h;
+        model.rhs(&xs, p, &mut fm);
+        xs[j] = x[j];
+        for i in 0..n {
+            dfdx[i * n + j] = (fp[i] - fm[i]) / (2.0 * h);
+        }
+    }
+    let mut ps = p.to_vec();
+    for j in 0..np {
+        let h = 1e-6 * p[j].abs().max(1e-3);
+        ps[j] = p[j] + h;
+        model.rhs(x, &ps, &mut fp);
+        ps[j] = p[j] - h;
+        model.rhs(x, &ps, &mut fm);
+        ps[j] = p[j];
+        for i in 0..n {
+            dfdp[i * np + j] = (fp[i] - fm[i]) / (2.0 * h);
+        }
+    }
+}

@@ -1,0 +1,151 @@
+//! Simulation of a [`Model`] at the data's own sample times, with forward
+//! sensitivities (variational equations) for the fitter.
+
+pub mod dopri5;
+pub use dopri5::{IntegrationError, Stats, Tolerances};
+
+use crate::model::Model;
+
+/// Which sensitivities to carry: `d x / d p_j` for the listed parameter indices,
+/// then (optionally) `d x / d x0_i` for every initial state.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SensitivitySpec {
+    /// Indices into the model's parameter vector.
+    pub params: Vec<usize>,
+    /// Also carry sensitivities to the initial state.
+    pub initial_state: bool,
+}
+
+impl SensitivitySpec {
+    /// Number of sensitivity columns for a model with `n_states` states.
+    pub fn columns(&self, n_states: usize) -> usize {
+        self.params.len() + if self.initial_state { n_states } else { 0 }
+    }
+}
+
+/// A simulated run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trajectory {
+    /// Output times [s].
+    pub times: Vec<f64>,
+    /// Number of states n.
+    pub n_states: usize,
+    /// States, row-major `times.len() x n`.
+    pub states: Vec<f64>,
+    /// Sensitivity columns per output time (0 without sensitivities).
+    pub n_sens: usize,
+    /// Sensitivities, `times.len() x n x n_sens`: `sens[(k*n + i)*n_sens + j] = d x_i(t_k) / d theta_j`.
+    pub sens: Vec<f64>,
+    /// Integrator work.
+    pub stats: Stats,
+}
+
+impl Trajectory {
+    /// State `i` at output `k`.
+    pub fn state(&self, k: usize, i: usize) -> f64 {
+        self.states[k * self.n_states + i]
+    }
+    /// Series of state `i`.
+    pub fn series(&self, i: usize) -> Vec<f64> {
+        (0..self.times.len()).map(|k| self.state(k, i)).collect()
+    }
+    /// Sensitivity of state `i` at output `k` to column `j`.
+    pub fn sensitivity(&self, k: usize, i: usize, j: usize) -> f64 {
+        self.sens[(k * self.n_states + i) * self.n_sens + j]
+    }
+}
+
+/// Simulate `model` with parameters `p` from state `x0` at time `t0`, output at
+/// `times` (non-decreasing, `>= t0`). With `sens`, integrates the variational
+/// equations `S' = f_x S + f_p` alongside; error control covers the state only
+/// (the sensitivities inherit its step sequence, as in CVODES' partial error control).
+pub fn simulate(
+    model: &dyn Model,
+    p: &[f64],
+    x0: &[f64],
+    t0: f64,
+    times: &[f64],
+    tol: &Tolerances,
+    sens: Option<&SensitivitySpec>,
+) -> Result<Trajectory, IntegrationError> {
+    let n = model.n_states();
+    assert_eq!(x0.len(), n, "initial state length");
+    let Some(spec) = sens else {
+        let mut states = vec![0.0; n * times.len()];
+        let stats = dopri5::integrate(
+            |_, x, dx| model.rhs(x, p, dx),
+            t0,
+            x0,
+            times,
+            n,
+            tol,
+            &mut states,
+        )?;
+        return Ok(Trajectory {
+            times: times.to_vec(),
+            n_states: n,
+            states,
+            n_sens: 0,
+            sens: vec![],
+            stats,
+        });
+    };
+
+    let np = p.len();
+    let ns = spec.columns(n);
+    let dim = n + n * ns;
+    let mut z0 = vec![0.0; dim];
+    z0[..n].copy_from_slice(x0);
+    if spec.initial_state {
+        for i in 0..n {
+            z0[n + i * ns + spec.params.len() + i] = 1.0;
+        }
+    }
+    let mut fx = vec![0.0; n * n];
+    let mut fp = vec![0.0; n * np];
+    let mut out = vec![0.0; dim * times.len()];
+    let stats = dopri5::integrate(
+        |_, z, dz| {
+            let (x, s) = z.split_at(n);
+            let (dx, ds) = dz.split_at_mut(n);
+            model.rhs(x, p, dx);
+            model.jacobians(x, p, &mut fx, &mut fp);
+            for i in 0..n {
+                let row = &mut ds[i * ns..(i + 1) * ns];
+                for (j, &pj) in spec.params.iter().enumerate() {
+                    row[j] = fp[i * np + pj];
+                }
+                row[spec.params.len()..].fill(0.0);
+                for kk in 0..n {
+                    let a = fx[i * n + kk];
+                    if a != 0.0 {
+                        let srow = &s[kk * ns..(kk + 1) * ns];
+                        for (r, v) in row.iter_mut().zip(srow) {
+                            *r += a * v;
+                        }
+                    }
+                }
+            }
+        },
+        t0,
+        &z0,
+        times,
+        n,
+        tol,
+        &mut out,
+    )?;
+    let mut states = Vec::with_capacity(n * times.len());
+    let mut sens_out = Vec::with_capacity(n * ns * times.len());
+    for row in out.chunks_exact(dim) {
+        states.extend_from_slice(&row[..n]);
+        sens_out.extend_from_slice(&row[n..]);
+    }
+    Ok(Trajectory {
+        times: times.to_vec(),
+        n_states: n,
+        states,
+        n_sens: ns,
+        sens: sens_out,
+        stats,
+    })
+}
