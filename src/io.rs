@@ -83,14 +83,23 @@ mod tests {
     fn refuses_to_overwrite_different_content_without_force() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a/b.json");
-        assert_eq!(write_output(&p, b"one", false).unwrap(), WriteOutcome::Created);
-        assert_eq!(write_output(&p, b"one", false).unwrap(), WriteOutcome::Unchanged);
+        assert_eq!(
+            write_output(&p, b"one", false).unwrap(),
+            WriteOutcome::Created
+        );
+        assert_eq!(
+            write_output(&p, b"one", false).unwrap(),
+            WriteOutcome::Unchanged
+        );
         assert!(matches!(
             write_output(&p, b"two", false),
             Err(OutputError::WouldOverwrite(_))
         ));
         assert_eq!(std::fs::read(&p).unwrap(), b"one");
-        assert_eq!(write_output(&p, b"two", true).unwrap(), WriteOutcome::Replaced);
+        assert_eq!(
+            write_output(&p, b"two", true).unwrap(),
+            WriteOutcome::Replaced
+        );
         assert_eq!(std::fs::read(&p).unwrap(), b"two");
     }
 

@@ -5,6 +5,7 @@
 //! -> [`report`]. The binary (`src/main.rs`, [`cli`]) is a thin shell over these.
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod data;
 pub mod io;
 pub mod model;

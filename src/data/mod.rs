@@ -1,4 +1,14 @@
-//! The dataset format: load, validate, convert raw volts.
+//! The dataset format: load, validate, convert raw volts, summarise.
 
+mod error;
+mod load;
+mod summary;
 mod types;
+mod write;
+pub use error::{DataError, DatasetErrors};
+pub use load::{
+    load_calibration_table, load_dataset, load_rig, load_run, RigInfo, MIN_RUN_SAMPLES,
+};
+pub use summary::{summarise, DatasetSummary, RunSummary};
 pub use types::*;
+pub use write::run_csv;

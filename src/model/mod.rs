@@ -4,6 +4,7 @@
 //! The fitter, simulator and reports only see [`Model`]; a user adds another rig
 //! by implementing it, without touching them.
 
+pub mod params;
 mod spring_pendulum;
 pub use spring_pendulum::{Feature, SpringPendulum, COULOMB_SMOOTHING_RAD_S};
 

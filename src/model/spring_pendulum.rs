@@ -211,7 +211,10 @@ impl SpringPendulum {
         let big_m = f.m + f.ms / 3.0;
         let mu = f.m + f.ms / 2.0;
         let rs = self.static_stretch(p);
-        ((f.k / big_m).sqrt(), (mu * f.g / (big_m * (f.l + rs))).sqrt())
+        (
+            (f.k / big_m).sqrt(),
+            (mu * f.g / (big_m * (f.l + rs))).sqrt(),
+        )
     }
 }
 
@@ -258,7 +261,8 @@ impl Model for SpringPendulum {
         dx[0] = rd;
         dx[1] = thd;
         dx[2] = len * thd * thd - (f.k * r + f.ft + f.cr * rd) / big_m + mu_over_m * f.g * cos;
-        dx[3] = -2.0 * rd * thd / len - mu_over_m * f.g * sin / len - friction / (big_m * len * len);
+        dx[3] =
+            -2.0 * rd * thd / len - mu_over_m * f.g * sin / len - friction / (big_m * len * len);
     }
 
     fn jacobians(&self, x: &[f64], p: &[f64], dfdx: &mut [f64], dfdp: &mut [f64]) {
@@ -345,9 +349,11 @@ mod tests {
             assert_eq!(SpringPendulum::from_name(name).unwrap().name(), name);
         }
         assert_eq!(
-            SpringPendulum::from_name("design+spring-mass+radial-damping+pivot-viscous+pivot-coulomb")
-                .unwrap()
-                .name(),
+            SpringPendulum::from_name(
+                "design+spring-mass+radial-damping+pivot-viscous+pivot-coulomb"
+            )
+            .unwrap()
+            .name(),
             "truth"
         );
         assert!(SpringPendulum::from_name("design+pivot-colomb").is_err());
@@ -356,9 +362,20 @@ mod tests {
 
     #[test]
     fn parameter_order_is_models_md() {
-        let names: Vec<_> = SpringPendulum::truth().parameters().iter().map(|s| s.name).collect();
-        assert_eq!(names, ["k", "Ft", "c_r", "c_theta", "tau_c", "m", "m_s", "l", "g"]);
-        let names: Vec<_> = SpringPendulum::design().parameters().iter().map(|s| s.name).collect();
+        let names: Vec<_> = SpringPendulum::truth()
+            .parameters()
+            .iter()
+            .map(|s| s.name)
+            .collect();
+        assert_eq!(
+            names,
+            ["k", "Ft", "c_r", "c_theta", "tau_c", "m", "m_s", "l", "g"]
+        );
+        let names: Vec<_> = SpringPendulum::design()
+            .parameters()
+            .iter()
+            .map(|s| s.name)
+            .collect();
         assert_eq!(names, ["k", "Ft", "m", "l", "g"]);
     }
 
@@ -402,6 +419,9 @@ mod tests {
         let rs = model.static_stretch(&p);
         assert!((rs - 0.070).abs() < 5e-4, "rs = {rs}");
         let (wr, wt) = model.linear_frequencies(&p);
-        assert!((wr - 9.76).abs() < 0.005 && (wt - 4.93).abs() < 0.005, "{wr} {wt}");
+        assert!(
+            (wr - 9.76).abs() < 0.005 && (wt - 4.93).abs() < 0.005,
+            "{wr} {wt}"
+        );
     }
 }

@@ -147,14 +147,28 @@ where
         vec![0.0; n],
         vec![0.0; n],
     ];
-    let mut dense = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
+    let mut dense = [
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+    ];
 
     let scale = |yi: f64, yj: f64| tol.atol + tol.rtol * yi.abs().max(yj.abs());
     f(t0, &y, &mut k[0]);
     stats.rhs_evals += 1;
     let (k_first, k_rest) = k.split_at_mut(1);
     let mut h = initial_step(
-        &mut f, t0, &y, &k_first[0], err_dim, tol, t_end - t0, &mut ytmp, &mut k_rest[0],
+        &mut f,
+        t0,
+        &y,
+        &k_first[0],
+        err_dim,
+        tol,
+        t_end - t0,
+        &mut ytmp,
+        &mut k_rest[0],
     );
     stats.rhs_evals += 1;
 
@@ -209,8 +223,8 @@ where
 
         let mut err2 = 0.0;
         for i in 0..err_dim {
-            let e = h
-                * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
+            let e =
+                h * (E1 * k1[i] + E3 * k3[i] + E4 * k4[i] + E5 * k5[i] + E6 * k6[i] + E7 * k7[i]);
             let s = e / scale(y[i], y1[i]);
             err2 += s * s;
         }
@@ -229,8 +243,7 @@ where
                 dense[2][i] = bspl;
                 dense[3][i] = ydiff - h * k7[i] - bspl;
                 dense[4][i] = h
-                    * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i]
-                        + D7 * k7[i]);
+                    * (D1 * k1[i] + D3 * k3[i] + D4 * k4[i] + D5 * k5[i] + D6 * k6[i] + D7 * k7[i]);
             }
             let t_new = if t + h >= t_end { t_end } else { t + h };
             while next_out < t_out.len() && t_out[next_out] <= t_new {
@@ -293,15 +306,19 @@ where
 {
     let norm = |v: &dyn Fn(usize) -> f64| {
         let mut s = 0.0;
-        for i in 0..err_dim {
-            let x = v(i) / (tol.atol + tol.rtol * y0[i].abs());
+        for (i, yi) in y0.iter().enumerate().take(err_dim) {
+            let x = v(i) / (tol.atol + tol.rtol * yi.abs());
             s += x * x;
         }
         (s / err_dim as f64).sqrt()
     };
     let d0 = norm(&|i| y0[i]);
     let d1 = norm(&|i| f0[i]);
-    let h0 = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
+    let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    };
     let h0 = h0.min(span);
     for i in 0..y0.len() {
         ytmp[i] = y0[i] + h0 * f0[i];
@@ -362,6 +379,13 @@ mod tests {
             &Tolerances::default(),
             &mut out,
         );
-        assert!(matches!(r, Err(IntegrationError::StepSizeUnderflow { .. }) | Err(IntegrationError::TooManySteps { .. })), "{r:?}");
+        assert!(
+            matches!(
+                r,
+                Err(IntegrationError::StepSizeUnderflow { .. })
+                    | Err(IntegrationError::TooManySteps { .. })
+            ),
+            "{r:?}"
+        );
     }
 }

@@ -1,0 +1,26 @@
+use springid::data::{load_dataset, summarise};
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Args)]
+pub struct CheckArgs {
+    /// Dataset folder (holds rig.toml, runs/, ...).
+    dataset: PathBuf,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(a: &CheckArgs) -> anyhow::Result<()> {
+    let ds = load_dataset(&a.dataset)?;
+    let summary = summarise(&ds);
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&summary)?);
+    } else {
+        print!("{}", summary.render_text());
+        println!(
+            "ok: every file of {} loads and validates",
+            a.dataset.display()
+        );
+    }
+    Ok(())
+}

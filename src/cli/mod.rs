@@ -1,0 +1,63 @@
+//! Subcommands. Each file holds one command's arguments and its thin driver.
+
+mod check;
+mod simulate;
+
+use clap::{Parser, Subcommand};
+
+/// Identify a spring pendulum's parameters from recorded experiments and judge
+/// whether the fitted model is adequate.
+#[derive(Debug, Parser)]
+#[command(name = "springid", version, about)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Load and validate every file of a dataset and summarise it.
+    Check(check::CheckArgs),
+    /// Simulate a model of the rig and write a run CSV.
+    Simulate(simulate::SimulateArgs),
+    /// Print the linearised frequencies about the static equilibrium.
+    Linearize(simulate::LinearizeArgs),
+    /// Time the simulator (and fitter) on this machine; prints JSON.
+    Bench(simulate::BenchArgs),
+}
+
+/// Run a parsed command line.
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Check(a) => check::run(&a),
+        Command::Simulate(a) => simulate::run(&a),
+        Command::Linearize(a) => simulate::linearize(&a),
+        Command::Bench(a) => simulate::bench(&a),
+    }
+}
+
+/// Marks an error as the user's input being wrong (exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+/// Whether an error is bad input (exit code 2) rather than a failure of the tool.
+pub fn is_bad_input(err: &anyhow::Error) -> bool {
+    err.chain().any(|e| {
+        e.is::<BadInput>()
+            || e.is::<springid::data::DatasetErrors>()
+            || e.is::<springid::data::DataError>()
+            || e.is::<springid::model::ModelError>()
+            || e.is::<springid::model::params::ParamError>()
+    })
+}
+
+/// Print to stdout; a closed pipe (e.g. `| head`) ends output quietly.
+pub fn emit(text: &str) -> anyhow::Result<()> {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => Ok(other?),
+    }
+}

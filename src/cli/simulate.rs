@@ -1,0 +1,147 @@
+use super::BadInput;
+use springid::data::{load_rig, run_csv};
+use springid::model::params::{parameter_vector, parse_assignments};
+use springid::model::{Model, SpringPendulum};
+use springid::sim::{simulate, Tolerances};
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// rig.toml with the rig constants (and [nominal] values).
+    #[arg(long)]
+    rig: PathBuf,
+    /// Model: design, truth, or design+<switch>+... (spring-mass, radial-damping, pivot-viscous, pivot-coulomb).
+    #[arg(long, default_value = "truth")]
+    model: String,
+    /// Parameter values, e.g. k=172.8,Ft=5.71 (override rig.toml).
+    #[arg(long, default_value = "")]
+    set: String,
+    /// Initial state, e.g. r=0.115,theta=0.021 (r_dot, theta_dot default to 0; r defaults to the static stretch).
+    #[arg(long, default_value = "")]
+    initial: String,
+    /// Duration [s].
+    #[arg(long, default_value_t = 60.0)]
+    duration: f64,
+    /// Output sample rate [Hz].
+    #[arg(long, default_value_t = 100.0)]
+    rate: f64,
+    /// Integrator relative tolerance.
+    #[arg(long, default_value_t = 1e-9)]
+    rtol: f64,
+    /// Write the CSV here instead of stdout.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Replace an existing --out file.
+    #[arg(long)]
+    force: bool,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct LinearizeArgs {
+    /// rig.toml with the rig constants (and [nominal] values).
+    #[arg(long)]
+    rig: PathBuf,
+    /// Model (spring-mass changes the effective masses).
+    #[arg(long, default_value = "design")]
+    model: String,
+    /// Parameter values, e.g. k=172.8,Ft=5.71.
+    #[arg(long, default_value = "")]
+    set: String,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct BenchArgs {
+    /// Repeats behind each median.
+    #[arg(long, default_value_t = 21)]
+    repeats: usize,
+}
+
+fn model_and_params(
+    rig: &std::path::Path,
+    model: &str,
+    set: &str,
+) -> anyhow::Result<(SpringPendulum, Vec<f64>)> {
+    let info = load_rig(rig)?;
+    let model = SpringPendulum::from_name(model)?;
+    let p = parameter_vector(&model, &info.rig, &info.nominal, &parse_assignments(set)?)?;
+    Ok((model, p))
+}
+
+pub fn run(a: &SimulateArgs) -> anyhow::Result<()> {
+    let (model, p) = model_and_params(&a.rig, &a.model, &a.set)?;
+    if !(a.duration > 0.0 && a.rate > 0.0 && a.duration.is_finite() && a.rate.is_finite()) {
+        return Err(BadInput("--duration and --rate must be positive".into()).into());
+    }
+    let mut x0 = [model.static_stretch(&p), 0.0, 0.0, 0.0];
+    for (name, value) in parse_assignments(&a.initial)? {
+        let i = model
+            .state_names()
+            .iter()
+            .position(|s| *s == name)
+            .ok_or_else(|| {
+                BadInput(format!(
+                    "unknown initial-state name '{name}' (expected {})",
+                    model.state_names().join(", ")
+                ))
+            })?;
+        x0[i] = value;
+    }
+    let n = (a.duration * a.rate).round() as usize;
+    let times: Vec<f64> = (0..=n).map(|i| i as f64 / a.rate).collect();
+    let tol = Tolerances {
+        rtol: a.rtol,
+        ..Tolerances::default()
+    };
+    let traj = simulate(&model, &p, &x0, 0.0, &times, &tol, None)?;
+    let csv = run_csv(&times, Some(&traj.series(0)), Some(&traj.series(1)));
+    match &a.out {
+        Some(path) => {
+            springid::io::write_output(path, csv.as_bytes(), a.force)?;
+            eprintln!(
+                "wrote {} ({} samples, {} steps, {} evaluations)",
+                path.display(),
+                times.len(),
+                traj.stats.steps,
+                traj.stats.rhs_evals
+            );
+        }
+        None => super::emit(&csv)?,
+    }
+    Ok(())
+}
+
+pub fn linearize(a: &LinearizeArgs) -> anyhow::Result<()> {
+    let (model, p) = model_and_params(&a.rig, &a.model, &a.set)?;
+    let rs = model.static_stretch(&p);
+    let (wr, wt) = model.linear_frequencies(&p);
+    let tau = std::f64::consts::TAU;
+    println!("model        {}", model.name());
+    println!("rs           {rs:.5} m   (static stretch (mu g - Ft)/k)");
+    println!(
+        "omega_r      {wr:.4} rad/s = {:.4} Hz   (bounce, sqrt(k/M))",
+        wr / tau
+    );
+    println!(
+        "omega_theta  {wt:.4} rad/s = {:.4} Hz   (swing, sqrt(mu g / (M (l + rs))))",
+        wt / tau
+    );
+    println!(
+        "ratio        {:.4}   (omega_r / omega_theta; 2 is exact internal resonance)",
+        wr / wt
+    );
+    println!(
+        "detuning     {:+.4} rad/s   (omega_r - 2 omega_theta)",
+        wr - 2.0 * wt
+    );
+    Ok(())
+}
+
+pub fn bench(a: &BenchArgs) -> anyhow::Result<()> {
+    let sims = springid::bench::simulation_benchmarks(a.repeats);
+    let out = serde_json::json!({
+        "machine_threads": rayon::current_num_threads(),
+        "simulation": sims,
+    });
+    println!("{}", serde_json::to_string_pretty(&out)?);
+    Ok(())
+}

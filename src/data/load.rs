@@ -1,0 +1,827 @@
+//! Loading and validating a dataset folder. Every command loads through here.
+
+use super::error::{DataError, DatasetErrors};
+use super::types::*;
+use crate::io::sha256_hex;
+use serde::Deserialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Fewest samples a run may have (a shorter record cannot hold one cycle).
+pub const MIN_RUN_SAMPLES: usize = 20;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RigFile {
+    name: String,
+    description: Option<String>,
+    rig: Option<RigTable>,
+    nominal: Option<NominalTable>,
+    sensors: Option<SensorsTable>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RigTable {
+    mass_kg: Option<f64>,
+    spring_mass_kg: Option<f64>,
+    unstretched_length_m: Option<f64>,
+    gravity_m_s2: Option<f64>,
+}
+
+#[allow(non_snake_case)]
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct NominalTable {
+    k_N_per_m: Option<f64>,
+    pretension_N: Option<f64>,
+    c_r_N_s_per_m: Option<f64>,
+    c_theta_N_m_s_per_rad: Option<f64>,
+    tau_c_N_m: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SensorsTable {
+    angle: Option<SensorTable>,
+    stretch: Option<SensorTable>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SensorTable {
+    gain: f64,
+    offset: f64,
+    unit: String,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RunFile {
+    kind: Option<String>,
+    description: Option<String>,
+    role: Option<String>,
+    initial: Option<InitialTable>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct InitialTable {
+    r: Option<f64>,
+    theta: Option<f64>,
+    r_dot: Option<f64>,
+    theta_dot: Option<f64>,
+}
+
+/// Collects problems and file hashes while a dataset loads.
+struct Loader {
+    root: PathBuf,
+    errors: Vec<DataError>,
+    warnings: Vec<String>,
+    hashes: BTreeMap<String, String>,
+}
+
+impl Loader {
+    fn read(&mut self, path: &Path) -> Option<String> {
+        match std::fs::read(path) {
+            Ok(bytes) => {
+                let rel = path
+                    .strip_prefix(&self.root)
+                    .unwrap_or(path)
+                    .to_string_lossy()
+                    .replace('\\', "/");
+                self.hashes.insert(rel, sha256_hex(&bytes));
+                match String::from_utf8(bytes) {
+                    Ok(s) => Some(s),
+                    Err(_) => {
+                        self.errors.push(DataError::file(path, "not UTF-8 text"));
+                        None
+                    }
+                }
+            }
+            Err(e) => {
+                self.errors
+                    .push(DataError::file(path, format!("cannot read: {e}")));
+                None
+            }
+        }
+    }
+
+    fn parse_toml<T: serde::de::DeserializeOwned>(&mut self, path: &Path) -> Option<T> {
+        let text = self.read(path)?;
+        match toml::from_str::<T>(&text) {
+            Ok(v) => Some(v),
+            Err(e) => {
+                let line = e
+                    .span()
+                    .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
+                let message = e.message().trim().to_string();
+                self.errors.push(DataError {
+                    file: path.to_path_buf(),
+                    line,
+                    column: None,
+                    message,
+                });
+                None
+            }
+        }
+    }
+}
+
+/// A parsed CSV: header names and, per data row, its line and cells.
+struct Csv {
+    headers: Vec<String>,
+    rows: Vec<(usize, Vec<String>)>,
+}
+
+/// Parse CSV text (lines starting with `#` are comments, e.g. source notes).
+fn parse_csv(path: &Path, text: &str, errors: &mut Vec<DataError>) -> Option<Csv> {
+    if text.trim().is_empty() {
+        errors.push(DataError::file(path, "file is empty"));
+        return None;
+    }
+    let mut reader = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let headers: Vec<String> = match reader.headers() {
+        Ok(h) => h.iter().map(str::to_string).collect(),
+        Err(e) => {
+            errors.push(DataError::file(path, format!("unreadable header: {e}")));
+            return None;
+        }
+    };
+    let mut rows = vec![];
+    for rec in reader.records() {
+        match rec {
+            Ok(r) => {
+                let line = r.position().map(|p| p.line() as usize).unwrap_or(0);
+                rows.push((line, r.iter().map(str::to_string).collect()));
+            }
+            Err(e) => {
+                let line = e.position().map(|p| p.line() as usize).unwrap_or(0);
+                errors.push(DataError::at(
+                    path,
+                    line,
+                    None,
+                    format!("malformed row: {e}"),
+                ));
+                return None;
+            }
+        }
+    }
+    if rows.is_empty() {
+        errors.push(DataError::file(path, "no data rows after the header"));
+        return None;
+    }
+    Some(Csv { headers, rows })
+}
+
+impl Csv {
+    /// Check the header against allowed columns; returns false on any problem.
+    fn check_columns(
+        &self,
+        path: &Path,
+        required: &[&str],
+        allowed: &[&str],
+        errors: &mut Vec<DataError>,
+    ) -> bool {
+        let mut ok = true;
+        for (i, h) in self.headers.iter().enumerate() {
+            if !allowed.contains(&h.as_str()) {
+                errors.push(DataError::at(
+                    path,
+                    1,
+                    Some(h),
+                    format!("unknown column (expected {})", allowed.join(", ")),
+                ));
+                ok = false;
+            }
+            if self.headers[..i].contains(h) {
+                errors.push(DataError::at(path, 1, Some(h), "column appears twice"));
+                ok = false;
+            }
+        }
+        for r in required {
+            if !self.headers.iter().any(|h| h == r) {
+                errors.push(DataError::at(
+                    path,
+                    1,
+                    None,
+                    format!("missing column '{r}'"),
+                ));
+                ok = false;
+            }
+        }
+        ok
+    }
+
+    fn index(&self, name: &str) -> Option<usize> {
+        self.headers.iter().position(|h| h == name)
+    }
+
+    /// A numeric column: every cell finite. Problems are reported per cell.
+    fn numbers(&self, path: &Path, name: &str, errors: &mut Vec<DataError>) -> Option<Vec<f64>> {
+        let idx = self.index(name)?;
+        let before = errors.len();
+        let mut out = Vec::with_capacity(self.rows.len());
+        for (line, cells) in &self.rows {
+            let cell = cells.get(idx).map(String::as_str).unwrap_or("");
+            match cell.parse::<f64>() {
+                Ok(v) if v.is_finite() => out.push(v),
+                Ok(_) => errors.push(DataError::at(
+                    path,
+                    *line,
+                    Some(name),
+                    format!("'{cell}' is not a finite number"),
+                )),
+                Err(_) if cell.is_empty() => {
+                    errors.push(DataError::at(path, *line, Some(name), "empty cell"))
+                }
+                Err(_) => errors.push(DataError::at(
+                    path,
+                    *line,
+                    Some(name),
+                    format!("'{cell}' is not a number"),
+                )),
+            }
+        }
+        (errors.len() == before).then_some(out)
+    }
+
+    fn lines(&self) -> Vec<usize> {
+        self.rows.iter().map(|(l, _)| *l).collect()
+    }
+}
+
+fn parse_unit(s: &str) -> Option<SensorUnit> {
+    match s {
+        "deg" => Some(SensorUnit::Deg),
+        "rad" => Some(SensorUnit::Rad),
+        "mm" => Some(SensorUnit::Mm),
+        "m" => Some(SensorUnit::M),
+        _ => None,
+    }
+}
+
+/// The contents of a rig.toml on its own (for `simulate --rig`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RigInfo {
+    /// `name`.
+    pub name: String,
+    /// `description`.
+    pub description: String,
+    /// `[rig]`.
+    pub rig: RigConstants,
+    /// `[nominal]`.
+    pub nominal: Nominal,
+    /// `[sensors]`.
+    pub sensors: Sensors,
+}
+
+/// Load and validate one rig.toml.
+pub fn load_rig(path: &Path) -> Result<RigInfo, DatasetErrors> {
+    let mut ld = Loader {
+        root: path.parent().unwrap_or(Path::new("")).to_path_buf(),
+        errors: vec![],
+        warnings: vec![],
+        hashes: BTreeMap::new(),
+    };
+    let info = ld
+        .parse_toml::<RigFile>(path)
+        .map(|f| rig_info(path, f, &mut ld.errors));
+    match info {
+        Some(info) if ld.errors.is_empty() => Ok(info),
+        _ => Err(DatasetErrors(ld.errors)),
+    }
+}
+
+fn rig_info(path: &Path, f: RigFile, errors: &mut Vec<DataError>) -> RigInfo {
+    let rig = check_rig(path, f.rig, errors);
+    let sensors = check_sensors(path, f.sensors, errors);
+    let nominal = f.nominal.map(|n| Nominal {
+        k_n_per_m: n.k_N_per_m,
+        pretension_n: n.pretension_N,
+        c_r_n_s_per_m: n.c_r_N_s_per_m,
+        c_theta_n_m_s_per_rad: n.c_theta_N_m_s_per_rad,
+        tau_c_n_m: n.tau_c_N_m,
+    });
+    RigInfo {
+        name: f.name,
+        description: f.description.unwrap_or_default(),
+        rig,
+        nominal: nominal.unwrap_or_default(),
+        sensors,
+    }
+}
+
+/// Load and validate a dataset folder: every problem found is reported together.
+pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
+    let mut ld = Loader {
+        root: root.to_path_buf(),
+        errors: vec![],
+        warnings: vec![],
+        hashes: BTreeMap::new(),
+    };
+    if !root.is_dir() {
+        return Err(DatasetErrors(vec![DataError::file(
+            root,
+            "not a dataset folder (expected a folder with rig.toml and runs/)",
+        )]));
+    }
+    let rig_path = root.join("rig.toml");
+    let info = ld
+        .parse_toml::<RigFile>(&rig_path)
+        .map(|f| rig_info(&rig_path, f, &mut ld.errors));
+    let RigInfo {
+        name,
+        description,
+        rig,
+        nominal,
+        sensors,
+    } = info.unwrap_or(RigInfo {
+        name: String::new(),
+        description: String::new(),
+        rig: RigConstants::default(),
+        nominal: Nominal::default(),
+        sensors: Sensors::default(),
+    });
+
+    let pull_path = root.join("pull-test.csv");
+    let pull_test = if pull_path.exists() {
+        load_pull_test_into(&mut ld, &pull_path)
+    } else {
+        None
+    };
+
+    let mut sensor_tables = vec![];
+    for quantity in ["angle", "stretch"] {
+        let path = root.join(format!("sensor-{quantity}.csv"));
+        if path.exists() {
+            if let Some(t) = load_calibration_table_into(&mut ld, &path) {
+                sensor_tables.push(t);
+            }
+        }
+    }
+
+    let runs_dir = root.join("runs");
+    let mut runs = vec![];
+    match std::fs::read_dir(&runs_dir) {
+        Ok(entries) => {
+            let mut paths: Vec<PathBuf> =
+                entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+            paths.sort();
+            for path in &paths {
+                match path.extension().and_then(|e| e.to_str()) {
+                    Some("csv") => {
+                        if let Some(run) = load_run_into(&mut ld, path, &sensors) {
+                            runs.push(run);
+                        }
+                    }
+                    Some("toml") => {
+                        if !path.with_extension("csv").exists() {
+                            ld.errors.push(DataError::file(
+                                path,
+                                "run metadata without a run: no matching .csv",
+                            ));
+                        }
+                    }
+                    _ => ld.warnings.push(format!(
+                        "{}: ignored (runs/ holds <run>.csv and <run>.toml)",
+                        path.display()
+                    )),
+                }
+            }
+        }
+        Err(_) if pull_test.is_some() || !sensor_tables.is_empty() => {}
+        Err(e) => ld.errors.push(DataError::file(
+            &runs_dir,
+            format!("cannot read runs folder: {e}"),
+        )),
+    }
+    if runs.is_empty() && pull_test.is_none() && sensor_tables.is_empty() && ld.errors.is_empty() {
+        ld.errors.push(DataError::file(
+            root,
+            "dataset holds no runs, pull test or sensor tables",
+        ));
+    }
+
+    if !ld.errors.is_empty() {
+        return Err(DatasetErrors(ld.errors));
+    }
+    Ok(Dataset {
+        root: root.to_path_buf(),
+        name,
+        description,
+        rig,
+        nominal,
+        sensors,
+        pull_test,
+        sensor_tables,
+        runs,
+        warnings: ld.warnings,
+        input_sha256: ld.hashes,
+    })
+}
+
+fn check_rig(path: &Path, rig: Option<RigTable>, errors: &mut Vec<DataError>) -> RigConstants {
+    let Some(r) = rig else {
+        return RigConstants::default();
+    };
+    let mut positive = |key: &str, v: Option<f64>, allow_zero: bool| {
+        if let Some(x) = v {
+            if !x.is_finite() || x < 0.0 || (x == 0.0 && !allow_zero) {
+                errors.push(DataError {
+                    file: path.to_path_buf(),
+                    line: None,
+                    column: Some(format!("rig.{key}")),
+                    message: format!(
+                        "must be {} (got {x})",
+                        if allow_zero {
+                            "zero or positive"
+                        } else {
+                            "positive"
+                        }
+                    ),
+                });
+            }
+        }
+    };
+    positive("mass_kg", r.mass_kg, false);
+    positive("spring_mass_kg", r.spring_mass_kg, true);
+    positive("unstretched_length_m", r.unstretched_length_m, false);
+    positive("gravity_m_s2", r.gravity_m_s2, false);
+    RigConstants {
+        mass_kg: r.mass_kg,
+        spring_mass_kg: r.spring_mass_kg,
+        unstretched_length_m: r.unstretched_length_m,
+        gravity_m_s2: r.gravity_m_s2,
+    }
+}
+
+fn check_sensors(path: &Path, s: Option<SensorsTable>, errors: &mut Vec<DataError>) -> Sensors {
+    let Some(s) = s else {
+        return Sensors::default();
+    };
+    let mut one = |key: &str, t: Option<SensorTable>, units: [&str; 2]| -> Option<LinearSensor> {
+        let t = t?;
+        let unit = parse_unit(&t.unit).filter(|u| units.contains(&u.as_str()));
+        let Some(unit) = unit else {
+            errors.push(DataError {
+                file: path.to_path_buf(),
+                line: None,
+                column: Some(format!("sensors.{key}.unit")),
+                message: format!("unit '{}' is not one of {}", t.unit, units.join(", ")),
+            });
+            return None;
+        };
+        if !t.gain.is_finite() || t.gain == 0.0 || !t.offset.is_finite() {
+            errors.push(DataError {
+                file: path.to_path_buf(),
+                line: None,
+                column: Some(format!("sensors.{key}")),
+                message: "gain must be finite and non-zero, offset finite".into(),
+            });
+            return None;
+        }
+        Some(LinearSensor {
+            gain: t.gain,
+            offset: t.offset,
+            unit,
+        })
+    };
+    Sensors {
+        angle: one("angle", s.angle, ["deg", "rad"]),
+        stretch: one("stretch", s.stretch, ["mm", "m"]),
+    }
+}
+
+fn load_pull_test_into(ld: &mut Loader, path: &Path) -> Option<Vec<PullPoint>> {
+    let text = ld.read(path)?;
+    let csv = parse_csv(path, &text, &mut ld.errors)?;
+    if !csv.check_columns(
+        path,
+        &["force_N", "extension_m"],
+        &["force_N", "extension_m", "direction"],
+        &mut ld.errors,
+    ) {
+        return None;
+    }
+    let force = csv.numbers(path, "force_N", &mut ld.errors);
+    let ext = csv.numbers(path, "extension_m", &mut ld.errors);
+    let mut directions = vec![None; csv.rows.len()];
+    if let Some(idx) = csv.index("direction") {
+        for (k, (line, cells)) in csv.rows.iter().enumerate() {
+            match cells[idx].as_str() {
+                "load" => directions[k] = Some(Direction::Load),
+                "unload" => directions[k] = Some(Direction::Unload),
+                other => ld.errors.push(DataError::at(
+                    path,
+                    *line,
+                    Some("direction"),
+                    format!("'{other}' is not 'load' or 'unload'"),
+                )),
+            }
+        }
+    }
+    let (force, ext) = (force?, ext?);
+    let lines = csv.lines();
+    let mut points = vec![];
+    for k in 0..force.len() {
+        if force[k] < 0.0 {
+            ld.errors.push(DataError::at(
+                path,
+                lines[k],
+                Some("force_N"),
+                format!(
+                    "negative force {} N (a spring under test pulls, it does not push)",
+                    force[k]
+                ),
+            ));
+        }
+        if ext[k] < 0.0 {
+            ld.errors.push(DataError::at(
+                path,
+                lines[k],
+                Some("extension_m"),
+                format!(
+                    "negative extension {} m (a coil spring cannot be shorter than unstretched)",
+                    ext[k]
+                ),
+            ));
+        }
+        points.push(PullPoint {
+            force_n: force[k],
+            extension_m: ext[k],
+            direction: directions[k],
+            line: lines[k],
+        });
+    }
+    if points.len() < 2 {
+        ld.errors
+            .push(DataError::file(path, "a pull test needs at least 2 points"));
+    }
+    Some(points)
+}
+
+/// Load a sensor calibration table: columns `volts` and one of `angle_deg`,
+/// `angle_rad`, `stretch_mm`, `stretch_m`.
+pub fn load_calibration_table(path: &Path) -> Result<CalibrationTable, DatasetErrors> {
+    let root = path.parent().unwrap_or(Path::new("")).to_path_buf();
+    let mut ld = Loader {
+        root,
+        errors: vec![],
+        warnings: vec![],
+        hashes: BTreeMap::new(),
+    };
+    match load_calibration_table_into(&mut ld, path) {
+        Some(t) if ld.errors.is_empty() => Ok(t),
+        _ => Err(DatasetErrors(ld.errors)),
+    }
+}
+
+fn load_calibration_table_into(ld: &mut Loader, path: &Path) -> Option<CalibrationTable> {
+    let text = ld.read(path)?;
+    let csv = parse_csv(path, &text, &mut ld.errors)?;
+    let value_cols = ["angle_deg", "angle_rad", "stretch_mm", "stretch_m"];
+    let mut allowed = vec!["volts"];
+    allowed.extend(value_cols);
+    if !csv.check_columns(path, &["volts"], &allowed, &mut ld.errors) {
+        return None;
+    }
+    let present: Vec<&str> = value_cols
+        .iter()
+        .copied()
+        .filter(|c| csv.index(c).is_some())
+        .collect();
+    if present.len() != 1 {
+        ld.errors.push(DataError::at(
+            path,
+            1,
+            None,
+            format!(
+                "needs exactly one value column of {} beside 'volts'",
+                value_cols.join(", ")
+            ),
+        ));
+        return None;
+    }
+    let col = present[0];
+    let (quantity, unit) = col
+        .split_once('_')
+        .expect("value columns are quantity_unit");
+    let volts = csv.numbers(path, "volts", &mut ld.errors);
+    let values = csv.numbers(path, col, &mut ld.errors);
+    let (volts, values) = (volts?, values?);
+    if volts.len() < 2 {
+        ld.errors.push(DataError::file(
+            path,
+            "a calibration table needs at least 2 rows",
+        ));
+        return None;
+    }
+    Some(CalibrationTable {
+        path: path.to_path_buf(),
+        quantity: quantity.to_string(),
+        unit: parse_unit(unit).expect("known unit"),
+        volts,
+        values,
+        lines: csv.lines(),
+    })
+}
+
+/// Load one run CSV (with its TOML beside it, if any) outside a dataset; raw
+/// volt channels need `sensors`.
+pub fn load_run(path: &Path, sensors: &Sensors) -> Result<(Run, Vec<String>), DatasetErrors> {
+    let root = path.parent().unwrap_or(Path::new("")).to_path_buf();
+    let mut ld = Loader {
+        root,
+        errors: vec![],
+        warnings: vec![],
+        hashes: BTreeMap::new(),
+    };
+    match load_run_into(&mut ld, path, sensors) {
+        Some(run) if ld.errors.is_empty() => Ok((run, ld.warnings)),
+        _ => Err(DatasetErrors(ld.errors)),
+    }
+}
+
+fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run> {
+    let name = path.file_stem()?.to_string_lossy().into_owned();
+    let meta_path = path.with_extension("toml");
+    let meta = if meta_path.exists() {
+        load_run_meta(ld, &meta_path)
+    } else {
+        RunMeta::default()
+    };
+    let text = ld.read(path)?;
+    let csv = parse_csv(path, &text, &mut ld.errors)?;
+    let allowed = ["time_s", "stretch_m", "angle_rad", "stretch_V", "angle_V"];
+    if !csv.check_columns(path, &["time_s"], &allowed, &mut ld.errors) {
+        return None;
+    }
+    let has = |c: &str| csv.index(c).is_some();
+    let mut ok = true;
+    for (si, volts) in [("stretch_m", "stretch_V"), ("angle_rad", "angle_V")] {
+        if has(si) && has(volts) {
+            ld.errors.push(DataError::at(
+                path,
+                1,
+                Some(volts),
+                format!("both '{si}' and '{volts}' given: keep one form per channel"),
+            ));
+            ok = false;
+        }
+    }
+    if !["stretch_m", "angle_rad", "stretch_V", "angle_V"]
+        .iter()
+        .any(|c| has(c))
+    {
+        ld.errors.push(DataError::at(
+            path,
+            1,
+            None,
+            "no measurement column: expected stretch_m and/or angle_rad (or stretch_V/angle_V)",
+        ));
+        ok = false;
+    }
+    let time = csv.numbers(path, "time_s", &mut ld.errors);
+    let channel = |si: &str, volts: &str, sensor: Option<LinearSensor>, ld: &mut Loader| {
+        if has(si) {
+            return (csv.numbers(path, si, &mut ld.errors), false);
+        }
+        if !has(volts) {
+            return (None, false);
+        }
+        let raw = csv.numbers(path, volts, &mut ld.errors);
+        let Some(sensor) = sensor else {
+            ld.errors.push(DataError::at(
+                path,
+                1,
+                Some(volts),
+                format!(
+                    "raw volts need a calibration: add [sensors.{}] to rig.toml",
+                    si.split('_').next().unwrap_or(si)
+                ),
+            ));
+            return (None, false);
+        };
+        (
+            raw.map(|v| v.iter().map(|&x| sensor.volts_to_si(x)).collect()),
+            true,
+        )
+    };
+    let (stretch, stretch_v) = channel("stretch_m", "stretch_V", sensors.stretch, ld);
+    let (angle, angle_v) = channel("angle_rad", "angle_V", sensors.angle, ld);
+    let time = time?;
+    if !ok {
+        return None;
+    }
+    let lines = csv.lines();
+    for k in 1..time.len() {
+        if time[k] == time[k - 1] {
+            ld.errors.push(DataError::at(
+                path,
+                lines[k],
+                Some("time_s"),
+                format!(
+                    "duplicate time stamp {} s (also on line {})",
+                    time[k],
+                    lines[k - 1]
+                ),
+            ));
+        } else if time[k] < time[k - 1] {
+            ld.errors.push(DataError::at(
+                path,
+                lines[k],
+                Some("time_s"),
+                format!(
+                    "time goes backwards: {} s after {} s on line {}",
+                    time[k],
+                    time[k - 1],
+                    lines[k - 1]
+                ),
+            ));
+        }
+    }
+    if time.len() < MIN_RUN_SAMPLES {
+        ld.errors.push(DataError::file(
+            path,
+            format!(
+                "only {} samples; a run needs at least {MIN_RUN_SAMPLES}",
+                time.len()
+            ),
+        ));
+    }
+    if let Some(a) = &angle {
+        let max = a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        if max > std::f64::consts::PI {
+            ld.warnings.push(format!(
+                "{}: column 'angle_rad' reaches {max:.3}, beyond pi: the values look like degrees",
+                path.display()
+            ));
+        }
+    }
+    if let Some(s) = &stretch {
+        if let Some(k) = s.iter().position(|v| *v < -1.0 || *v > 10.0) {
+            ld.warnings.push(format!(
+                "{}:{}: column 'stretch_m' reads {} m: the values look like millimetres or a faulty channel",
+                path.display(),
+                lines[k],
+                s[k]
+            ));
+        }
+    }
+    Some(Run {
+        name,
+        path: path.to_path_buf(),
+        time_s: time,
+        stretch_m: stretch,
+        angle_rad: angle,
+        from_volts: stretch_v || angle_v,
+        meta,
+    })
+}
+
+fn load_run_meta(ld: &mut Loader, path: &Path) -> RunMeta {
+    let Some(f) = ld.parse_toml::<RunFile>(path) else {
+        return RunMeta::default();
+    };
+    let kind = match f.kind.as_deref() {
+        None => None,
+        Some("free") => Some(RunKind::Free),
+        Some("bounce-decay") => Some(RunKind::BounceDecay),
+        Some("swing-decay") => Some(RunKind::SwingDecay),
+        Some(other) => {
+            ld.errors.push(DataError {
+                file: path.to_path_buf(),
+                line: None,
+                column: Some("kind".into()),
+                message: format!("'{other}' is not one of free, bounce-decay, swing-decay"),
+            });
+            None
+        }
+    };
+    if let Some(role) = f.role.as_deref() {
+        if role != "estimate" && role != "validate" {
+            ld.errors.push(DataError {
+                file: path.to_path_buf(),
+                line: None,
+                column: Some("role".into()),
+                message: format!("'{role}' is not 'estimate' or 'validate'"),
+            });
+        }
+    }
+    let initial = f.initial.map(|i| InitialState {
+        r: i.r,
+        theta: i.theta,
+        r_dot: i.r_dot,
+        theta_dot: i.theta_dot,
+    });
+    RunMeta {
+        kind,
+        description: f.description,
+        role: f.role,
+        initial: initial.unwrap_or_default(),
+    }
+}

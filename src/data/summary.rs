@@ -1,0 +1,198 @@
+//! What `springid check` prints: runs, channels, durations, sample rates, gaps.
+
+use super::types::{Dataset, RigConstants, Run};
+use serde::Serialize;
+
+/// Summary of one run's sampling.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct RunSummary {
+    /// Run name.
+    pub name: String,
+    /// Declared kind, if any.
+    pub kind: Option<String>,
+    /// Channels present (`stretch_m`, `angle_rad`).
+    pub channels: Vec<String>,
+    /// Whether they were converted from volts.
+    pub from_volts: bool,
+    /// Samples.
+    pub samples: usize,
+    /// Last minus first time [s].
+    pub duration_s: f64,
+    /// 1 / median sample interval [Hz].
+    pub median_rate_hz: f64,
+    /// Standard deviation of the sample interval [s] (sampling jitter).
+    pub interval_sd_s: f64,
+    /// Intervals longer than 1.5 x the median.
+    pub gaps: usize,
+    /// Longest interval [s].
+    pub longest_interval_s: f64,
+}
+
+/// Summary of a dataset.
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct DatasetSummary {
+    /// Dataset name.
+    pub name: String,
+    /// Rig constants present.
+    pub rig: Vec<(String, f64)>,
+    /// Pull-test points.
+    pub pull_test_points: usize,
+    /// Sensor tables.
+    pub sensor_tables: Vec<String>,
+    /// Runs.
+    pub runs: Vec<RunSummary>,
+    /// Warnings found while loading.
+    pub warnings: Vec<String>,
+}
+
+impl Run {
+    /// Channels present, by column name.
+    pub fn channels(&self) -> Vec<&'static str> {
+        let mut c = vec![];
+        if self.stretch_m.is_some() {
+            c.push("stretch_m");
+        }
+        if self.angle_rad.is_some() {
+            c.push("angle_rad");
+        }
+        c
+    }
+    /// A channel by column name.
+    pub fn channel(&self, name: &str) -> Option<&[f64]> {
+        match name {
+            "stretch_m" => self.stretch_m.as_deref(),
+            "angle_rad" => self.angle_rad.as_deref(),
+            _ => None,
+        }
+    }
+    /// Median sample interval [s].
+    pub fn median_interval_s(&self) -> f64 {
+        let mut dt: Vec<f64> = self.time_s.windows(2).map(|w| w[1] - w[0]).collect();
+        dt.sort_by(f64::total_cmp);
+        dt[dt.len() / 2]
+    }
+}
+
+impl RigConstants {
+    /// The listed constants, or an error naming the missing ones.
+    pub fn require(&self, which: &[&str]) -> Result<Vec<f64>, String> {
+        let mut out = vec![];
+        let mut missing = vec![];
+        for w in which {
+            let v = match *w {
+                "mass_kg" => self.mass_kg,
+                "spring_mass_kg" => self.spring_mass_kg,
+                "unstretched_length_m" => self.unstretched_length_m,
+                "gravity_m_s2" => self.gravity_m_s2,
+                _ => None,
+            };
+            match v {
+                Some(v) => out.push(v),
+                None => missing.push(format!("[rig] {w}")),
+            }
+        }
+        if missing.is_empty() {
+            Ok(out)
+        } else {
+            Err(format!("rig.toml lacks {}", missing.join(", ")))
+        }
+    }
+}
+
+/// Summarise a loaded dataset.
+pub fn summarise(ds: &Dataset) -> DatasetSummary {
+    let mut rig = vec![];
+    for (k, v) in [
+        ("mass_kg", ds.rig.mass_kg),
+        ("spring_mass_kg", ds.rig.spring_mass_kg),
+        ("unstretched_length_m", ds.rig.unstretched_length_m),
+        ("gravity_m_s2", ds.rig.gravity_m_s2),
+    ] {
+        if let Some(v) = v {
+            rig.push((k.to_string(), v));
+        }
+    }
+    let runs = ds
+        .runs
+        .iter()
+        .map(|run| {
+            let dt: Vec<f64> = run.time_s.windows(2).map(|w| w[1] - w[0]).collect();
+            let median = run.median_interval_s();
+            let mean = dt.iter().sum::<f64>() / dt.len() as f64;
+            let sd = (dt.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / dt.len() as f64).sqrt();
+            RunSummary {
+                name: run.name.clone(),
+                kind: run.meta.kind.map(|k| k.as_str().to_string()),
+                channels: run.channels().iter().map(|s| s.to_string()).collect(),
+                from_volts: run.from_volts,
+                samples: run.time_s.len(),
+                duration_s: run.time_s[run.time_s.len() - 1] - run.time_s[0],
+                median_rate_hz: 1.0 / median,
+                interval_sd_s: sd,
+                gaps: dt.iter().filter(|&&d| d > 1.5 * median).count(),
+                longest_interval_s: dt.iter().cloned().fold(0.0, f64::max),
+            }
+        })
+        .collect();
+    DatasetSummary {
+        name: ds.name.clone(),
+        rig,
+        pull_test_points: ds.pull_test.as_ref().map_or(0, Vec::len),
+        sensor_tables: ds
+            .sensor_tables
+            .iter()
+            .map(|t| {
+                format!(
+                    "{} ({}, {} rows)",
+                    t.path.display(),
+                    t.unit.as_str(),
+                    t.volts.len()
+                )
+            })
+            .collect(),
+        runs,
+        warnings: ds.warnings.clone(),
+    }
+}
+
+impl DatasetSummary {
+    /// Readable table.
+    pub fn render_text(&self) -> String {
+        let mut s = format!("dataset {}\n", self.name);
+        if self.rig.is_empty() {
+            s.push_str("  rig constants: none\n");
+        }
+        for (k, v) in &self.rig {
+            s.push_str(&format!("  {k:<22} {v}\n"));
+        }
+        s.push_str(&format!("  pull-test points: {}\n", self.pull_test_points));
+        for t in &self.sensor_tables {
+            s.push_str(&format!("  sensor table: {t}\n"));
+        }
+        s.push_str(&format!(
+            "  {:<16} {:<13} {:<20} {:>7} {:>8} {:>8} {:>10} {:>5}\n",
+            "run", "kind", "channels", "samples", "dur [s]", "rate[Hz]", "jitter[s]", "gaps"
+        ));
+        for r in &self.runs {
+            let mut ch = r.channels.join("+");
+            if r.from_volts {
+                ch.push_str(" (V)");
+            }
+            s.push_str(&format!(
+                "  {:<16} {:<13} {:<20} {:>7} {:>8.2} {:>8.1} {:>10.2e} {:>5}\n",
+                r.name,
+                r.kind.as_deref().unwrap_or("-"),
+                ch,
+                r.samples,
+                r.duration_s,
+                r.median_rate_hz,
+                r.interval_sd_s,
+                r.gaps
+            ));
+        }
+        for w in &self.warnings {
+            s.push_str(&format!("  warning: {w}\n"));
+        }
+        s
+    }
+}
