@@ -1,0 +1,168 @@
+use super::BadInput;
+use springid::data::load_dataset;
+use springid::fit::bootstrap::{bootstrap, BootstrapOptions};
+use springid::fit::dynamic::DynamicOptions;
+use springid::fit::identify::{prepare, solve, summarise, IdentifyRequest};
+use springid::fit::RobustLoss;
+use springid::model::params::parse_assignments;
+use springid::model::SpringPendulum;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, clap::Args)]
+pub struct FitArgs {
+    /// Dataset folder.
+    dataset: PathBuf,
+    /// Model: design, truth, or design+<switch>+...
+    #[arg(long, default_value = "truth")]
+    model: String,
+    /// Runs to fit jointly (comma-separated); default: the estimation runs.
+    #[arg(long, value_delimiter = ',')]
+    runs: Vec<String>,
+    /// Parameters to fit (comma-separated); default: every non-rig parameter of the model.
+    #[arg(long, value_delimiter = ',')]
+    free: Option<Vec<String>>,
+    /// Hold parameters at values, e.g. tau_c=0.003 (also frees nothing else).
+    #[arg(long, default_value = "")]
+    fix: String,
+    /// Starting values, e.g. k=150,Ft=4 (fitted from there).
+    #[arg(long, default_value = "")]
+    start: String,
+    /// Fit a constant sensor offset per run and channel.
+    #[arg(long)]
+    offsets: bool,
+    /// Priors as name=mean+-sd, e.g. k=172.8+-0.3 (e.g. from `springid calibrate`).
+    #[arg(long, value_delimiter = ',')]
+    prior: Vec<String>,
+    /// Noise per channel, e.g. stretch_m=3e-4,angle_rad=2e-3 (default: estimated from the data).
+    #[arg(long, default_value = "")]
+    noise: String,
+    /// Robust loss against drop-outs: huber or cauchy, optionally with a scale in sigma units (huber:3).
+    #[arg(long)]
+    robust: Option<String>,
+    /// Bootstrap replicates for percentile intervals.
+    #[arg(long, default_value_t = 0)]
+    bootstrap: usize,
+    /// Seed of the bootstrap.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Fit the whole record at once (no horizon continuation).
+    #[arg(long)]
+    no_continuation: bool,
+    /// Print the JSON to stdout.
+    #[arg(long)]
+    json: bool,
+    /// Replace an existing result from different inputs.
+    #[arg(long)]
+    force: bool,
+    /// Output folder for fits (default: fits/ beside the working directory).
+    #[arg(long, default_value = "fits")]
+    fits_dir: PathBuf,
+}
+
+/// `huber`, `huber:2.5`, `cauchy`, `cauchy:3`.
+pub fn parse_loss(text: Option<&str>) -> anyhow::Result<RobustLoss> {
+    let Some(text) = text else {
+        return Ok(RobustLoss::Squared);
+    };
+    let (kind, scale) = match text.split_once(':') {
+        Some((k, s)) => (
+            k,
+            s.parse::<f64>()
+                .map_err(|_| BadInput(format!("--robust scale '{s}' is not a number")))?,
+        ),
+        None => (text, 3.0),
+    };
+    match kind {
+        "huber" => Ok(RobustLoss::Huber { scale }),
+        "cauchy" => Ok(RobustLoss::Cauchy { scale }),
+        _ => Err(BadInput(format!("--robust '{kind}': expected huber or cauchy")).into()),
+    }
+}
+
+pub fn parse_priors(items: &[String]) -> anyhow::Result<Vec<(String, f64, f64)>> {
+    items
+        .iter()
+        .map(|item| {
+            let bad = || BadInput(format!("--prior '{item}': expected name=mean+-sd"));
+            let (name, rest) = item.split_once('=').ok_or_else(bad)?;
+            let (mean, sd) = rest.split_once("+-").ok_or_else(bad)?;
+            let mean: f64 = mean.trim().parse().map_err(|_| bad())?;
+            let sd: f64 = sd.trim().parse().map_err(|_| bad())?;
+            if !(sd > 0.0 && sd.is_finite() && mean.is_finite()) {
+                return Err(bad().into());
+            }
+            Ok((name.trim().to_string(), mean, sd))
+        })
+        .collect()
+}
+
+/// Folder name of a dataset, for fits/<dataset>/ and reports/<dataset>/.
+pub fn dataset_dir_name(path: &Path) -> String {
+    path.canonicalize()
+        .ok()
+        .and_then(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .unwrap_or_else(|| "dataset".into())
+}
+
+pub fn run(a: &FitArgs) -> anyhow::Result<()> {
+    let ds = load_dataset(&a.dataset)?;
+    let model = SpringPendulum::from_name(&a.model)?;
+    let fixed = parse_assignments(&a.fix)?;
+    let mut values = parse_assignments(&a.start)?;
+    values.extend(fixed.iter().cloned());
+    let free = match &a.free {
+        Some(f) => Some(f.clone()),
+        None if !fixed.is_empty() => Some(
+            springid::model::Model::parameters(&model)
+                .iter()
+                .filter(|s| !s.rig_constant && !fixed.iter().any(|(n, _)| n == s.name))
+                .map(|s| s.name.to_string())
+                .collect(),
+        ),
+        None => None,
+    };
+    let mut options = DynamicOptions::default();
+    if a.no_continuation {
+        options.first_window_s = None;
+    }
+    let req = IdentifyRequest {
+        model,
+        runs: a.runs.clone(),
+        free,
+        values,
+        offsets: a.offsets,
+        priors: parse_priors(&a.prior)?,
+        noise: parse_assignments(&a.noise)?.into_iter().collect::<BTreeMap<_, _>>(),
+        loss: parse_loss(a.robust.as_deref())?,
+        options,
+    };
+    let prepared = prepare(&ds, &req)?;
+    let fit = solve(&req.model, &prepared, &req)?;
+    let mut summary = summarise(&ds, &req, &prepared, &fit);
+    if a.bootstrap > 0 {
+        let boot = BootstrapOptions {
+            replicates: a.bootstrap,
+            seed: a.seed,
+            block: 50,
+        };
+        summary.bootstrap = Some(bootstrap(&req.model, &prepared.setup, &fit, &req.options, &boot)?);
+        summary
+            .provenance
+            .options
+            .insert("bootstrap".into(), format!("{} replicates, seed {}", a.bootstrap, a.seed));
+    }
+    let json = serde_json::to_string_pretty(&summary)? + "\n";
+    let path = a
+        .fits_dir
+        .join(dataset_dir_name(&a.dataset))
+        .join(format!("{}.json", summary.model));
+    springid::io::write_output(&path, json.as_bytes(), a.force)?;
+    if a.json {
+        super::emit(&json)?;
+    } else {
+        super::emit(&springid::report::text::fit_table(&summary))?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,517 @@
+//! Dynamic identification: fit a [`Model`]'s parameters and each run's initial
+//! state (and optional sensor offsets) to recorded runs, with exact Jacobians
+//! from the simulator's forward sensitivities.
+//!
+//! Long oscillatory records trap single-shooting least squares in local minima:
+//! a parameter error shifts the phase by an amount that grows with time, and
+//! once it passes half a cycle the cost surface folds. The fitter therefore uses
+//! horizon continuation: it fits a short window (where phase errors stay small
+//! for any start within the basin the issue asks for), then doubles the window,
+//! each stage starting from the last, until the whole record is in. Runs are
+//! simulated in parallel (rayon); results do not depend on the thread count
+//! because every run's block lands in a fixed place.
+
+use super::{fit, Bounds, EvalFailure, Evaluation, FitError, FitResult, LeastSquaresProblem, LmOptions};
+use crate::model::Model;
+use crate::sim::{simulate, SensitivitySpec, Tolerances};
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// One recorded channel of a run, with its noise level.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ChannelData {
+    /// Column name (`stretch_m`, `angle_rad`).
+    pub name: String,
+    /// Model state it observes.
+    pub state: usize,
+    /// Measured values (channel unit).
+    pub values: Vec<f64>,
+    /// Noise standard deviation (channel unit): the residual weight is 1/sigma.
+    pub sigma: f64,
+}
+
+/// A run prepared for fitting.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunData {
+    /// Run name.
+    pub name: String,
+    /// Sample times [s].
+    pub time_s: Vec<f64>,
+    /// Recorded channels.
+    pub channels: Vec<ChannelData>,
+    /// Initial state at `time_s[0]`: starting value of each component.
+    pub initial: Vec<f64>,
+    /// Which initial-state components are estimated (the others are held).
+    pub initial_free: Vec<bool>,
+    /// Sensor offset per channel (start value when fitted, held value otherwise).
+    pub offsets: Vec<f64>,
+}
+
+/// A Gaussian prior on a parameter (e.g. the pull-test calibration of k and Ft),
+/// entering the cost as one more residual `(p - mean) / sd`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Prior {
+    /// Index in the model's parameter vector.
+    pub param: usize,
+    /// Prior mean (parameter unit).
+    pub mean: f64,
+    /// Prior standard deviation (parameter unit).
+    pub sd: f64,
+}
+
+/// What is fitted and how the decision vector is laid out.
+#[derive(Debug, Clone)]
+pub struct FitSetup {
+    /// Values of every model parameter (start values of the free ones).
+    pub params: Vec<f64>,
+    /// Indices of the free parameters in the model's parameter vector.
+    pub free: Vec<usize>,
+    /// Runs fitted jointly (physical parameters shared).
+    pub runs: Vec<RunData>,
+    /// Estimate a constant offset per run and channel (sensor zero error).
+    pub offsets: bool,
+    /// Priors on parameters.
+    pub priors: Vec<Prior>,
+}
+
+/// Options of a dynamic fit.
+#[derive(Debug, Clone)]
+pub struct DynamicOptions {
+    /// Solver options (robust loss lives here).
+    pub lm: LmOptions,
+    /// Integrator tolerances of the final stage.
+    pub tol: Tolerances,
+    /// First continuation window [s]; `None` fits the whole record at once.
+    pub first_window_s: Option<f64>,
+    /// Window growth factor per stage.
+    pub window_growth: f64,
+}
+
+impl Default for DynamicOptions {
+    fn default() -> Self {
+        Self {
+            lm: LmOptions {
+                ftol: 1e-10,
+                xtol: 1e-10,
+                gtol: 1e-10,
+                max_iterations: 200,
+                ..LmOptions::default()
+            },
+            tol: Tolerances::default(),
+            first_window_s: Some(2.0),
+            window_growth: 2.0,
+        }
+    }
+}
+
+/// Column layout of the decision vector.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Layout {
+    /// Free physical parameters come first, in this order (model indices).
+    pub free: Vec<usize>,
+    /// Per run: first column of its block, free initial-state components, offset columns.
+    pub runs: Vec<RunBlock>,
+    /// Total number of decision variables.
+    pub n: usize,
+}
+
+/// A run's columns in the decision vector.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunBlock {
+    /// Initial-state components estimated, with their column.
+    pub initial: Vec<(usize, usize)>,
+    /// Per channel: its offset column, when offsets are fitted.
+    pub offsets: Vec<Option<usize>>,
+}
+
+impl Layout {
+    fn new(setup: &FitSetup) -> Self {
+        let mut n = setup.free.len();
+        let runs = setup
+            .runs
+            .iter()
+            .map(|run| {
+                let mut initial = vec![];
+                for (i, &f) in run.initial_free.iter().enumerate() {
+                    if f {
+                        initial.push((i, n));
+                        n += 1;
+                    }
+                }
+                let offsets = run
+                    .channels
+                    .iter()
+                    .map(|_| {
+                        setup.offsets.then(|| {
+                            n += 1;
+                            n - 1
+                        })
+                    })
+                    .collect();
+                RunBlock { initial, offsets }
+            })
+            .collect();
+        Self {
+            free: setup.free.clone(),
+            runs,
+            n,
+        }
+    }
+}
+
+/// The least-squares problem of a [`FitSetup`] over the first `window_s`
+/// seconds of every run.
+pub struct DynamicProblem<'a> {
+    model: &'a dyn Model,
+    setup: &'a FitSetup,
+    layout: Layout,
+    /// Samples used per run (those within the window).
+    used: Vec<usize>,
+    tol: Tolerances,
+    n_residuals: usize,
+}
+
+impl<'a> DynamicProblem<'a> {
+    /// The problem over the first `window_s` seconds (all samples if infinite).
+    pub fn new(model: &'a dyn Model, setup: &'a FitSetup, window_s: f64, tol: Tolerances) -> Self {
+        let layout = Layout::new(setup);
+        let used: Vec<usize> = setup
+            .runs
+            .iter()
+            .map(|r| r.time_s.iter().take_while(|&&t| t - r.time_s[0] <= window_s).count())
+            .collect();
+        let n_residuals = setup
+            .runs
+            .iter()
+            .zip(&used)
+            .map(|(r, &u)| u * r.channels.len())
+            .sum::<usize>()
+            + setup.priors.len();
+        Self {
+            model,
+            setup,
+            layout,
+            used,
+            tol,
+            n_residuals,
+        }
+    }
+
+    /// The decision-vector layout.
+    pub fn layout(&self) -> &Layout {
+        &self.layout
+    }
+
+    /// Decision vector from the setup's current values.
+    pub fn start(&self) -> DVector<f64> {
+        let mut v = DVector::zeros(self.layout.n);
+        for (c, &p) in self.layout.free.iter().enumerate() {
+            v[c] = self.setup.params[p];
+        }
+        for (run, block) in self.setup.runs.iter().zip(&self.layout.runs) {
+            for &(i, c) in &block.initial {
+                v[c] = run.initial[i];
+            }
+            for (ci, c) in block.offsets.iter().enumerate() {
+                if let Some(c) = c {
+                    v[*c] = run.offsets[ci];
+                }
+            }
+        }
+        v
+    }
+
+    /// Bounds: the model's parameter ranges; initial states and offsets free.
+    pub fn bounds(&self) -> Bounds {
+        let specs = self.model.parameters();
+        let mut lower = vec![f64::NEG_INFINITY; self.layout.n];
+        let mut upper = vec![f64::INFINITY; self.layout.n];
+        for (c, &p) in self.layout.free.iter().enumerate() {
+            lower[c] = specs[p].lower;
+            upper[c] = specs[p].upper;
+        }
+        Bounds { lower, upper }
+    }
+
+    /// Model parameters and per-run initial states and offsets from a decision vector.
+    pub fn unpack(&self, v: &DVector<f64>) -> (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
+        let mut p = self.setup.params.clone();
+        for (c, &j) in self.layout.free.iter().enumerate() {
+            p[j] = v[c];
+        }
+        let mut x0s = vec![];
+        let mut offs = vec![];
+        for (run, block) in self.setup.runs.iter().zip(&self.layout.runs) {
+            let mut x0 = run.initial.clone();
+            for &(i, c) in &block.initial {
+                x0[i] = v[c];
+            }
+            x0s.push(x0);
+            offs.push(
+                block
+                    .offsets
+                    .iter()
+                    .zip(&run.offsets)
+                    .map(|(o, held)| o.map_or(*held, |c| v[c]))
+                    .collect(),
+            );
+        }
+        (p, x0s, offs)
+    }
+
+    /// Row offset of each run's residual block.
+    fn row_starts(&self) -> Vec<usize> {
+        let mut starts = vec![];
+        let mut row = 0;
+        for (r, &u) in self.setup.runs.iter().zip(&self.used) {
+            starts.push(row);
+            row += u * r.channels.len();
+        }
+        starts
+    }
+}
+
+/// One run's residuals and Jacobian block (rows of this run only).
+struct RunBlockEval {
+    residuals: Vec<f64>,
+    jacobian: Vec<(usize, usize, f64)>,
+}
+
+impl LeastSquaresProblem for DynamicProblem<'_> {
+    fn n_params(&self) -> usize {
+        self.layout.n
+    }
+
+    fn n_residuals(&self) -> usize {
+        self.n_residuals
+    }
+
+    fn evaluate(&self, v: &DVector<f64>, want_jacobian: bool) -> Result<Evaluation, EvalFailure> {
+        let (p, x0s, offs) = self.unpack(v);
+        let spec = SensitivitySpec {
+            params: self.layout.free.clone(),
+            initial_state: true,
+        };
+        let n_free = self.layout.free.len();
+        let blocks: Vec<Result<RunBlockEval, EvalFailure>> = self
+            .setup
+            .runs
+            .par_iter()
+            .enumerate()
+            .map(|(ri, run)| {
+                let times = &run.time_s[..self.used[ri]];
+                let traj = simulate(
+                    self.model,
+                    &p,
+                    &x0s[ri],
+                    times[0],
+                    times,
+                    &self.tol,
+                    want_jacobian.then_some(&spec),
+                )
+                .map_err(|e| EvalFailure::new(format!("run {}: {e}", run.name)))?;
+                let block = &self.layout.runs[ri];
+                let mut residuals = Vec::with_capacity(times.len() * run.channels.len());
+                let mut jacobian = vec![];
+                let mut row = 0;
+                for (ci, ch) in run.channels.iter().enumerate() {
+                    let w = 1.0 / ch.sigma;
+                    for k in 0..times.len() {
+                        let predicted = traj.state(k, ch.state) + offs[ri][ci];
+                        residuals.push((ch.values[k] - predicted) * w);
+                        if want_jacobian {
+                            for c in 0..n_free {
+                                jacobian.push((row, c, -w * traj.sensitivity(k, ch.state, c)));
+                            }
+                            for &(i, c) in &block.initial {
+                                let s = traj.sensitivity(k, ch.state, n_free + i);
+                                jacobian.push((row, c, -w * s));
+                            }
+                            if let Some(c) = block.offsets[ci] {
+                                jacobian.push((row, c, -w));
+                            }
+                        }
+                        row += 1;
+                    }
+                }
+                if residuals.iter().any(|r| !r.is_finite()) {
+                    return Err(EvalFailure::new(format!("run {}: non-finite prediction", run.name)));
+                }
+                Ok(RunBlockEval {
+                    residuals,
+                    jacobian,
+                })
+            })
+            .collect();
+        let mut residuals = DVector::zeros(self.n_residuals);
+        let mut jac = want_jacobian.then(|| DMatrix::zeros(self.n_residuals, self.layout.n));
+        for (block, start) in blocks.into_iter().zip(self.row_starts()) {
+            let block = block?;
+            residuals
+                .rows_mut(start, block.residuals.len())
+                .copy_from_slice(&block.residuals);
+            if let Some(j) = jac.as_mut() {
+                for (r, c, val) in block.jacobian {
+                    j[(start + r, c)] = val;
+                }
+            }
+        }
+        let prior_row0 = self.n_residuals - self.setup.priors.len();
+        for (k, prior) in self.setup.priors.iter().enumerate() {
+            residuals[prior_row0 + k] = (p[prior.param] - prior.mean) / prior.sd;
+            if let (Some(j), Some(c)) = (
+                jac.as_mut(),
+                self.layout.free.iter().position(|&f| f == prior.param),
+            ) {
+                j[(prior_row0 + k, c)] = 1.0 / prior.sd;
+            }
+        }
+        Ok(Evaluation {
+            residuals,
+            jacobian: jac,
+        })
+    }
+}
+
+/// One stage of the horizon continuation.
+#[derive(Debug, Clone, Serialize)]
+pub struct StageReport {
+    /// Window length [s] (infinite: the whole record).
+    pub window_s: f64,
+    /// Residuals in the stage.
+    pub n_residuals: usize,
+    /// Solver iterations.
+    pub iterations: u64,
+    /// Reduced chi-square at the end of the stage.
+    pub reduced_chi_square: f64,
+    /// Termination reason.
+    pub termination: String,
+}
+
+/// Result of a dynamic fit: the final solver result plus the continuation trail.
+#[derive(Debug, Clone)]
+pub struct DynamicFit {
+    /// Solver result of the final (whole-record) stage.
+    pub result: FitResult,
+    /// Model parameters at the solution.
+    pub params: Vec<f64>,
+    /// Initial state per run.
+    pub initial_states: Vec<Vec<f64>>,
+    /// Offsets per run and channel (zero when not fitted).
+    pub offsets: Vec<Vec<f64>>,
+    /// Layout of the decision vector.
+    pub layout: Layout,
+    /// Continuation stages in order.
+    pub stages: Vec<StageReport>,
+    /// Total solver iterations over all stages.
+    pub total_iterations: u64,
+    /// Total evaluations over all stages.
+    pub total_evaluations: usize,
+}
+
+/// Fit `setup` with horizon continuation. Not converging is reported in the
+/// result (termination), not as an error; errors are malformed setups.
+pub fn fit_dynamic(model: &dyn Model, setup: &FitSetup, options: &DynamicOptions) -> Result<DynamicFit, FitError> {
+    let longest = setup
+        .runs
+        .iter()
+        .map(|r| r.time_s[r.time_s.len() - 1] - r.time_s[0])
+        .fold(0.0, f64::max);
+    let mut windows = vec![];
+    if let Some(first) = options.first_window_s {
+        let mut w = first;
+        while w < longest {
+            windows.push(w);
+            w *= options.window_growth;
+        }
+    }
+    windows.push(f64::INFINITY);
+
+    let mut current = setup.clone();
+    let mut stages = vec![];
+    let mut total_iterations = 0;
+    let mut total_evaluations = 0;
+    let last = windows.len() - 1;
+    for (si, &window) in windows.iter().enumerate() {
+        // Early stages only steer the parameters into the right basin: a looser
+        // integrator and solver tolerance there costs nothing in the answer.
+        let (tol, lm) = if si == last {
+            (options.tol, options.lm.clone())
+        } else {
+            (
+                Tolerances {
+                    rtol: options.tol.rtol.max(1e-7),
+                    ..options.tol
+                },
+                LmOptions {
+                    ftol: 1e-6,
+                    xtol: 1e-6,
+                    gtol: 1e-6,
+                    ..options.lm.clone()
+                },
+            )
+        };
+        let problem = DynamicProblem::new(model, &current, window, tol);
+        let start = problem.start();
+        let bounds = problem.bounds();
+        let result = fit(&problem, &start, &bounds, &lm)?;
+        total_iterations += result.iterations;
+        total_evaluations += result.evaluations;
+        let dof = problem.n_residuals().saturating_sub(problem.n_params()).max(1);
+        stages.push(StageReport {
+            window_s: window,
+            n_residuals: problem.n_residuals(),
+            iterations: result.iterations,
+            reduced_chi_square: result.chi_square / dof as f64,
+            termination: result.termination.text().to_string(),
+        });
+        let (p, x0s, offs) = problem.unpack(&DVector::from_column_slice(&result.parameters));
+        current.params = p.clone();
+        for ((run, x0), off) in current.runs.iter_mut().zip(&x0s).zip(&offs) {
+            run.initial = x0.clone();
+            run.offsets = off.clone();
+        }
+        if si == last {
+            let layout = problem.layout().clone();
+            return Ok(DynamicFit {
+                result,
+                params: p,
+                initial_states: x0s,
+                offsets: offs,
+                layout,
+                stages,
+                total_iterations,
+                total_evaluations,
+            });
+        }
+    }
+    unreachable!("the last window is always the whole record")
+}
+
+/// Model predictions of every channel of every run (run, channel, sample),
+/// offsets included, at the given parameters and initial states.
+pub fn predictions(
+    model: &dyn Model,
+    runs: &[RunData],
+    params: &[f64],
+    initial_states: &[Vec<f64>],
+    offsets: &[Vec<f64>],
+    tol: &Tolerances,
+) -> Result<Vec<Vec<Vec<f64>>>, crate::sim::IntegrationError> {
+    runs.par_iter()
+        .enumerate()
+        .map(|(ri, run)| {
+            let traj = simulate(model, params, &initial_states[ri], run.time_s[0], &run.time_s, tol, None)?;
+            Ok(run
+                .channels
+                .iter()
+                .enumerate()
+                .map(|(ci, ch)| {
+                    let off = offsets.get(ri).and_then(|o| o.get(ci)).copied().unwrap_or(0.0);
+                    traj.series(ch.state).iter().map(|v| v + off).collect()
+                })
+                .collect())
+        })
+        .collect()
+}

@@ -1,0 +1,598 @@
+//! From a dataset to a dynamic fit: choose runs, weights, starting values from
+//! physics, run the fitter, and gather the result in the JSON form of
+//! `fits/<dataset>/<model>.json`.
+
+use super::dynamic::{fit_dynamic, ChannelData, DynamicFit, DynamicOptions, FitSetup, Prior, RunData};
+use super::{FitError, RobustLoss};
+use crate::data::{Dataset, Run, RunKind};
+use crate::model::params::{check_names, rig_value};
+use crate::model::{Model, SpringPendulum};
+use crate::signal::{dominant_frequency_hz, noise_floor};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// Why a fit could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum IdentifyError {
+    /// A requested run does not exist.
+    #[error("dataset has no run '{0}' (it has {1})")]
+    NoSuchRun(String, String),
+    /// No run to fit.
+    #[error("no runs to fit: {0}")]
+    NoRuns(String),
+    /// Rig constants missing.
+    #[error("{0}")]
+    MissingRig(String),
+    /// Parameter names wrong.
+    #[error(transparent)]
+    Param(#[from] crate::model::params::ParamError),
+    /// A start value cannot be found.
+    #[error("no starting value for {0}: {1}")]
+    NoStart(String, String),
+    /// The solver refused the setup.
+    #[error(transparent)]
+    Fit(#[from] FitError),
+}
+
+/// What to fit, as a user asks for it.
+#[derive(Debug, Clone)]
+pub struct IdentifyRequest {
+    /// Model to fit.
+    pub model: SpringPendulum,
+    /// Runs by name; empty: the dataset's estimation runs (see [`estimation_runs`]).
+    pub runs: Vec<String>,
+    /// Free parameters; `None`: every non-rig parameter of the model.
+    pub free: Option<Vec<String>>,
+    /// Values to hold or start from (`--fix`, `--start`): name, value.
+    pub values: Vec<(String, f64)>,
+    /// Fit a constant offset per run and channel.
+    pub offsets: bool,
+    /// Priors (e.g. the pull-test calibration) by parameter name: mean, sd.
+    pub priors: Vec<(String, f64, f64)>,
+    /// Noise per channel (`stretch_m`, `angle_rad`); missing ones are estimated from the data.
+    pub noise: BTreeMap<String, f64>,
+    /// Robust loss against drop-outs.
+    pub loss: RobustLoss,
+    /// Fitter options.
+    pub options: DynamicOptions,
+}
+
+/// Runs used for estimation by default: those declared `role = "estimate"`;
+/// else every free run but the last (held out for validation); else all runs.
+pub fn estimation_runs(ds: &Dataset) -> Vec<String> {
+    let declared: Vec<String> = ds
+        .runs
+        .iter()
+        .filter(|r| r.meta.role.as_deref() == Some("estimate"))
+        .map(|r| r.name.clone())
+        .collect();
+    if !declared.is_empty() {
+        return declared;
+    }
+    let free: Vec<String> = ds
+        .runs
+        .iter()
+        .filter(|r| matches!(r.meta.kind, None | Some(RunKind::Free)))
+        .map(|r| r.name.clone())
+        .collect();
+    if free.len() >= 2 {
+        return free[..free.len() - 1].to_vec();
+    }
+    ds.runs.iter().map(|r| r.name.clone()).collect()
+}
+
+/// A parameter in the JSON output.
+#[derive(Debug, Clone, Serialize)]
+pub struct ParamOut {
+    /// Estimate (or held value).
+    pub value: f64,
+    /// Standard error (residual-variance scaled), when free and identifiable.
+    pub std_err: Option<f64>,
+    /// 95% confidence interval (t distribution), when it has a standard error.
+    pub ci95: Option<[f64; 2]>,
+    /// Unit.
+    pub unit: String,
+    /// Whether it was fitted.
+    pub free: bool,
+}
+
+/// Initial state in the JSON output.
+#[derive(Debug, Clone, Serialize)]
+pub struct InitialOut {
+    /// r(0) [m]
+    pub r: f64,
+    /// theta(0) [rad]
+    pub theta: f64,
+    /// r'(0) [m/s]
+    pub r_dot: f64,
+    /// theta'(0) [rad/s]
+    pub theta_dot: f64,
+    /// Which were estimated.
+    pub estimated: Vec<String>,
+}
+
+/// Provenance of a result.
+#[derive(Debug, Clone, Serialize)]
+pub struct Provenance {
+    /// Toolkit version.
+    pub toolkit_version: String,
+    /// SHA-256 of every input file.
+    pub input_sha256: BTreeMap<String, String>,
+    /// Options as given.
+    pub options: BTreeMap<String, String>,
+}
+
+/// `fits/<dataset>/<model>.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct FitSummary {
+    /// Dataset name.
+    pub dataset: String,
+    /// Model name.
+    pub model: String,
+    /// Runs fitted.
+    pub runs: Vec<String>,
+    /// Parameters in model order.
+    pub parameters: BTreeMap<String, ParamOut>,
+    /// Parameter order (JSON objects are unordered).
+    pub parameter_order: Vec<String>,
+    /// Per run.
+    pub initial_states: BTreeMap<String, InitialOut>,
+    /// Per run and channel offsets (when fitted).
+    pub offsets: BTreeMap<String, BTreeMap<String, f64>>,
+    /// Noise level per channel used as weight (median over runs).
+    pub noise: BTreeMap<String, f64>,
+    /// Per run and channel noise used.
+    pub noise_per_run: BTreeMap<String, BTreeMap<String, f64>>,
+    /// `chi_square / 2` of the weighted residuals.
+    pub cost: f64,
+    /// `sum (r/sigma)^2`.
+    pub chi_square: f64,
+    /// Reduced chi-square `chi_square / (n - p)`.
+    pub reduced_chi_square: f64,
+    /// Samples (residuals from data, priors excluded).
+    pub n_samples: usize,
+    /// Estimated decision variables (parameters, initial states, offsets).
+    pub n_estimated: usize,
+    /// AIC = chi_square + 2 p (noise levels known; see the adequacy module).
+    pub aic: f64,
+    /// BIC = chi_square + p ln n.
+    pub bic: f64,
+    /// Names of the free physical parameters, the order of `correlation`.
+    pub correlation_order: Vec<String>,
+    /// Correlation matrix of the free physical parameters.
+    pub correlation: Vec<Vec<f64>>,
+    /// Condition number of the column-scaled Jacobian (all decision variables).
+    pub condition_number: f64,
+    /// Plain warnings: unidentifiable parameters, degeneracies, parameters at a bound.
+    pub warnings: Vec<String>,
+    /// Solver iterations over all continuation stages.
+    pub iterations: u64,
+    /// Evaluations (simulations) over all stages.
+    pub evaluations: usize,
+    /// Failed evaluations (rejected steps) with reasons.
+    pub failed_evaluations: Vec<String>,
+    /// Whether the final stage converged.
+    pub converged: bool,
+    /// Why the final stage stopped.
+    pub termination: String,
+    /// Residuals down-weighted by the robust loss.
+    pub downweighted_samples: usize,
+    /// Continuation trail.
+    pub stages: Vec<super::dynamic::StageReport>,
+    /// Bootstrap percentile intervals, when asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub bootstrap: Option<super::bootstrap::BootstrapSummary>,
+    /// Where the inputs came from.
+    pub provenance: Provenance,
+}
+
+/// A prepared fit: model, setup and options, before solving.
+pub struct Prepared {
+    /// The setup the fitter sees.
+    pub setup: FitSetup,
+    /// Names of free parameters.
+    pub free_names: Vec<String>,
+    /// Warnings found while preparing.
+    pub warnings: Vec<String>,
+}
+
+/// Median of a slice (NaN-free input).
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(f64::total_cmp);
+    s[s.len() / 2]
+}
+
+/// Value and slope at `t[0]` from a least-squares quadratic through the first
+/// samples (0.1 s or 10 samples), robust to one drop-out by a median pre-check.
+fn start_value_and_rate(t: &[f64], y: &[f64]) -> (f64, f64) {
+    let n = t.iter().take_while(|&&ti| ti - t[0] <= 0.1).count().clamp(5, 30).min(t.len());
+    let med = median(&y[..n]);
+    let mad = median(&y[..n].iter().map(|v| (v - med).abs()).collect::<Vec<_>>()).max(1e-12);
+    let mut a = nalgebra::DMatrix::zeros(0, 3);
+    let mut b = vec![];
+    for k in 0..n {
+        // A drop-out reads far from its neighbours; leave it out of the start only.
+        if (y[k] - med).abs() > 20.0 * mad + 0.05 * med.abs() {
+            continue;
+        }
+        let dt = t[k] - t[0];
+        a = a.insert_row(a.nrows(), 0.0);
+        let r = a.nrows() - 1;
+        a[(r, 0)] = 1.0;
+        a[(r, 1)] = dt;
+        a[(r, 2)] = dt * dt;
+        b.push(y[k]);
+    }
+    if b.len() < 3 {
+        return (med, 0.0);
+    }
+    let rhs = nalgebra::DVector::from_vec(b);
+    match a.svd(true, true).solve(&rhs, 1e-12) {
+        Ok(c) => (c[0], c[1]),
+        Err(_) => (med, 0.0),
+    }
+}
+
+/// Build the fit setup: weights, initial states and physics-based starting values.
+pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, IdentifyError> {
+    let model = &req.model;
+    let specs = model.parameters();
+    let mut warnings = vec![];
+    let mut need = vec!["mass_kg", "unstretched_length_m", "gravity_m_s2"];
+    if model.has(crate::model::Feature::SpringMass) {
+        need.push("spring_mass_kg");
+    }
+    ds.rig.require(&need).map_err(IdentifyError::MissingRig)?;
+
+    let run_names = if req.runs.is_empty() {
+        estimation_runs(ds)
+    } else {
+        req.runs.clone()
+    };
+    let all: Vec<&str> = ds.runs.iter().map(|r| r.name.as_str()).collect();
+    let runs: Vec<&Run> = run_names
+        .iter()
+        .map(|n| {
+            ds.runs
+                .iter()
+                .find(|r| &r.name == n)
+                .ok_or_else(|| IdentifyError::NoSuchRun(n.clone(), all.join(", ")))
+        })
+        .collect::<Result<_, _>>()?;
+    if runs.is_empty() {
+        return Err(IdentifyError::NoRuns("the dataset has none".into()));
+    }
+
+    check_names(model, &req.values.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>())?;
+    let free_names: Vec<String> = match &req.free {
+        Some(f) => f.clone(),
+        None => specs
+            .iter()
+            .filter(|s| !s.rig_constant && !req.values.iter().any(|(n, _)| n == s.name))
+            .map(|s| s.name.to_string())
+            .collect(),
+    };
+    check_names(model, &free_names.iter().map(String::as_str).collect::<Vec<_>>())?;
+
+    // Starting values: user, then the rig file, then physics from the data.
+    let given = |name: &str| {
+        req.values
+            .iter()
+            .rev()
+            .find(|(n, _)| n == name)
+            .map(|(_, v)| *v)
+            .or_else(|| rig_value(name, &ds.rig, &ds.nominal))
+            .or_else(|| req.priors.iter().find(|(n, _, _)| n == name).map(|(_, m, _)| *m))
+    };
+    let m = ds.rig.mass_kg.unwrap_or(0.0);
+    let ms = if model.has(crate::model::Feature::SpringMass) {
+        ds.rig.spring_mass_kg.unwrap_or(0.0)
+    } else {
+        0.0
+    };
+    let big_m = m + ms / 3.0;
+    let mu = m + ms / 2.0;
+    let g = ds.rig.gravity_m_s2.unwrap_or(9.81);
+    let l = ds.rig.unstretched_length_m.unwrap_or(0.0);
+    let stretch_runs: Vec<&&Run> = runs.iter().filter(|r| r.stretch_m.is_some()).collect();
+    let mut params = vec![0.0; specs.len()];
+    for (j, spec) in specs.iter().enumerate() {
+        params[j] = match (spec.name, given(spec.name)) {
+            (_, Some(v)) => v,
+            ("k", None) => {
+                // Bounce frequency from the stretch spectrum: k = M omega_r^2.
+                let run = stretch_runs.first().ok_or_else(|| {
+                    IdentifyError::NoStart("k".into(), "no stretch channel to read the bounce frequency from; give [nominal] k_N_per_m or --start k=...".into())
+                })?;
+                let f = dominant_frequency_hz(&run.time_s, run.stretch_m.as_deref().unwrap_or(&[]), (0.3, 10.0))
+                    .ok_or_else(|| IdentifyError::NoStart("k".into(), "no bounce peak in the stretch spectrum".into()))?;
+                warnings.push(format!("k started from the bounce frequency {f:.3} Hz of run {}", run.name));
+                big_m * (std::f64::consts::TAU * f).powi(2)
+            }
+            ("Ft", None) => {
+                let k = params[0];
+                let r_mean = stretch_runs
+                    .first()
+                    .map(|r| median(r.stretch_m.as_deref().unwrap_or(&[0.0])))
+                    .ok_or_else(|| IdentifyError::NoStart("Ft".into(), "no stretch channel; give [nominal] pretension_N".into()))?;
+                (mu * g - k * r_mean).max(0.0)
+            }
+            // Light damping (time constant 60 s) as a neutral start off the bound.
+            ("c_r", None) => 2.0 * big_m / 60.0,
+            ("c_theta", None) => 2.0 * big_m * (l + 0.07).powi(2) / 60.0,
+            ("tau_c", None) => 1e-4 * mu * g * (l + 0.07),
+            (name, None) => {
+                return Err(IdentifyError::NoStart(name.into(), "give it in rig.toml or with --start".into()))
+            }
+        };
+    }
+    let free: Vec<usize> = free_names
+        .iter()
+        .map(|n| model.param_index(n).expect("checked above"))
+        .collect();
+    let rs = model.static_stretch(&params);
+
+    let mut run_data = vec![];
+    for run in &runs {
+        let mut channels = vec![];
+        for name in run.channels() {
+            let values = run.channel(name).expect("listed channel").to_vec();
+            let sigma = match req.noise.get(name) {
+                Some(s) => *s,
+                None => noise_floor(&run.time_s, &values).ok_or_else(|| {
+                    IdentifyError::NoStart(
+                        format!("noise of {} in run {}", name, run.name),
+                        "cannot estimate it from the data; give --noise".into(),
+                    )
+                })?,
+            };
+            channels.push(ChannelData {
+                name: name.to_string(),
+                state: model.observed_state(name).expect("spring pendulum observes both channels"),
+                values,
+                sigma,
+            });
+        }
+        let known = &run.meta.initial;
+        let mut initial = vec![rs, 0.0, 0.0, 0.0];
+        let mut initial_free = vec![true; 4];
+        for (i, ch) in [(0usize, "stretch_m"), (1, "angle_rad")] {
+            match run.channel(ch) {
+                Some(y) => {
+                    let (v, rate) = start_value_and_rate(&run.time_s, y);
+                    initial[i] = v;
+                    initial[i + 2] = rate;
+                }
+                None => {
+                    // An unobserved coordinate starts at rest at equilibrium and is held.
+                    initial_free[i] = false;
+                    initial_free[i + 2] = false;
+                    warnings.push(format!(
+                        "run {} has no {ch}: its initial {} and rate are held at {}",
+                        run.name,
+                        ["r", "theta"][i],
+                        if i == 0 { "the static stretch" } else { "zero" }
+                    ));
+                }
+            }
+        }
+        for (i, v) in [known.r, known.theta, known.r_dot, known.theta_dot].iter().enumerate() {
+            if let Some(v) = v {
+                initial[i] = *v;
+                initial_free[i] = false;
+            }
+        }
+        let n_ch = channels.len();
+        run_data.push(RunData {
+            name: run.name.clone(),
+            time_s: run.time_s.clone(),
+            channels,
+            initial,
+            initial_free,
+            offsets: vec![0.0; n_ch],
+        });
+    }
+
+    let priors: Vec<Prior> = req
+        .priors
+        .iter()
+        .filter_map(|(n, mean, sd)| {
+            model.param_index(n).map(|param| Prior {
+                param,
+                mean: *mean,
+                sd: *sd,
+            })
+        })
+        .collect();
+    if req.offsets
+        && free_names.iter().any(|n| n == "Ft")
+        && !priors.iter().any(|p| specs[p.param].name == "Ft" || specs[p.param].name == "k")
+        && runs.iter().any(|r| r.stretch_m.is_some())
+    {
+        warnings.push(
+            "Ft and a stretch-sensor offset are both free without the pull-test calibration: dynamic data \
+             alone cannot separate them (both shift the static stretch); add the calibration as a prior"
+                .into(),
+        );
+    }
+    Ok(Prepared {
+        setup: FitSetup {
+            params,
+            free,
+            runs: run_data,
+            offsets: req.offsets,
+            priors,
+        },
+        free_names,
+        warnings,
+    })
+}
+
+/// Solve a prepared fit.
+pub fn solve(model: &SpringPendulum, prepared: &Prepared, req: &IdentifyRequest) -> Result<DynamicFit, IdentifyError> {
+    let mut options = req.options.clone();
+    options.lm.loss = req.loss;
+    Ok(fit_dynamic(model, &prepared.setup, &options)?)
+}
+
+/// Two-sided 95% t quantile for `dof` degrees of freedom.
+pub fn t95(dof: usize) -> f64 {
+    use statrs::distribution::{ContinuousCDF, StudentsT};
+    StudentsT::new(0.0, 1.0, dof.max(1) as f64)
+        .map(|t| t.inverse_cdf(0.975))
+        .unwrap_or(1.96)
+}
+
+/// Gather the JSON summary of a solved fit.
+pub fn summarise(ds: &Dataset, req: &IdentifyRequest, prepared: &Prepared, fit: &DynamicFit) -> FitSummary {
+    let model = &req.model;
+    let specs = model.parameters();
+    let r = &fit.result;
+    let n_params = fit.layout.n;
+    let n_samples: usize = prepared
+        .setup
+        .runs
+        .iter()
+        .map(|run| run.time_s.len() * run.channels.len())
+        .sum();
+    let dof = n_samples.saturating_sub(n_params).max(1);
+    let t = t95(dof);
+    let se = |c: usize| r.uncertainty.as_ref().and_then(|u| u.standard_errors[c]);
+    let mut parameters = BTreeMap::new();
+    for (j, spec) in specs.iter().enumerate() {
+        let col = fit.layout.free.iter().position(|&f| f == j);
+        let std_err = col.and_then(se);
+        parameters.insert(
+            spec.name.to_string(),
+            ParamOut {
+                value: fit.params[j],
+                std_err,
+                ci95: std_err.map(|s| [fit.params[j] - t * s, fit.params[j] + t * s]),
+                unit: spec.unit.to_string(),
+                free: col.is_some(),
+            },
+        );
+    }
+    let mut initial_states = BTreeMap::new();
+    let mut offsets = BTreeMap::new();
+    let mut noise_per_run = BTreeMap::new();
+    let mut noise_lists: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    for (ri, run) in prepared.setup.runs.iter().enumerate() {
+        let x = &fit.initial_states[ri];
+        let names = ["r", "theta", "r_dot", "theta_dot"];
+        initial_states.insert(
+            run.name.clone(),
+            InitialOut {
+                r: x[0],
+                theta: x[1],
+                r_dot: x[2],
+                theta_dot: x[3],
+                estimated: run
+                    .initial_free
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, f)| **f)
+                    .map(|(i, _)| names[i].to_string())
+                    .collect(),
+            },
+        );
+        let mut per = BTreeMap::new();
+        let mut off = BTreeMap::new();
+        for (ci, ch) in run.channels.iter().enumerate() {
+            per.insert(ch.name.clone(), ch.sigma);
+            noise_lists.entry(ch.name.clone()).or_default().push(ch.sigma);
+            if req.offsets {
+                off.insert(ch.name.clone(), fit.offsets[ri][ci]);
+            }
+        }
+        noise_per_run.insert(run.name.clone(), per);
+        if req.offsets {
+            offsets.insert(run.name.clone(), off);
+        }
+    }
+    let noise = noise_lists.into_iter().map(|(k, v)| (k, median(&v))).collect();
+
+    let mut warnings = prepared.warnings.clone();
+    let free_cols: Vec<usize> = (0..fit.layout.free.len()).collect();
+    let correlation = r
+        .uncertainty
+        .as_ref()
+        .map(|u| free_cols.iter().map(|&a| free_cols.iter().map(|&b| u.correlation[a][b]).collect()).collect())
+        .unwrap_or_default();
+    let cond = r.uncertainty.as_ref().map_or(f64::INFINITY, |u| u.condition_number);
+    let col_name = |c: usize| -> String {
+        if c < fit.layout.free.len() {
+            return specs[fit.layout.free[c]].name.to_string();
+        }
+        for (ri, block) in fit.layout.runs.iter().enumerate() {
+            let run = &prepared.setup.runs[ri];
+            if let Some((i, _)) = block.initial.iter().find(|(_, cc)| *cc == c) {
+                return format!("{}.{}", run.name, ["r", "theta", "r_dot", "theta_dot"][*i]);
+            }
+            if let Some(ci) = block.offsets.iter().position(|o| *o == Some(c)) {
+                return format!("{}.offset_{}", run.name, run.channels[ci].name);
+            }
+        }
+        format!("column {c}")
+    };
+    if let Some(u) = &r.uncertainty {
+        for (c, why) in &u.not_identifiable {
+            warnings.push(format!("{} cannot be identified from these data ({why:?})", col_name(*c)));
+        }
+    }
+    for (c, side) in r.at_bound.iter().enumerate() {
+        if let Some(side) = side {
+            warnings.push(format!("{} sits on its {side:?} bound: held there, no interval", col_name(c)).replace("Lower", "lower").replace("Upper", "upper"));
+        }
+    }
+    if !r.converged {
+        warnings.push(format!("the fit did not converge: {}", r.termination.text()));
+    }
+    let p = n_params as f64;
+    let mut options = BTreeMap::new();
+    options.insert("model".into(), model.name());
+    options.insert("free".into(), prepared.free_names.join(","));
+    options.insert("offsets".into(), req.offsets.to_string());
+    options.insert("loss".into(), format!("{:?}", req.loss));
+    options.insert("rtol".into(), format!("{:e}", req.options.tol.rtol));
+    options.insert(
+        "priors".into(),
+        req.priors.iter().map(|(n, m, s)| format!("{n}={m}+-{s}")).collect::<Vec<_>>().join(","),
+    );
+    FitSummary {
+        dataset: ds.name.clone(),
+        model: model.name(),
+        runs: prepared.setup.runs.iter().map(|r| r.name.clone()).collect(),
+        parameters,
+        parameter_order: specs.iter().map(|s| s.name.to_string()).collect(),
+        initial_states,
+        offsets,
+        noise,
+        noise_per_run,
+        cost: r.cost,
+        chi_square: r.chi_square,
+        reduced_chi_square: r.chi_square / dof as f64,
+        n_samples,
+        n_estimated: n_params,
+        aic: r.chi_square + 2.0 * p,
+        bic: r.chi_square + p * (n_samples as f64).ln(),
+        correlation_order: fit.layout.free.iter().map(|&j| specs[j].name.to_string()).collect(),
+        correlation,
+        condition_number: cond,
+        warnings,
+        iterations: fit.total_iterations,
+        evaluations: fit.total_evaluations,
+        failed_evaluations: r.failed_evaluations.iter().map(|f| format!("{f:?}")).collect(),
+        converged: r.converged,
+        termination: r.termination.text().to_string(),
+        downweighted_samples: r.downweighted,
+        stages: fit.stages.clone(),
+        bootstrap: None,
+        provenance: Provenance {
+            toolkit_version: crate::io::toolkit_version(),
+            input_sha256: ds.input_sha256.clone(),
+            options,
+        },
+    }
+}

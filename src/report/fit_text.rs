@@ -1,0 +1,79 @@
+//! Plain-text fit report in lmfit's vocabulary (chi-square, AIC, BIC, stderr,
+//! correlations).
+
+use crate::fit::identify::FitSummary;
+
+/// The readable table `springid fit` prints.
+pub fn fit_table(s: &FitSummary) -> String {
+    let mut out = format!(
+        "[[Fit]] dataset {}  model {}  runs {}\n",
+        s.dataset,
+        s.model,
+        s.runs.join(", ")
+    );
+    out.push_str(&format!(
+        "    samples {}  estimated {}  chi-square {:.1}  reduced chi-square {:.3}\n    AIC {:.1}  BIC {:.1}  iterations {}  simulations {}  {}\n",
+        s.n_samples,
+        s.n_estimated,
+        s.chi_square,
+        s.reduced_chi_square,
+        s.aic,
+        s.bic,
+        s.iterations,
+        s.evaluations,
+        if s.converged { format!("converged ({})", s.termination) } else { format!("NOT converged ({})", s.termination) }
+    ));
+    if s.downweighted_samples > 0 {
+        out.push_str(&format!(
+            "    robust loss down-weighted {} samples\n",
+            s.downweighted_samples
+        ));
+    }
+    out.push_str("[[Parameters]]\n");
+    for name in &s.parameter_order {
+        let p = &s.parameters[name];
+        let line = match (p.std_err, p.ci95) {
+            (Some(se), Some([lo, hi])) => format!(
+                "    {name:<8} = {:<12.6} +/- {:<10.3e} 95% [{lo:.6}, {hi:.6}] {}",
+                p.value, se, p.unit
+            ),
+            _ if p.free => format!("    {name:<8} = {:<12.6} (no interval) {}", p.value, p.unit),
+            _ => format!("    {name:<8} = {:<12.6} (held) {}", p.value, p.unit),
+        };
+        out.push_str(&line);
+        out.push('\n');
+    }
+    if let Some(b) = &s.bootstrap {
+        out.push_str(&format!(
+            "[[Bootstrap]] {} replicates ({} converged), seed {}, blocks of {} samples\n",
+            b.replicates, b.converged, b.seed, b.block
+        ));
+        for (name, i) in &b.intervals {
+            out.push_str(&format!("    {name:<8} 95% [{:.6}, {:.6}]  sd {:.3e}\n", i.lo, i.hi, i.sd));
+        }
+    }
+    out.push_str("[[Noise]] (weights)\n");
+    for (ch, v) in &s.noise {
+        out.push_str(&format!("    {ch:<10} {v:.3e}\n"));
+    }
+    out.push_str(&format!(
+        "[[Correlations]] (|r| > 0.5)  condition number {:.3e}\n",
+        s.condition_number
+    ));
+    let n = s.correlation_order.len();
+    for i in 0..n {
+        for j in i + 1..n {
+            let c = s.correlation.get(i).and_then(|r| r.get(j)).copied().unwrap_or(0.0);
+            if c.abs() > 0.5 {
+                out.push_str(&format!(
+                    "    C({}, {}) = {c:+.3}\n",
+                    s.correlation_order[i], s.correlation_order[j]
+                ));
+            }
+        }
+    }
+    for w in &s.warnings {
+        out.push_str(&format!("warning: {w}\n"));
+    }
+    out
+}
