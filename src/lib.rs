@@ -6,6 +6,7 @@
 #![warn(missing_docs)]
 
 pub mod bench;
+pub mod calib;
 pub mod data;
 pub mod io;
 pub mod model;

@@ -1,0 +1,74 @@
+//! Small statistics helpers shared by the calibration fits.
+
+use serde::Serialize;
+use statrs::distribution::{ContinuousCDF, FisherSnedecor, StudentsT};
+
+/// An estimate with its standard error and a two-sided confidence interval.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Estimate {
+    /// Point estimate [unit of the quantity].
+    pub value: f64,
+    /// Standard error [same unit] (NaN when there are no residual degrees of freedom).
+    pub std_error: f64,
+    /// Lower confidence limit [same unit] (for a pull-test Ft, cut at its lower bound).
+    pub ci_low: f64,
+    /// Upper confidence limit [same unit].
+    pub ci_high: f64,
+}
+
+impl Estimate {
+    /// value +- t_{(1+confidence)/2, dof} * se (NaN limits when dof = 0).
+    pub fn with_t(value: f64, std_error: f64, dof: usize, confidence: f64) -> Estimate {
+        let t = t_quantile((1.0 + confidence) / 2.0, dof);
+        Estimate {
+            value,
+            std_error,
+            ci_low: value - t * std_error,
+            ci_high: value + t * std_error,
+        }
+    }
+
+    /// True when `x` lies inside the confidence interval.
+    pub fn covers(&self, x: f64) -> bool {
+        self.ci_low <= x && x <= self.ci_high
+    }
+}
+
+/// Quantile of Student's t with `dof` degrees of freedom (NaN for dof = 0).
+pub fn t_quantile(p: f64, dof: usize) -> f64 {
+    match StudentsT::new(0.0, 1.0, dof as f64) {
+        Ok(t) if dof > 0 => t.inverse_cdf(p),
+        _ => f64::NAN,
+    }
+}
+
+/// Two-sided p-value of a t statistic (NaN for dof = 0).
+pub fn t_two_sided_p(t: f64, dof: usize) -> f64 {
+    match StudentsT::new(0.0, 1.0, dof as f64) {
+        Ok(d) if dof > 0 && t.is_finite() => 2.0 * d.sf(t.abs()),
+        _ => f64::NAN,
+    }
+}
+
+/// Upper-tail probability of an F(d1, d2) statistic (NaN when undefined).
+pub fn f_upper_p(f: f64, d1: usize, d2: usize) -> f64 {
+    match FisherSnedecor::new(d1 as f64, d2 as f64) {
+        Ok(d) if d1 > 0 && d2 > 0 && f.is_finite() => d.sf(f.max(0.0)),
+        _ => f64::NAN,
+    }
+}
+
+/// Median of a slice (NaN for an empty one).
+pub fn median(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    let n = s.len();
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
