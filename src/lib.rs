@@ -5,9 +5,14 @@
 //! -> [`report`]. The binary (`src/main.rs`, [`cli`]) is a thin shell over these.
 #![warn(missing_docs)]
 
+pub mod adequacy;
 pub mod bench;
 pub mod calib;
 pub mod data;
+pub mod fit;
 pub mod io;
 pub mod model;
+pub mod report;
+pub mod signal;
 pub mod sim;
+pub mod synth;

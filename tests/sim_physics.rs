@@ -203,6 +203,10 @@ fn design_model_shows_the_documented_energy_exchange() {
     assert!(max_linear <= 0.021 + 1e-15 && first_max > 5.0 * max_linear);
 }
 
+/// Central finite differences of a fixed-step RK4 solution: the step sequence
+/// does not depend on the parameters, so the differences are smooth in them
+/// (differencing two adaptive runs is not: each picks its own steps, and the
+/// sharp Coulomb switch-on near theta' = 0 makes that visible).
 #[test]
 fn sensitivities_match_central_finite_differences() {
     let model = SpringPendulum::truth();
@@ -219,12 +223,12 @@ fn sensitivities_match_central_finite_differences() {
     };
     let traj = simulate(&model, &TRUTH, &x0, 0.0, &times, &tol, Some(&spec)).unwrap();
     let n_cols = spec.columns(4);
+    let (h_rk4, every) = (2e-5, 1000);
     for col in 0..n_cols {
-        let (mut pp, mut pm, mut xp, mut xm) =
-            (TRUTH.to_vec(), TRUTH.to_vec(), x0.to_vec(), x0.to_vec());
+        let (mut pp, mut pm, mut xp, mut xm) = (TRUTH.to_vec(), TRUTH.to_vec(), x0, x0);
         let h;
         if col < 5 {
-            h = 1e-5 * TRUTH[col].abs();
+            h = 1e-4 * TRUTH[col].abs();
             pp[col] += h;
             pm[col] -= h;
         } else {
@@ -232,11 +236,11 @@ fn sensitivities_match_central_finite_differences() {
             xp[col - 5] += h;
             xm[col - 5] -= h;
         }
-        let a = simulate(&model, &pp, &xp, 0.0, &times, &tol, None).unwrap();
-        let b = simulate(&model, &pm, &xm, 0.0, &times, &tol, None).unwrap();
+        let a = rk4(&model, &pp, xp, h_rk4, every, times.len());
+        let b = rk4(&model, &pm, xm, h_rk4, every, times.len());
         for i in 0..2 {
             let fd: Vec<f64> = (0..times.len())
-                .map(|k| (a.state(k, i) - b.state(k, i)) / (2.0 * h))
+                .map(|k| (a[k][i] - b[k][i]) / (2.0 * h))
                 .collect();
             let an: Vec<f64> = (0..times.len())
                 .map(|k| traj.sensitivity(k, i, col))

@@ -133,7 +133,9 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
         values,
         offsets: a.offsets,
         priors: parse_priors(&a.prior)?,
-        noise: parse_assignments(&a.noise)?.into_iter().collect::<BTreeMap<_, _>>(),
+        noise: parse_assignments(&a.noise)?
+            .into_iter()
+            .collect::<BTreeMap<_, _>>(),
         loss: parse_loss(a.robust.as_deref())?,
         options,
     };
@@ -146,11 +148,17 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
             seed: a.seed,
             block: 50,
         };
-        summary.bootstrap = Some(bootstrap(&req.model, &prepared.setup, &fit, &req.options, &boot)?);
-        summary
-            .provenance
-            .options
-            .insert("bootstrap".into(), format!("{} replicates, seed {}", a.bootstrap, a.seed));
+        summary.bootstrap = Some(bootstrap(
+            &req.model,
+            &prepared.setup,
+            &fit,
+            &req.options,
+            &boot,
+        )?);
+        summary.provenance.options.insert(
+            "bootstrap".into(),
+            format!("{} replicates, seed {}", a.bootstrap, a.seed),
+        );
     }
     let json = serde_json::to_string_pretty(&summary)? + "\n";
     let path = a
@@ -161,7 +169,7 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
     if a.json {
         super::emit(&json)?;
     } else {
-        super::emit(&springid::report::text::fit_table(&summary))?;
+        super::emit(&springid::report::fit_text::fit_table(&summary))?;
         eprintln!("wrote {}", path.display());
     }
     Ok(())

@@ -1,7 +1,11 @@
 //! Subcommands. Each file holds one command's arguments and its thin driver.
 
+mod calibrate;
 mod check;
+mod fit;
+mod nist;
 mod simulate;
+mod synth;
 
 use clap::{Parser, Subcommand};
 
@@ -24,6 +28,18 @@ enum Command {
     Linearize(simulate::LinearizeArgs),
     /// Time the simulator (and fitter) on this machine; prints JSON.
     Bench(simulate::BenchArgs),
+    /// Fit k and Ft to a dataset's pull test (constrained, with tests of linearity and hysteresis).
+    Calibrate(calibrate::CalibrateArgs),
+    /// Fit a sensor calibration line to a volts table; prints the [sensors] TOML.
+    CalibrateSensor(calibrate::CalibrateSensorArgs),
+    /// Fit a model of the hierarchy to recorded runs (parameters, initial states, intervals).
+    Fit(fit::FitArgs),
+    /// Certified accuracy of the linear least-squares engine (NIST StRD, LRE table).
+    NistLinear(nist::NistArgs),
+    /// Certified accuracy of the nonlinear least-squares engine (NIST StRD, LRE table).
+    NistNonlinear(nist::NistArgs),
+    /// Rebuild a synthetic dataset from its recipe (deterministic: same recipe, same bytes).
+    Synth(synth::SynthArgs),
 }
 
 /// Run a parsed command line.
@@ -33,6 +49,12 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Simulate(a) => simulate::run(&a),
         Command::Linearize(a) => simulate::linearize(&a),
         Command::Bench(a) => simulate::bench(&a),
+        Command::Synth(a) => synth::run(&a),
+        Command::Calibrate(a) => calibrate::run(&a),
+        Command::CalibrateSensor(a) => calibrate::run_sensor(&a),
+        Command::Fit(a) => fit::run(&a),
+        Command::NistLinear(a) => nist::linear(&a),
+        Command::NistNonlinear(a) => nist::nonlinear(&a),
     }
 }
 

@@ -72,7 +72,14 @@ pub fn bootstrap(
     options: &DynamicOptions,
     boot: &BootstrapOptions,
 ) -> Result<BootstrapSummary, crate::sim::IntegrationError> {
-    let fitted = predictions(model, &setup.runs, &fit.params, &fit.initial_states, &fit.offsets, &options.tol)?;
+    let fitted = predictions(
+        model,
+        &setup.runs,
+        &fit.params,
+        &fit.initial_states,
+        &fit.offsets,
+        &options.tol,
+    )?;
     let residuals: Vec<Vec<Vec<f64>>> = setup
         .runs
         .iter()
@@ -92,7 +99,12 @@ pub fn bootstrap(
     };
     let mut base = setup.clone();
     base.params = fit.params.clone();
-    for ((run, x0), off) in base.runs.iter_mut().zip(&fit.initial_states).zip(&fit.offsets) {
+    for ((run, x0), off) in base
+        .runs
+        .iter_mut()
+        .zip(&fit.initial_states)
+        .zip(&fit.offsets)
+    {
         run.initial = x0.clone();
         run.offsets = off.clone();
     }

@@ -11,7 +11,9 @@
 //! simulated in parallel (rayon); results do not depend on the thread count
 //! because every run's block lands in a fixed place.
 
-use super::{fit, Bounds, EvalFailure, Evaluation, FitError, FitResult, LeastSquaresProblem, LmOptions};
+use super::{
+    fit, Bounds, EvalFailure, Evaluation, FitError, FitResult, LeastSquaresProblem, LmOptions,
+};
 use crate::model::Model;
 use crate::sim::{simulate, SensitivitySpec, Tolerances};
 use nalgebra::{DMatrix, DVector};
@@ -179,7 +181,12 @@ impl<'a> DynamicProblem<'a> {
         let used: Vec<usize> = setup
             .runs
             .iter()
-            .map(|r| r.time_s.iter().take_while(|&&t| t - r.time_s[0] <= window_s).count())
+            .map(|r| {
+                r.time_s
+                    .iter()
+                    .take_while(|&&t| t - r.time_s[0] <= window_s)
+                    .count()
+            })
             .collect();
         let n_residuals = setup
             .runs
@@ -336,7 +343,10 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
                     }
                 }
                 if residuals.iter().any(|r| !r.is_finite()) {
-                    return Err(EvalFailure::new(format!("run {}: non-finite prediction", run.name)));
+                    return Err(EvalFailure::new(format!(
+                        "run {}: non-finite prediction",
+                        run.name
+                    )));
                 }
                 Ok(RunBlockEval {
                     residuals,
@@ -412,7 +422,11 @@ pub struct DynamicFit {
 
 /// Fit `setup` with horizon continuation. Not converging is reported in the
 /// result (termination), not as an error; errors are malformed setups.
-pub fn fit_dynamic(model: &dyn Model, setup: &FitSetup, options: &DynamicOptions) -> Result<DynamicFit, FitError> {
+pub fn fit_dynamic(
+    model: &dyn Model,
+    setup: &FitSetup,
+    options: &DynamicOptions,
+) -> Result<DynamicFit, FitError> {
     let longest = setup
         .runs
         .iter()
@@ -458,7 +472,10 @@ pub fn fit_dynamic(model: &dyn Model, setup: &FitSetup, options: &DynamicOptions
         let result = fit(&problem, &start, &bounds, &lm)?;
         total_iterations += result.iterations;
         total_evaluations += result.evaluations;
-        let dof = problem.n_residuals().saturating_sub(problem.n_params()).max(1);
+        let dof = problem
+            .n_residuals()
+            .saturating_sub(problem.n_params())
+            .max(1);
         stages.push(StageReport {
             window_s: window,
             n_residuals: problem.n_residuals(),
@@ -467,13 +484,14 @@ pub fn fit_dynamic(model: &dyn Model, setup: &FitSetup, options: &DynamicOptions
             termination: result.termination.text().to_string(),
         });
         let (p, x0s, offs) = problem.unpack(&DVector::from_column_slice(&result.parameters));
+        let layout = problem.layout().clone();
+        drop(problem);
         current.params = p.clone();
         for ((run, x0), off) in current.runs.iter_mut().zip(&x0s).zip(&offs) {
             run.initial = x0.clone();
             run.offsets = off.clone();
         }
         if si == last {
-            let layout = problem.layout().clone();
             return Ok(DynamicFit {
                 result,
                 params: p,
@@ -502,13 +520,25 @@ pub fn predictions(
     runs.par_iter()
         .enumerate()
         .map(|(ri, run)| {
-            let traj = simulate(model, params, &initial_states[ri], run.time_s[0], &run.time_s, tol, None)?;
+            let traj = simulate(
+                model,
+                params,
+                &initial_states[ri],
+                run.time_s[0],
+                &run.time_s,
+                tol,
+                None,
+            )?;
             Ok(run
                 .channels
                 .iter()
                 .enumerate()
                 .map(|(ci, ch)| {
-                    let off = offsets.get(ri).and_then(|o| o.get(ci)).copied().unwrap_or(0.0);
+                    let off = offsets
+                        .get(ri)
+                        .and_then(|o| o.get(ci))
+                        .copied()
+                        .unwrap_or(0.0);
                     traj.series(ch.state).iter().map(|v| v + off).collect()
                 })
                 .collect())

@@ -2,7 +2,9 @@
 //! physics, run the fitter, and gather the result in the JSON form of
 //! `fits/<dataset>/<model>.json`.
 
-use super::dynamic::{fit_dynamic, ChannelData, DynamicFit, DynamicOptions, FitSetup, Prior, RunData};
+use super::dynamic::{
+    fit_dynamic, ChannelData, DynamicFit, DynamicOptions, FitSetup, Prior, RunData,
+};
 use super::{FitError, RobustLoss};
 use crate::data::{Dataset, Run, RunKind};
 use crate::model::params::{check_names, rig_value};
@@ -206,10 +208,15 @@ fn median(v: &[f64]) -> f64 {
 /// Value and slope at `t[0]` from a least-squares quadratic through the first
 /// samples (0.1 s or 10 samples), robust to one drop-out by a median pre-check.
 fn start_value_and_rate(t: &[f64], y: &[f64]) -> (f64, f64) {
-    let n = t.iter().take_while(|&&ti| ti - t[0] <= 0.1).count().clamp(5, 30).min(t.len());
+    let n = t
+        .iter()
+        .take_while(|&&ti| ti - t[0] <= 0.1)
+        .count()
+        .clamp(5, 30)
+        .min(t.len());
     let med = median(&y[..n]);
     let mad = median(&y[..n].iter().map(|v| (v - med).abs()).collect::<Vec<_>>()).max(1e-12);
-    let mut a = nalgebra::DMatrix::zeros(0, 3);
+    let mut rows: Vec<f64> = vec![];
     let mut b = vec![];
     for k in 0..n {
         // A drop-out reads far from its neighbours; leave it out of the start only.
@@ -217,16 +224,13 @@ fn start_value_and_rate(t: &[f64], y: &[f64]) -> (f64, f64) {
             continue;
         }
         let dt = t[k] - t[0];
-        a = a.insert_row(a.nrows(), 0.0);
-        let r = a.nrows() - 1;
-        a[(r, 0)] = 1.0;
-        a[(r, 1)] = dt;
-        a[(r, 2)] = dt * dt;
+        rows.extend_from_slice(&[1.0, dt, dt * dt]);
         b.push(y[k]);
     }
     if b.len() < 3 {
         return (med, 0.0);
     }
+    let a = nalgebra::DMatrix::from_row_slice(b.len(), 3, &rows);
     let rhs = nalgebra::DVector::from_vec(b);
     match a.svd(true, true).solve(&rhs, 1e-12) {
         Ok(c) => (c[0], c[1]),
@@ -264,7 +268,13 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         return Err(IdentifyError::NoRuns("the dataset has none".into()));
     }
 
-    check_names(model, &req.values.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>())?;
+    check_names(
+        model,
+        &req.values
+            .iter()
+            .map(|(n, _)| n.as_str())
+            .collect::<Vec<_>>(),
+    )?;
     let free_names: Vec<String> = match &req.free {
         Some(f) => f.clone(),
         None => specs
@@ -273,7 +283,10 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             .map(|s| s.name.to_string())
             .collect(),
     };
-    check_names(model, &free_names.iter().map(String::as_str).collect::<Vec<_>>())?;
+    check_names(
+        model,
+        &free_names.iter().map(String::as_str).collect::<Vec<_>>(),
+    )?;
 
     // Starting values: user, then the rig file, then physics from the data.
     let given = |name: &str| {
@@ -283,7 +296,12 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             .find(|(n, _)| n == name)
             .map(|(_, v)| *v)
             .or_else(|| rig_value(name, &ds.rig, &ds.nominal))
-            .or_else(|| req.priors.iter().find(|(n, _, _)| n == name).map(|(_, m, _)| *m))
+            .or_else(|| {
+                req.priors
+                    .iter()
+                    .find(|(n, _, _)| n == name)
+                    .map(|(_, m, _)| *m)
+            })
     };
     let m = ds.rig.mass_kg.unwrap_or(0.0);
     let ms = if model.has(crate::model::Feature::SpringMass) {
@@ -305,9 +323,21 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
                 let run = stretch_runs.first().ok_or_else(|| {
                     IdentifyError::NoStart("k".into(), "no stretch channel to read the bounce frequency from; give [nominal] k_N_per_m or --start k=...".into())
                 })?;
-                let f = dominant_frequency_hz(&run.time_s, run.stretch_m.as_deref().unwrap_or(&[]), (0.3, 10.0))
-                    .ok_or_else(|| IdentifyError::NoStart("k".into(), "no bounce peak in the stretch spectrum".into()))?;
-                warnings.push(format!("k started from the bounce frequency {f:.3} Hz of run {}", run.name));
+                let f = dominant_frequency_hz(
+                    &run.time_s,
+                    run.stretch_m.as_deref().unwrap_or(&[]),
+                    (0.3, 10.0),
+                )
+                .ok_or_else(|| {
+                    IdentifyError::NoStart(
+                        "k".into(),
+                        "no bounce peak in the stretch spectrum".into(),
+                    )
+                })?;
+                warnings.push(format!(
+                    "k started from the bounce frequency {f:.3} Hz of run {}",
+                    run.name
+                ));
                 big_m * (std::f64::consts::TAU * f).powi(2)
             }
             ("Ft", None) => {
@@ -315,7 +345,12 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
                 let r_mean = stretch_runs
                     .first()
                     .map(|r| median(r.stretch_m.as_deref().unwrap_or(&[0.0])))
-                    .ok_or_else(|| IdentifyError::NoStart("Ft".into(), "no stretch channel; give [nominal] pretension_N".into()))?;
+                    .ok_or_else(|| {
+                        IdentifyError::NoStart(
+                            "Ft".into(),
+                            "no stretch channel; give [nominal] pretension_N".into(),
+                        )
+                    })?;
                 (mu * g - k * r_mean).max(0.0)
             }
             // Light damping (time constant 60 s) as a neutral start off the bound.
@@ -323,7 +358,10 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             ("c_theta", None) => 2.0 * big_m * (l + 0.07).powi(2) / 60.0,
             ("tau_c", None) => 1e-4 * mu * g * (l + 0.07),
             (name, None) => {
-                return Err(IdentifyError::NoStart(name.into(), "give it in rig.toml or with --start".into()))
+                return Err(IdentifyError::NoStart(
+                    name.into(),
+                    "give it in rig.toml or with --start".into(),
+                ))
             }
         };
     }
@@ -349,7 +387,9 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             };
             channels.push(ChannelData {
                 name: name.to_string(),
-                state: model.observed_state(name).expect("spring pendulum observes both channels"),
+                state: model
+                    .observed_state(name)
+                    .expect("spring pendulum observes both channels"),
                 values,
                 sigma,
             });
@@ -377,7 +417,10 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
                 }
             }
         }
-        for (i, v) in [known.r, known.theta, known.r_dot, known.theta_dot].iter().enumerate() {
+        for (i, v) in [known.r, known.theta, known.r_dot, known.theta_dot]
+            .iter()
+            .enumerate()
+        {
             if let Some(v) = v {
                 initial[i] = *v;
                 initial_free[i] = false;
@@ -407,7 +450,9 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         .collect();
     if req.offsets
         && free_names.iter().any(|n| n == "Ft")
-        && !priors.iter().any(|p| specs[p.param].name == "Ft" || specs[p.param].name == "k")
+        && !priors
+            .iter()
+            .any(|p| specs[p.param].name == "Ft" || specs[p.param].name == "k")
         && runs.iter().any(|r| r.stretch_m.is_some())
     {
         warnings.push(
@@ -430,7 +475,11 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
 }
 
 /// Solve a prepared fit.
-pub fn solve(model: &SpringPendulum, prepared: &Prepared, req: &IdentifyRequest) -> Result<DynamicFit, IdentifyError> {
+pub fn solve(
+    model: &SpringPendulum,
+    prepared: &Prepared,
+    req: &IdentifyRequest,
+) -> Result<DynamicFit, IdentifyError> {
     let mut options = req.options.clone();
     options.lm.loss = req.loss;
     Ok(fit_dynamic(model, &prepared.setup, &options)?)
@@ -445,7 +494,12 @@ pub fn t95(dof: usize) -> f64 {
 }
 
 /// Gather the JSON summary of a solved fit.
-pub fn summarise(ds: &Dataset, req: &IdentifyRequest, prepared: &Prepared, fit: &DynamicFit) -> FitSummary {
+pub fn summarise(
+    ds: &Dataset,
+    req: &IdentifyRequest,
+    prepared: &Prepared,
+    fit: &DynamicFit,
+) -> FitSummary {
     let model = &req.model;
     let specs = model.parameters();
     let r = &fit.result;
@@ -501,7 +555,10 @@ pub fn summarise(ds: &Dataset, req: &IdentifyRequest, prepared: &Prepared, fit: 
         let mut off = BTreeMap::new();
         for (ci, ch) in run.channels.iter().enumerate() {
             per.insert(ch.name.clone(), ch.sigma);
-            noise_lists.entry(ch.name.clone()).or_default().push(ch.sigma);
+            noise_lists
+                .entry(ch.name.clone())
+                .or_default()
+                .push(ch.sigma);
             if req.offsets {
                 off.insert(ch.name.clone(), fit.offsets[ri][ci]);
             }
@@ -511,16 +568,27 @@ pub fn summarise(ds: &Dataset, req: &IdentifyRequest, prepared: &Prepared, fit: 
             offsets.insert(run.name.clone(), off);
         }
     }
-    let noise = noise_lists.into_iter().map(|(k, v)| (k, median(&v))).collect();
+    let noise = noise_lists
+        .into_iter()
+        .map(|(k, v)| (k, median(&v)))
+        .collect();
 
     let mut warnings = prepared.warnings.clone();
     let free_cols: Vec<usize> = (0..fit.layout.free.len()).collect();
     let correlation = r
         .uncertainty
         .as_ref()
-        .map(|u| free_cols.iter().map(|&a| free_cols.iter().map(|&b| u.correlation[a][b]).collect()).collect())
+        .map(|u| {
+            free_cols
+                .iter()
+                .map(|&a| free_cols.iter().map(|&b| u.correlation[a][b]).collect())
+                .collect()
+        })
         .unwrap_or_default();
-    let cond = r.uncertainty.as_ref().map_or(f64::INFINITY, |u| u.condition_number);
+    let cond = r
+        .uncertainty
+        .as_ref()
+        .map_or(f64::INFINITY, |u| u.condition_number);
     let col_name = |c: usize| -> String {
         if c < fit.layout.free.len() {
             return specs[fit.layout.free[c]].name.to_string();
@@ -538,16 +606,29 @@ pub fn summarise(ds: &Dataset, req: &IdentifyRequest, prepared: &Prepared, fit: 
     };
     if let Some(u) = &r.uncertainty {
         for (c, why) in &u.not_identifiable {
-            warnings.push(format!("{} cannot be identified from these data ({why:?})", col_name(*c)));
+            warnings.push(format!(
+                "{} cannot be identified from these data ({why:?})",
+                col_name(*c)
+            ));
         }
     }
     for (c, side) in r.at_bound.iter().enumerate() {
         if let Some(side) = side {
-            warnings.push(format!("{} sits on its {side:?} bound: held there, no interval", col_name(c)).replace("Lower", "lower").replace("Upper", "upper"));
+            warnings.push(
+                format!(
+                    "{} sits on its {side:?} bound: held there, no interval",
+                    col_name(c)
+                )
+                .replace("Lower", "lower")
+                .replace("Upper", "upper"),
+            );
         }
     }
     if !r.converged {
-        warnings.push(format!("the fit did not converge: {}", r.termination.text()));
+        warnings.push(format!(
+            "the fit did not converge: {}",
+            r.termination.text()
+        ));
     }
     let p = n_params as f64;
     let mut options = BTreeMap::new();
@@ -558,7 +639,11 @@ pub fn summarise(ds: &Dataset, req: &IdentifyRequest, prepared: &Prepared, fit: 
     options.insert("rtol".into(), format!("{:e}", req.options.tol.rtol));
     options.insert(
         "priors".into(),
-        req.priors.iter().map(|(n, m, s)| format!("{n}={m}+-{s}")).collect::<Vec<_>>().join(","),
+        req.priors
+            .iter()
+            .map(|(n, m, s)| format!("{n}={m}+-{s}"))
+            .collect::<Vec<_>>()
+            .join(","),
     );
     FitSummary {
         dataset: ds.name.clone(),
@@ -577,13 +662,22 @@ pub fn summarise(ds: &Dataset, req: &IdentifyRequest, prepared: &Prepared, fit: 
         n_estimated: n_params,
         aic: r.chi_square + 2.0 * p,
         bic: r.chi_square + p * (n_samples as f64).ln(),
-        correlation_order: fit.layout.free.iter().map(|&j| specs[j].name.to_string()).collect(),
+        correlation_order: fit
+            .layout
+            .free
+            .iter()
+            .map(|&j| specs[j].name.to_string())
+            .collect(),
         correlation,
         condition_number: cond,
         warnings,
         iterations: fit.total_iterations,
         evaluations: fit.total_evaluations,
-        failed_evaluations: r.failed_evaluations.iter().map(|f| format!("{f:?}")).collect(),
+        failed_evaluations: r
+            .failed_evaluations
+            .iter()
+            .map(|f| format!("{f:?}"))
+            .collect(),
         converged: r.converged,
         termination: r.termination.text().to_string(),
         downweighted_samples: r.downweighted,

@@ -49,7 +49,10 @@ pub fn fit_table(s: &FitSummary) -> String {
             b.replicates, b.converged, b.seed, b.block
         ));
         for (name, i) in &b.intervals {
-            out.push_str(&format!("    {name:<8} 95% [{:.6}, {:.6}]  sd {:.3e}\n", i.lo, i.hi, i.sd));
+            out.push_str(&format!(
+                "    {name:<8} 95% [{:.6}, {:.6}]  sd {:.3e}\n",
+                i.lo, i.hi, i.sd
+            ));
         }
     }
     out.push_str("[[Noise]] (weights)\n");
@@ -63,7 +66,12 @@ pub fn fit_table(s: &FitSummary) -> String {
     let n = s.correlation_order.len();
     for i in 0..n {
         for j in i + 1..n {
-            let c = s.correlation.get(i).and_then(|r| r.get(j)).copied().unwrap_or(0.0);
+            let c = s
+                .correlation
+                .get(i)
+                .and_then(|r| r.get(j))
+                .copied()
+                .unwrap_or(0.0);
             if c.abs() > 0.5 {
                 out.push_str(&format!(
                     "    C({}, {}) = {c:+.3}\n",

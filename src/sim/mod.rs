@@ -1,6 +1,7 @@
 //! Simulation of a [`Model`] at the data's own sample times, with forward
 //! sensitivities (variational equations) for the fitter.
 
+pub mod dop853;
 pub mod dopri5;
 pub use dopri5::{IntegrationError, Stats, Tolerances};
 
@@ -72,7 +73,7 @@ pub fn simulate(
     assert_eq!(x0.len(), n, "initial state length");
     let Some(spec) = sens else {
         let mut states = vec![0.0; n * times.len()];
-        let stats = dopri5::integrate(
+        let stats = dop853::integrate(
             |_, x, dx| model.rhs(x, p, dx),
             t0,
             x0,
@@ -104,7 +105,7 @@ pub fn simulate(
     let mut fx = vec![0.0; n * n];
     let mut fp = vec![0.0; n * np];
     let mut out = vec![0.0; dim * times.len()];
-    let stats = dopri5::integrate(
+    let stats = dop853::integrate(
         |_, z, dz| {
             let (x, s) = z.split_at(n);
             let (dx, ds) = dz.split_at_mut(n);

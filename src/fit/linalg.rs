@@ -1,0 +1,393 @@
+//! Dense kernels of the Levenberg–Marquardt step, after MINPACK (Moré, Garbow &
+//! Hillstrom 1980; Moré 1978, "The Levenberg–Marquardt algorithm: implementation
+//! and theory"): Householder QR with column pivoting, the Givens solve of the
+//! damped system `[R; sqrt(par) D]` and the Newton iteration for the damping
+//! parameter that makes the step fill the trust region.
+//!
+//! The Jacobian is factored once per outer iteration; every trial damping value
+//! then works on the n×n factor only, never on normal equations, so the step is as
+//! accurate as the conditioning of `J` (not `J^T J`) allows.
+
+// Index loops mirror the published MINPACK algorithms line by line, which is
+// what makes them checkable against the reference.
+#![allow(clippy::needless_range_loop)]
+
+use nalgebra::{DMatrix, DVector};
+
+/// Smallest positive normal double (MINPACK's `dwarf`).
+const DWARF: f64 = f64::MIN_POSITIVE;
+
+/// Result of [`qr_pivot`]: `A P = Q R`.
+pub(crate) struct PivotedQr {
+    /// n×n upper-triangular factor (strict lower triangle is scratch for `qrsolv`).
+    pub r: DMatrix<f64>,
+    /// `perm[j]` is the original column index of pivoted column `j`.
+    pub perm: Vec<usize>,
+    /// Euclidean norms of the original columns of `A`, in original order.
+    pub col_norms: Vec<f64>,
+}
+
+/// Householder QR with column pivoting of the m×n matrix `a` (m ≥ n), applied in
+/// place; `b` (length m) is overwritten with `Q^T b`. Pivoting picks the remaining
+/// column of largest norm, recomputed exactly at every stage (costs the same order
+/// as the factorisation itself and avoids MINPACK's norm down-dating).
+pub(crate) fn qr_pivot(mut a: DMatrix<f64>, b: &mut DVector<f64>) -> PivotedQr {
+    let (m, n) = a.shape();
+    debug_assert!(m >= n);
+    let col_norms: Vec<f64> = (0..n).map(|j| a.column(j).norm()).collect();
+    let mut perm: Vec<usize> = (0..n).collect();
+    let mut rdiag = vec![0.0; n];
+    for j in 0..n {
+        // Pivot: the remaining column with the largest norm below row j.
+        let mut kmax = j;
+        let mut best = -1.0;
+        for k in j..n {
+            let nk = a.view((j, k), (m - j, 1)).norm_squared();
+            if nk > best {
+                best = nk;
+                kmax = k;
+            }
+        }
+        if kmax != j {
+            a.swap_columns(j, kmax);
+            perm.swap(j, kmax);
+        }
+        let data = a.as_mut_slice();
+        let (left, right) = data.split_at_mut((j + 1) * m);
+        let vj = &mut left[j * m + j..(j + 1) * m];
+        let mut ajnorm = vj.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if ajnorm != 0.0 {
+            if vj[0] < 0.0 {
+                ajnorm = -ajnorm;
+            }
+            for v in vj.iter_mut() {
+                *v /= ajnorm;
+            }
+            vj[0] += 1.0;
+            // Apply the reflector to the remaining columns.
+            for k in 0..(n - j - 1) {
+                let col = &mut right[k * m + j..(k + 1) * m];
+                let s: f64 = vj.iter().zip(col.iter()).map(|(v, c)| v * c).sum();
+                let t = s / vj[0];
+                for (c, v) in col.iter_mut().zip(vj.iter()) {
+                    *c -= t * v;
+                }
+            }
+            // Apply it to b.
+            let bj = &mut b.as_mut_slice()[j..];
+            let s: f64 = vj.iter().zip(bj.iter()).map(|(v, c)| v * c).sum();
+            let t = s / vj[0];
+            for (c, v) in bj.iter_mut().zip(vj.iter()) {
+                *c -= t * v;
+            }
+        }
+        rdiag[j] = -ajnorm;
+    }
+    let mut r = DMatrix::zeros(n, n);
+    for j in 0..n {
+        for i in 0..j {
+            r[(i, j)] = a[(i, j)];
+        }
+        r[(j, j)] = rdiag[j];
+    }
+    PivotedQr { r, perm, col_norms }
+}
+
+/// MINPACK `qrsolv`: given `A P = Q R` (upper triangle of `r`), the diagonal `d`
+/// (original column order) and `qtb` = first n entries of `Q^T b`, solve the least
+/// squares problem `min || [A; D] x - [b; 0] ||`. The strict lower triangle of
+/// `r` and `sdiag` receive the factor `S` of `P^T (A^T A + D D) P = S^T S`.
+fn qrsolv(
+    r: &mut DMatrix<f64>,
+    perm: &[usize],
+    d: &DVector<f64>,
+    qtb: &[f64],
+    x: &mut DVector<f64>,
+    sdiag: &mut [f64],
+) {
+    let n = r.ncols();
+    let mut wa = qtb.to_vec();
+    // Copy R^T into the lower triangle, keep R's diagonal in x.
+    for j in 0..n {
+        for i in j..n {
+            r[(i, j)] = r[(j, i)];
+        }
+        x[j] = r[(j, j)];
+    }
+    for j in 0..n {
+        let l = perm[j];
+        if d[l] != 0.0 {
+            for s in sdiag[j..].iter_mut() {
+                *s = 0.0;
+            }
+            sdiag[j] = d[l];
+            // Eliminate row j of D with Givens rotations against S.
+            let mut qtbpj = 0.0;
+            for k in j..n {
+                if sdiag[k] == 0.0 {
+                    continue;
+                }
+                let (sin, cos) = if r[(k, k)].abs() < sdiag[k].abs() {
+                    let cotan = r[(k, k)] / sdiag[k];
+                    let sin = 0.5 / (0.25 + 0.25 * cotan * cotan).sqrt();
+                    (sin, sin * cotan)
+                } else {
+                    let tan = sdiag[k] / r[(k, k)];
+                    let cos = 0.5 / (0.25 + 0.25 * tan * tan).sqrt();
+                    (cos * tan, cos)
+                };
+                r[(k, k)] = cos * r[(k, k)] + sin * sdiag[k];
+                let temp = cos * wa[k] + sin * qtbpj;
+                qtbpj = -sin * wa[k] + cos * qtbpj;
+                wa[k] = temp;
+                for i in (k + 1)..n {
+                    let temp = cos * r[(i, k)] + sin * sdiag[i];
+                    sdiag[i] = -sin * r[(i, k)] + cos * sdiag[i];
+                    r[(i, k)] = temp;
+                }
+            }
+        }
+        sdiag[j] = r[(j, j)];
+        r[(j, j)] = x[j];
+    }
+    // Solve S z = wa; a singular S gives the minimum-norm-like truncated solution.
+    let mut nsing = n;
+    for j in 0..n {
+        if sdiag[j] == 0.0 && nsing == n {
+            nsing = j;
+        }
+        if nsing < n {
+            wa[j] = 0.0;
+        }
+    }
+    for j in (0..nsing).rev() {
+        let mut sum = 0.0;
+        for i in (j + 1)..nsing {
+            sum += r[(i, j)] * wa[i];
+        }
+        wa[j] = (wa[j] - sum) / sdiag[j];
+    }
+    for j in 0..n {
+        x[perm[j]] = wa[j];
+    }
+}
+
+/// MINPACK `lmpar`: find the damping `par ≥ 0` such that the solution `x` of
+/// `min || [A; sqrt(par) D] x - [b; 0] ||` has `|| D x ||` within 10 % of `delta`
+/// (or `par = 0` if the Gauss–Newton step is already inside). `par` on entry is the
+/// previous value (a warm start). Returns the new `par`; `x` receives the step.
+pub(crate) fn lmpar(
+    r: &mut DMatrix<f64>,
+    perm: &[usize],
+    diag: &DVector<f64>,
+    qtb: &[f64],
+    delta: f64,
+    par_in: f64,
+    x: &mut DVector<f64>,
+) -> f64 {
+    let n = r.ncols();
+    let mut wa1 = qtb.to_vec();
+    let mut sdiag = vec![0.0; n];
+    // Gauss–Newton direction (truncated if R is singular).
+    let mut nsing = n;
+    for j in 0..n {
+        if r[(j, j)] == 0.0 && nsing == n {
+            nsing = j;
+        }
+        if nsing < n {
+            wa1[j] = 0.0;
+        }
+    }
+    for k in (0..nsing).rev() {
+        wa1[k] /= r[(k, k)];
+        let temp = wa1[k];
+        for i in 0..k {
+            wa1[i] -= r[(i, k)] * temp;
+        }
+    }
+    for j in 0..n {
+        x[perm[j]] = wa1[j];
+    }
+    let dx_norm = |x: &DVector<f64>| -> f64 {
+        x.iter()
+            .zip(diag.iter())
+            .map(|(a, b)| (a * b) * (a * b))
+            .sum::<f64>()
+            .sqrt()
+    };
+    let mut dxnorm = dx_norm(x);
+    let mut fp = dxnorm - delta;
+    if fp <= 0.1 * delta {
+        return 0.0;
+    }
+    // Lower bound parl from the Newton step at par = 0 (only if R is non-singular).
+    let mut parl = 0.0;
+    if nsing >= n {
+        for j in 0..n {
+            let l = perm[j];
+            wa1[j] = diag[l] * (diag[l] * x[l] / dxnorm);
+        }
+        for j in 0..n {
+            let mut sum = 0.0;
+            for i in 0..j {
+                sum += r[(i, j)] * wa1[i];
+            }
+            wa1[j] = (wa1[j] - sum) / r[(j, j)];
+        }
+        let temp = wa1.iter().map(|v| v * v).sum::<f64>().sqrt();
+        parl = ((fp / delta) / temp) / temp;
+    }
+    // Upper bound paru from the scaled gradient.
+    for j in 0..n {
+        let mut sum = 0.0;
+        for i in 0..=j {
+            sum += r[(i, j)] * qtb[i];
+        }
+        wa1[j] = sum / diag[perm[j]];
+    }
+    let gnorm = wa1.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let mut paru = gnorm / delta;
+    if paru == 0.0 {
+        paru = DWARF / delta.min(0.1);
+    }
+    let mut par = par_in.max(parl).min(paru);
+    if par == 0.0 {
+        par = gnorm / dxnorm;
+    }
+    let mut d = DVector::zeros(n);
+    for iter in 1..=10 {
+        if par == 0.0 {
+            par = DWARF.max(0.001 * paru);
+        }
+        let sp = par.sqrt();
+        for j in 0..n {
+            d[j] = sp * diag[j];
+        }
+        qrsolv(r, perm, &d, qtb, x, &mut sdiag);
+        dxnorm = dx_norm(x);
+        let temp = fp;
+        fp = dxnorm - delta;
+        if fp.abs() <= 0.1 * delta || (parl == 0.0 && fp <= temp && temp < 0.0) || iter == 10 {
+            break;
+        }
+        // Newton correction of par.
+        for j in 0..n {
+            let l = perm[j];
+            wa1[j] = diag[l] * (diag[l] * x[l] / dxnorm);
+        }
+        for j in 0..n {
+            wa1[j] /= sdiag[j];
+            let temp = wa1[j];
+            for i in (j + 1)..n {
+                wa1[i] -= r[(i, j)] * temp;
+            }
+        }
+        let temp = wa1.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let parc = ((fp / delta) / temp) / temp;
+        if fp > 0.0 {
+            parl = parl.max(par);
+        }
+        if fp < 0.0 {
+            paru = paru.min(par);
+        }
+        par = parl.max(par + parc);
+    }
+    par
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+    }
+
+    #[test]
+    fn qr_reproduces_matrix_and_qtb_norm() {
+        let mut s = 7;
+        let a = DMatrix::from_fn(9, 4, |_, _| lcg(&mut s));
+        let b = DVector::from_fn(9, |_, _| lcg(&mut s));
+        let mut qtb = b.clone();
+        let f = qr_pivot(a.clone(), &mut qtb);
+        // ||Q^T b|| = ||b|| (orthogonal transform).
+        assert!((qtb.norm() - b.norm()).abs() < 1e-14);
+        // R^T R = P^T A^T A P.
+        let rtr = f.r.upper_triangle().transpose() * f.r.upper_triangle();
+        let ata = a.transpose() * &a;
+        for i in 0..4 {
+            for j in 0..4 {
+                assert!((rtr[(i, j)] - ata[(f.perm[i], f.perm[j])]).abs() < 1e-13);
+            }
+        }
+        // Pivoting makes |R_jj| non-increasing.
+        for j in 1..4 {
+            assert!(f.r[(j, j)].abs() <= f.r[(j - 1, j - 1)].abs() + 1e-15);
+        }
+    }
+
+    #[test]
+    fn damped_solve_matches_augmented_least_squares() {
+        let mut s = 11;
+        let (m, n) = (12, 5);
+        let a = DMatrix::from_fn(m, n, |_, _| lcg(&mut s));
+        let b = DVector::from_fn(m, |_, _| lcg(&mut s));
+        let d = DVector::from_fn(n, |i, _| 0.3 + i as f64 * 0.2);
+        let mut qtb = b.clone();
+        let mut f = qr_pivot(a.clone(), &mut qtb);
+        let mut x = DVector::zeros(n);
+        let mut sdiag = vec![0.0; n];
+        qrsolv(
+            &mut f.r,
+            &f.perm,
+            &d,
+            &qtb.as_slice()[..n],
+            &mut x,
+            &mut sdiag,
+        );
+        // Reference: normal equations of the (well-conditioned) augmented system.
+        let lhs = a.transpose() * &a + DMatrix::from_diagonal(&d.component_mul(&d));
+        let rhs = a.transpose() * &b;
+        let xr = lhs.cholesky().unwrap().solve(&rhs);
+        assert!((&x - &xr).norm() < 1e-12 * xr.norm());
+    }
+
+    #[test]
+    fn lmpar_step_fills_trust_region() {
+        let mut s = 3;
+        let (m, n) = (20, 4);
+        let a = DMatrix::from_fn(m, n, |_, _| lcg(&mut s));
+        let b = DVector::from_fn(m, |_, _| lcg(&mut s));
+        let diag = DVector::from_element(n, 1.0);
+        let mut qtb = b.clone();
+        let mut f = qr_pivot(a, &mut qtb);
+        let mut x = DVector::zeros(n);
+        let gn_norm = {
+            lmpar(
+                &mut f.r,
+                &f.perm,
+                &diag,
+                &qtb.as_slice()[..n],
+                1e9,
+                0.0,
+                &mut x,
+            );
+            x.norm()
+        };
+        let delta = 0.3 * gn_norm;
+        let par = lmpar(
+            &mut f.r,
+            &f.perm,
+            &diag,
+            &qtb.as_slice()[..n],
+            delta,
+            0.0,
+            &mut x,
+        );
+        assert!(par > 0.0);
+        assert!((x.norm() - delta).abs() <= 0.1 * delta);
+    }
+}

@@ -1,0 +1,421 @@
+//! Nonlinear least squares: the problem interface, bounds, robust losses, the
+//! bounded Levenberg–Marquardt solver ([`lm`], an argmin `Solver`), uncertainty at
+//! the optimum ([`analysis`]), finite-difference Jacobians ([`fd`]), observers
+//! ([`observe`]) and the NIST StRD nonlinear suite ([`nist`]).
+//!
+//! Vocabulary: residuals are already weighted (`r_i / sigma_i`, dimensionless);
+//! `chi_square = sum r_i^2`; `cost = chi_square / 2`.
+
+pub mod analysis;
+pub mod bootstrap;
+mod dd;
+pub mod dynamic;
+pub mod fd;
+pub mod identify;
+mod linalg;
+pub mod lm;
+pub mod nist;
+pub mod observe;
+
+use nalgebra::{DMatrix, DVector};
+use serde::Serialize;
+
+pub use analysis::Uncertainty;
+pub use lm::{fit, fit_with_observers, BoundedLm, FitResult, LmState};
+
+/// One evaluation of a least-squares problem at a parameter vector.
+#[derive(Debug, Clone)]
+pub struct Evaluation {
+    /// Weighted residuals `r_i / sigma_i` (dimensionless), length `n_residuals`.
+    pub residuals: DVector<f64>,
+    /// Jacobian `d residual_i / d p_j` (n_residuals × n_params, units 1/[p_j]),
+    /// present when it was asked for.
+    pub jacobian: Option<DMatrix<f64>>,
+}
+
+/// Why an evaluation could not be completed (e.g. the integrator blew up for a wild
+/// step). The solver treats it as a rejected step, never as a crash.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EvalFailure {
+    /// Human-readable reason.
+    pub reason: String,
+}
+
+impl EvalFailure {
+    /// A failure with the given reason.
+    pub fn new(reason: impl Into<String>) -> Self {
+        Self {
+            reason: reason.into(),
+        }
+    }
+}
+
+/// A nonlinear least-squares problem: minimise `1/2 sum r_i(p)^2`.
+pub trait LeastSquaresProblem: Sync {
+    /// Number of parameters p.
+    fn n_params(&self) -> usize;
+    /// Number of residuals m (must be ≥ the number of free parameters).
+    fn n_residuals(&self) -> usize;
+    /// Residuals (and the Jacobian if `want_jacobian`) at `p`. Residuals and
+    /// Jacobian come together because they come from one simulation.
+    fn evaluate(&self, p: &DVector<f64>, want_jacobian: bool) -> Result<Evaluation, EvalFailure>;
+}
+
+impl<T: LeastSquaresProblem + ?Sized> LeastSquaresProblem for &T {
+    fn n_params(&self) -> usize {
+        (**self).n_params()
+    }
+    fn n_residuals(&self) -> usize {
+        (**self).n_residuals()
+    }
+    fn evaluate(&self, p: &DVector<f64>, want_jacobian: bool) -> Result<Evaluation, EvalFailure> {
+        (**self).evaluate(p, want_jacobian)
+    }
+}
+
+/// Box constraints `lower_j <= p_j <= upper_j` (bounds may be infinite), respected
+/// exactly by every iterate.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Bounds {
+    /// Lower bounds, in the units of each parameter (`-inf` for none).
+    pub lower: Vec<f64>,
+    /// Upper bounds, in the units of each parameter (`+inf` for none).
+    pub upper: Vec<f64>,
+}
+
+impl Bounds {
+    /// No bounds on any of the `n` parameters.
+    pub fn unbounded(n: usize) -> Self {
+        Self {
+            lower: vec![f64::NEG_INFINITY; n],
+            upper: vec![f64::INFINITY; n],
+        }
+    }
+
+    /// Bounds from two vectors; errors if lengths differ, a bound is NaN or
+    /// `lower > upper`.
+    pub fn new(lower: Vec<f64>, upper: Vec<f64>) -> Result<Self, FitError> {
+        if lower.len() != upper.len() {
+            return Err(FitError::Dimension(format!(
+                "{} lower bounds but {} upper bounds",
+                lower.len(),
+                upper.len()
+            )));
+        }
+        for (j, (l, u)) in lower.iter().zip(&upper).enumerate() {
+            if l.is_nan() || u.is_nan() || l > u {
+                return Err(FitError::InvalidBounds {
+                    index: j,
+                    lower: *l,
+                    upper: *u,
+                });
+            }
+        }
+        Ok(Self { lower, upper })
+    }
+
+    /// Number of parameters these bounds are for.
+    pub fn len(&self) -> usize {
+        self.lower.len()
+    }
+
+    /// True for bounds on zero parameters.
+    pub fn is_empty(&self) -> bool {
+        self.lower.is_empty()
+    }
+
+    /// Clamp `p` into the box, in place.
+    pub fn project(&self, p: &mut DVector<f64>) {
+        for j in 0..p.len() {
+            p[j] = p[j].clamp(self.lower[j], self.upper[j]);
+        }
+    }
+
+    /// Whether parameter `j` sits exactly on its lower or upper bound.
+    pub fn at_bound(&self, j: usize, value: f64) -> Option<BoundSide> {
+        if value <= self.lower[j] {
+            Some(BoundSide::Lower)
+        } else if value >= self.upper[j] {
+            Some(BoundSide::Upper)
+        } else {
+            None
+        }
+    }
+}
+
+/// Which side of its box a parameter sits on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum BoundSide {
+    /// At its lower bound.
+    Lower,
+    /// At its upper bound.
+    Upper,
+}
+
+/// Robust loss applied to each weighted residual `r` (dimensionless, sigma units).
+/// With `s = r^2`, the fitted objective is `1/2 sum rho(s)`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub enum RobustLoss {
+    /// Ordinary least squares, `rho(s) = s`.
+    #[default]
+    Squared,
+    /// Huber: `rho(s) = s` for `|r| <= c`, `2 c |r| - c^2` beyond (`c` in sigma units).
+    Huber {
+        /// Threshold `c` in sigma units.
+        scale: f64,
+    },
+    /// Cauchy: `rho(s) = c^2 ln(1 + s / c^2)` (`c` in sigma units).
+    Cauchy {
+        /// Scale `c` in sigma units.
+        scale: f64,
+    },
+}
+
+impl RobustLoss {
+    /// `(rho(s), rho'(s))` at `s = r^2`.
+    pub fn rho(&self, s: f64) -> (f64, f64) {
+        match *self {
+            RobustLoss::Squared => (s, 1.0),
+            RobustLoss::Huber { scale: c } => {
+                if s <= c * c {
+                    (s, 1.0)
+                } else {
+                    let a = s.sqrt();
+                    (2.0 * c * a - c * c, c / a)
+                }
+            }
+            RobustLoss::Cauchy { scale: c } => {
+                let c2 = c * c;
+                (c2 * (s / c2).ln_1p(), 1.0 / (1.0 + s / c2))
+            }
+        }
+    }
+
+    /// Whether the residual `r` (sigma units) is down-weighted: `|r| > c`, where
+    /// Huber starts to down-weight and the Cauchy weight `rho'` falls below 1/2.
+    /// Always false for [`RobustLoss::Squared`].
+    pub fn is_downweighted(&self, r: f64) -> bool {
+        match *self {
+            RobustLoss::Squared => false,
+            RobustLoss::Huber { scale } | RobustLoss::Cauchy { scale } => r.abs() > scale,
+        }
+    }
+
+    fn validate(&self) -> Result<(), FitError> {
+        match *self {
+            RobustLoss::Squared => Ok(()),
+            RobustLoss::Huber { scale } | RobustLoss::Cauchy { scale } => {
+                if scale.is_finite() && scale > 0.0 {
+                    Ok(())
+                } else {
+                    Err(FitError::InvalidOption(format!(
+                        "robust loss scale must be finite and > 0, got {scale}"
+                    )))
+                }
+            }
+        }
+    }
+}
+
+/// Options of the bounded Levenberg–Marquardt solver. Defaults follow MINPACK's
+/// `lmder` where it has one, with tolerances tighter than MINPACK's sqrt(eps)
+/// (1.5e-8) so that parameters get about 10 digits on well-posed problems;
+/// [`nist::suite_options`] tightens them further for the NIST certification runs.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LmOptions {
+    /// Relative reduction tolerance (MINPACK `ftol`): stop when both the actual
+    /// and the predicted relative reductions of the cost are ≤ `ftol`. Default 1e-10.
+    pub ftol: f64,
+    /// Relative step tolerance (MINPACK `xtol`): stop when the trust radius is
+    /// ≤ `xtol * ||D p||`. Default 1e-10.
+    pub xtol: f64,
+    /// Gradient tolerance (MINPACK `gtol`): stop when the largest cosine between
+    /// the residual vector and a free Jacobian column is ≤ `gtol`. Default 1e-10.
+    pub gtol: f64,
+    /// Maximum outer iterations (Jacobians). Default 1000.
+    pub max_iterations: u64,
+    /// Maximum residual evaluations (including failed ones). Default 10000.
+    pub max_evaluations: usize,
+    /// Stop after this many consecutive failed evaluations. Default 20 (each
+    /// failure shrinks the trust radius tenfold, so 20 spans 20 decades).
+    pub max_consecutive_failures: usize,
+    /// Initial trust radius as a multiple of `||D p0||` (MINPACK `factor`), or the
+    /// radius itself if `p0 = 0`. Default 100.
+    pub initial_step_factor: f64,
+    /// Ask for the Jacobian with every trial evaluation (one simulation gives
+    /// both; a rejected trial wastes its Jacobian). If false, the Jacobian is
+    /// requested in a second evaluation after a step is accepted. Default true.
+    pub speculative_jacobian: bool,
+    /// Robust loss. Default [`RobustLoss::Squared`].
+    pub loss: RobustLoss,
+    /// Identifiability rule, part 1: a parameter is flagged when its standard
+    /// error exceeds `max_relative_se * |value|`. Default 1 (100 %).
+    pub max_relative_se: f64,
+    /// Identifiability rule, part 2: singular values of the column-scaled
+    /// Jacobian below `singular_threshold * sigma_max` are treated as zero; the
+    /// parameters that load on those directions (|V_jk| > 0.1) are flagged and get
+    /// no standard error. Default 1e-12.
+    pub singular_threshold: f64,
+}
+
+impl Default for LmOptions {
+    fn default() -> Self {
+        Self {
+            ftol: 1e-10,
+            xtol: 1e-10,
+            gtol: 1e-10,
+            max_iterations: 1000,
+            max_evaluations: 10_000,
+            max_consecutive_failures: 20,
+            initial_step_factor: 100.0,
+            speculative_jacobian: true,
+            loss: RobustLoss::Squared,
+            max_relative_se: 1.0,
+            singular_threshold: 1e-12,
+        }
+    }
+}
+
+impl LmOptions {
+    /// Check the options; errors name the offending field.
+    pub fn validate(&self) -> Result<(), FitError> {
+        for (name, v) in [
+            ("ftol", self.ftol),
+            ("xtol", self.xtol),
+            ("gtol", self.gtol),
+            ("max_relative_se", self.max_relative_se),
+            ("singular_threshold", self.singular_threshold),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(FitError::InvalidOption(format!(
+                    "{name} must be finite and >= 0, got {v}"
+                )));
+            }
+        }
+        if !(self.initial_step_factor.is_finite() && self.initial_step_factor > 0.0) {
+            return Err(FitError::InvalidOption(format!(
+                "initial_step_factor must be finite and > 0, got {}",
+                self.initial_step_factor
+            )));
+        }
+        if self.max_consecutive_failures == 0 {
+            return Err(FitError::InvalidOption(
+                "max_consecutive_failures must be >= 1".into(),
+            ));
+        }
+        self.loss.validate()
+    }
+}
+
+/// Why the solver stopped. MINPACK's `info` codes 1–8 plus limits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Termination {
+    /// Actual and predicted relative cost reductions ≤ `ftol` (MINPACK info 1).
+    Ftol,
+    /// Relative step ≤ `xtol` (info 2).
+    Xtol,
+    /// Both `ftol` and `xtol` (info 3).
+    FtolAndXtol,
+    /// Residual orthogonal to every free Jacobian column within `gtol` (info 4);
+    /// also when every parameter is held at a bound by the gradient.
+    Gtol,
+    /// No further reduction possible at machine precision (info 6).
+    FtolMachine,
+    /// No further step possible at machine precision (info 7).
+    XtolMachine,
+    /// Gradient zero at machine precision (info 8).
+    GtolMachine,
+    /// `max_iterations` reached.
+    MaxIterations,
+    /// `max_evaluations` reached (info 5).
+    MaxEvaluations,
+    /// `max_consecutive_failures` failed evaluations in a row.
+    TooManyFailures,
+    /// The trust radius shrank below `xtol` because trial evaluations failed: the
+    /// fit is stuck against a region where the problem cannot be evaluated.
+    StuckAtFailure,
+    /// Stopped from outside (argmin interrupt or timeout).
+    Interrupted,
+}
+
+impl Termination {
+    /// True for the convergence criteria (tolerances, including the
+    /// machine-precision forms, which mean the tolerance asked for is below what
+    /// double precision can resolve at this point); false for limits and failures.
+    pub fn was_successful(&self) -> bool {
+        matches!(
+            self,
+            Termination::Ftol
+                | Termination::Xtol
+                | Termination::FtolAndXtol
+                | Termination::Gtol
+                | Termination::FtolMachine
+                | Termination::XtolMachine
+                | Termination::GtolMachine
+        )
+    }
+
+    /// Short description.
+    pub fn text(&self) -> &'static str {
+        match self {
+            Termination::Ftol => "relative reduction below ftol",
+            Termination::Xtol => "relative step below xtol",
+            Termination::FtolAndXtol => "relative reduction below ftol and step below xtol",
+            Termination::Gtol => "gradient below gtol",
+            Termination::FtolMachine => "no further reduction possible (machine precision)",
+            Termination::XtolMachine => "no further step possible (machine precision)",
+            Termination::GtolMachine => "gradient zero (machine precision)",
+            Termination::MaxIterations => "maximum iterations reached",
+            Termination::MaxEvaluations => "maximum evaluations reached",
+            Termination::TooManyFailures => "too many consecutive failed evaluations",
+            Termination::StuckAtFailure => "stuck: trial evaluations around the point fail",
+            Termination::Interrupted => "interrupted",
+        }
+    }
+}
+
+impl std::fmt::Display for Termination {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.text())
+    }
+}
+
+/// A failed evaluation during a fit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FailedEvaluation {
+    /// 1-based index of the evaluation among all evaluations of the fit.
+    pub evaluation: usize,
+    /// Why it failed.
+    pub reason: String,
+}
+
+/// Errors that prevent a fit from starting (a fit that runs but does not converge
+/// is an outcome, see [`Termination`]).
+#[derive(Debug, thiserror::Error)]
+pub enum FitError {
+    /// Sizes of problem, start vector, bounds or evaluation disagree.
+    #[error("dimension mismatch: {0}")]
+    Dimension(String),
+    /// A bound pair is NaN or crossed.
+    #[error("invalid bounds for parameter {index}: lower {lower} > upper {upper} or NaN")]
+    InvalidBounds {
+        /// Parameter index.
+        index: usize,
+        /// Lower bound.
+        lower: f64,
+        /// Upper bound.
+        upper: f64,
+    },
+    /// An option is out of range.
+    #[error("invalid option: {0}")]
+    InvalidOption(String),
+    /// The start vector has a non-finite entry.
+    #[error("start parameter {0} is not finite")]
+    NonFiniteStart(usize),
+    /// The problem could not be evaluated at the start point.
+    #[error("evaluation at the start point failed: {0}")]
+    InitialEvaluation(String),
+    /// Internal error from the argmin executor.
+    #[error("optimisation framework error: {0}")]
+    Framework(String),
+}

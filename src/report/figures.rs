@@ -1,0 +1,198 @@
+//! Ready-made panels for the plot kinds the reports use. They only arrange
+//! data handed to them (computed elsewhere) under the shared conventions:
+//! measured = thin black line, predicted = vermillion, fits = blue, bounds =
+//! dashed grey.
+
+use super::plot::{FigureSet, Panel, RefLine, Rgb, Series};
+
+/// Two-sided 99 % bound factor for a white-noise autocorrelation:
+/// |acf(lag)| < 2.58 / sqrt(N) (normal quantile 0.995).
+pub const ACF_BOUND_Z99: f64 = 2.58;
+
+/// Measured signal (thin black line, drawn on top) and optional prediction
+/// (2 px vermillion line, drawn below) against time. `y_label` carries the unit.
+pub fn time_series_panel(
+    title: &str,
+    y_label: &str,
+    t_s: &[f64],
+    measured: &[f64],
+    predicted: Option<&[f64]>,
+) -> Panel {
+    let mut p = Panel::new(title, "time t [s]", y_label);
+    if let Some(pred) = predicted {
+        p = p.with(Series::line("predicted", t_s, pred, Rgb::PREDICTED));
+    }
+    p.with(Series::line("measured", t_s, measured, Rgb::MEASURED).with_width(1))
+}
+
+/// Residuals (measured − predicted) against time, with the zero line.
+pub fn residual_panel(title: &str, y_label: &str, t_s: &[f64], residual: &[f64]) -> Panel {
+    Panel::new(title, "time t [s]", y_label)
+        .with_hline(RefLine::zero())
+        .with(Series::line("residual", t_s, residual, Rgb::FIT).with_width(1))
+}
+
+/// Autocorrelation stems for lags 1.. (`acf[k]` at lag k+1, dimensionless)
+/// with the ±2.58/sqrt(n) white-noise bounds; `n` is the number of residuals.
+/// `lag_step` converts a lag index to the x unit named in `x_label`
+/// (e.g. the sample interval with `"lag [s]"`, or 1 with `"lag [samples]"`).
+pub fn acf_panel(title: &str, acf: &[f64], n: usize, lag_step: f64, x_label: &str) -> Panel {
+    let lags: Vec<f64> = (1..=acf.len()).map(|k| k as f64 * lag_step).collect();
+    let bound = ACF_BOUND_Z99 / (n.max(1) as f64).sqrt();
+    Panel::new(title, x_label, "autocorrelation [-]")
+        .with_hline(RefLine::zero())
+        .with_hline(RefLine::bound(bound, "±2.58/√N (99 % white-noise bound)"))
+        .with_hline(RefLine::bound(-bound, ""))
+        .with(Series::stem("autocorrelation", lags, acf, Rgb::FIT))
+}
+
+/// Amplitude spectrum on a log axis, with optional labelled frequency markers
+/// (e.g. the linearised natural frequencies). Frequencies in Hz.
+pub fn spectrum_panel(
+    title: &str,
+    y_label: &str,
+    freq_hz: &[f64],
+    amplitude: &[f64],
+    markers: &[(f64, &str)],
+) -> Panel {
+    let mut p = Panel::new(title, "frequency f [Hz]", y_label)
+        .with_log_y()
+        .with(Series::line("amplitude", freq_hz, amplitude, Rgb::FIT).with_width(1));
+    for (i, (f, label)) in markers.iter().enumerate() {
+        p = p.with_vline(RefLine {
+            value: *f,
+            label: label.to_string(),
+            color: [Rgb::VERMILLION, Rgb::BLUISH_GREEN, Rgb::REDDISH_PURPLE][i % 3],
+            dashed: true,
+        });
+    }
+    p
+}
+
+/// Scatter of measurements with a fitted curve (given as points), plus a
+/// residual panel below it (residual = measurement − fit at each x; computed by
+/// the caller). Used for the pull test (force against extension).
+#[allow(clippy::too_many_arguments)]
+pub fn scatter_fit_panels(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    x: &[f64],
+    y: &[f64],
+    fit_x: &[f64],
+    fit_y: &[f64],
+    residual: &[f64],
+    residual_label: &str,
+) -> (Panel, Panel) {
+    let top = Panel::new(title, x_label, y_label)
+        .with(Series::line("fit", fit_x, fit_y, Rgb::FIT))
+        .with(Series::points("measured", x, y, Rgb::MEASURED).with_width(3));
+    let bottom = Panel::new("residuals", x_label, residual_label)
+        .with_hline(RefLine::zero())
+        .with(Series::points("residual", x, residual, Rgb::VERMILLION).with_width(3));
+    (top, bottom)
+}
+
+/// A signal with its detected peaks (markers) and envelope curves (dashed).
+/// Each envelope is `(name, t, value)`; an envelope with an empty name is
+/// drawn in the previous one's colour without a legend entry.
+pub fn peaks_panel(
+    title: &str,
+    y_label: &str,
+    t_s: &[f64],
+    signal: &[f64],
+    peak_t: &[f64],
+    peak_y: &[f64],
+    envelopes: &[(&str, &[f64], &[f64])],
+) -> Panel {
+    let mut p = Panel::new(title, "time t [s]", y_label)
+        .with(Series::line("signal", t_s, signal, Rgb::GREY).with_width(1));
+    // An unnamed envelope continues the previous one (e.g. the lower half
+    // of ±A(t)), so it keeps its colour and stays out of the legend.
+    let mut k = 0;
+    for (i, (name, t, v)) in envelopes.iter().enumerate() {
+        if i > 0 && !name.is_empty() {
+            k += 1;
+        }
+        let color = [Rgb::BLUE, Rgb::BLUISH_GREEN, Rgb::REDDISH_PURPLE][k % 3];
+        p = p.with(Series::dashed(name, *t, *v, color));
+    }
+    p.with(Series::points("peaks", peak_t, peak_y, Rgb::VERMILLION).with_width(3))
+}
+
+/// Peak map: amplitude A(n+1) against A(n), with fitted lines `(name, xs, ys)`
+/// and the no-decay line A(n+1) = A(n) for reference. `unit` is the amplitude unit.
+pub fn peak_map_panel(
+    title: &str,
+    unit: &str,
+    a_n: &[f64],
+    a_next: &[f64],
+    fitted: &[(&str, &[f64], &[f64])],
+) -> Panel {
+    let mut p = Panel::new(
+        title,
+        &format!("amplitude A(n) [{unit}]"),
+        &format!("amplitude A(n+1) [{unit}]"),
+    );
+    let ext = a_n
+        .iter()
+        .chain(a_next)
+        .filter(|v| v.is_finite())
+        .fold(None, |acc: Option<(f64, f64)>, &v| {
+            Some(acc.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))))
+        });
+    if let Some((lo, hi)) = ext {
+        p = p.with(Series::dashed(
+            "no decay: A(n+1) = A(n)",
+            vec![lo, hi],
+            vec![lo, hi],
+            Rgb::GREY,
+        ));
+    }
+    for (i, (name, xs, ys)) in fitted.iter().enumerate() {
+        let color = [Rgb::BLUE, Rgb::BLUISH_GREEN, Rgb::REDDISH_PURPLE][i % 3];
+        p = p.with(Series::line(name, *xs, *ys, color));
+    }
+    p.with(Series::points("peaks", a_n, a_next, Rgb::VERMILLION).with_width(3))
+}
+
+/// One channel of [`documents_figure`].
+#[derive(Debug, Clone, Copy)]
+pub struct Channel<'a> {
+    /// Channel name used in titles, e.g. "r".
+    pub name: &'a str,
+    /// y label with unit, e.g. "stretch r [m]".
+    pub y_label: &'a str,
+    /// Measured values at the times.
+    pub measured: &'a [f64],
+    /// Predicted values at the times, if any.
+    pub predicted: Option<&'a [f64]>,
+}
+
+/// The source documents' figure: per channel a full-length row (measured vs
+/// predicted against time) and a row with zooms on the first and last
+/// `zoom_s` seconds. Times in seconds.
+pub fn documents_figure(
+    title: &str,
+    t_s: &[f64],
+    channels: &[Channel<'_>],
+    zoom_s: f64,
+) -> FigureSet {
+    let mut fig = FigureSet::new(Some(title));
+    let (t0, t1) = t_s
+        .iter()
+        .filter(|t| t.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &t| {
+            (lo.min(t), hi.max(t))
+        });
+    for c in channels {
+        let full = time_series_panel(c.name, c.y_label, t_s, c.measured, c.predicted);
+        fig = fig.with_row(vec![full.clone()]);
+        if t1 - t0 > zoom_s && zoom_s > 0.0 {
+            let first = full.zoomed(t0, t0 + zoom_s, &format!(" — first {zoom_s} s"));
+            let last = full.zoomed(t1 - zoom_s, t1, &format!(" — last {zoom_s} s"));
+            fig = fig.with_row(vec![first, last]);
+        }
+    }
+    fig
+}
