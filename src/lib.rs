@@ -9,6 +9,7 @@ pub mod adequacy;
 pub mod bench;
 pub mod calib;
 pub mod data;
+pub mod decay;
 pub mod fit;
 pub mod io;
 pub mod model;

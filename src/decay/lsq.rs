@@ -1,0 +1,461 @@
+//! Small least-squares tools for the decay analysis: ordinary / weighted linear
+//! least squares with covariance, an exact box-constrained solve for two
+//! parameters, a bounded Levenberg-Marquardt for the few-parameter envelope fits,
+//! and the t / F quantiles used for intervals and tests.
+
+use nalgebra::{DMatrix, DVector};
+use statrs::distribution::{ContinuousCDF, FisherSnedecor, StudentsT};
+
+/// Outcome of a linear least-squares solve.
+#[derive(Debug, Clone)]
+pub(crate) struct LinearFit {
+    /// Coefficients.
+    pub coef: Vec<f64>,
+    /// Sum of squared (weighted) residuals.
+    pub sse: f64,
+    /// Number of observations.
+    pub n: usize,
+    /// Unscaled covariance (X^T X)^-1, when X has full column rank.
+    pub cov_unscaled: Option<DMatrix<f64>>,
+}
+
+impl LinearFit {
+    /// Residual variance estimate sse / (n - p).
+    pub fn s2(&self) -> f64 {
+        let dof = self.n.saturating_sub(self.coef.len());
+        if dof == 0 {
+            f64::NAN
+        } else {
+            self.sse / dof as f64
+        }
+    }
+    /// Standard error of coefficient `i`.
+    pub fn se(&self, i: usize) -> f64 {
+        match &self.cov_unscaled {
+            Some(c) => (self.s2() * c[(i, i)]).max(0.0).sqrt(),
+            None => f64::NAN,
+        }
+    }
+    /// Scaled covariance entry.
+    pub fn cov(&self, i: usize, j: usize) -> f64 {
+        match &self.cov_unscaled {
+            Some(c) => self.s2() * c[(i, j)],
+            None => f64::NAN,
+        }
+    }
+}
+
+/// (R^T R)^-1 from the upper-triangular R of a QR factorisation, by two
+/// triangular solves (no explicit inverse of the normal matrix).
+fn cov_from_r(r: &DMatrix<f64>) -> Option<DMatrix<f64>> {
+    let p = r.ncols();
+    let diag_max = (0..p).map(|i| r[(i, i)].abs()).fold(0.0, f64::max);
+    // Rank test: a pivot below 1e-12 of the largest means the columns are
+    // (numerically) dependent and the covariance is meaningless.
+    if (0..p).any(|i| r[(i, i)].abs() <= 1e-12 * diag_max) || diag_max == 0.0 {
+        return None;
+    }
+    let rinv = r.solve_upper_triangular(&DMatrix::identity(p, p))?;
+    Some(&rinv * rinv.transpose())
+}
+
+/// Least squares of y on the columns of x (rows are observations), by QR.
+pub(crate) fn lstsq(x: &DMatrix<f64>, y: &[f64]) -> Option<LinearFit> {
+    let n = x.nrows();
+    let p = x.ncols();
+    if n < p || p == 0 {
+        return None;
+    }
+    let yv = DVector::from_column_slice(y);
+    let qr = x.clone().qr();
+    let r = qr.r();
+    let qty = qr.q().transpose() * &yv;
+    let coef = r.solve_upper_triangular(&qty.rows(0, p).into_owned())?;
+    let resid = &yv - x * &coef;
+    Some(LinearFit {
+        coef: coef.iter().copied().collect(),
+        sse: resid.norm_squared(),
+        n,
+        cov_unscaled: cov_from_r(&r),
+    })
+}
+
+/// Weighted least squares: rows scaled by sqrt(w).
+pub(crate) fn wlstsq(x: &DMatrix<f64>, y: &[f64], w: &[f64]) -> Option<LinearFit> {
+    let mut xs = x.clone();
+    let mut ys = y.to_vec();
+    for i in 0..x.nrows() {
+        let s = w[i].max(0.0).sqrt();
+        for j in 0..x.ncols() {
+            xs[(i, j)] *= s;
+        }
+        ys[i] *= s;
+    }
+    lstsq(&xs, &ys)
+}
+
+/// Box-constrained least squares in two parameters, solved exactly.
+///
+/// The objective is a convex quadratic, so its minimum over the box lies on
+/// the interior or on a face; each face is a smaller unconstrained problem.
+/// All 3 x 3 combinations (free / at lower / at upper, per parameter) are
+/// solved and the feasible one with the smallest sum of squares is the
+/// constrained minimum (the enumeration form of an active-set method, exact
+/// for two parameters). Returns the fit (coefficients at the optimum; the
+/// covariance is the unconstrained one of the full design, for intervals that
+/// are then clipped to the box) and which bounds are active.
+pub(crate) fn box_lstsq2(
+    x: &DMatrix<f64>,
+    y: &[f64],
+    lo: [f64; 2],
+    hi: [f64; 2],
+) -> Option<(LinearFit, [bool; 2])> {
+    let n = x.nrows();
+    let full = lstsq(x, y)?;
+    let mut best: Option<([f64; 2], f64, [bool; 2])> = None;
+    // state: 0 free, 1 at lower, 2 at upper
+    for s0 in 0..3 {
+        for s1 in 0..3 {
+            let states = [s0, s1];
+            let mut fixed = [None, None];
+            let mut ok = true;
+            for i in 0..2 {
+                fixed[i] = match states[i] {
+                    0 => None,
+                    1 => Some(lo[i]),
+                    _ => Some(hi[i]),
+                };
+                if let Some(v) = fixed[i] {
+                    if !v.is_finite() {
+                        ok = false;
+                    }
+                }
+            }
+            if !ok {
+                continue;
+            }
+            let free: Vec<usize> = (0..2).filter(|&i| fixed[i].is_none()).collect();
+            let mut ry = y.to_vec();
+            for (i, f) in fixed.iter().enumerate() {
+                if let Some(v) = f {
+                    for (k, r) in ry.iter_mut().enumerate() {
+                        *r -= v * x[(k, i)];
+                    }
+                }
+            }
+            let mut coef = [0.0; 2];
+            for i in 0..2 {
+                if let Some(v) = fixed[i] {
+                    coef[i] = v;
+                }
+            }
+            if !free.is_empty() {
+                let xf = DMatrix::from_fn(n, free.len(), |r, c| x[(r, free[c])]);
+                let Some(f) = lstsq(&xf, &ry) else { continue };
+                for (c, &i) in free.iter().enumerate() {
+                    coef[i] = f.coef[c];
+                }
+            }
+            // Feasibility with a relative slack of 1e-12 for round-off.
+            let feasible = (0..2).all(|i| {
+                let tol = 1e-12 * (1.0 + coef[i].abs());
+                coef[i] >= lo[i] - tol && coef[i] <= hi[i] + tol
+            });
+            if !feasible {
+                continue;
+            }
+            let sse: f64 = (0..n)
+                .map(|k| {
+                    let r = y[k] - coef[0] * x[(k, 0)] - coef[1] * x[(k, 1)];
+                    r * r
+                })
+                .sum();
+            let active = [states[0] != 0, states[1] != 0];
+            if best.as_ref().is_none_or(|b| sse < b.1) {
+                best = Some((coef, sse, active));
+            }
+        }
+    }
+    let (coef, sse, active) = best?;
+    Some((
+        LinearFit {
+            coef: coef.to_vec(),
+            sse,
+            n,
+            cov_unscaled: full.cov_unscaled,
+        },
+        active,
+    ))
+}
+
+/// Outcome of a bounded Levenberg-Marquardt fit.
+#[derive(Debug, Clone)]
+pub(crate) struct NlFit {
+    /// Parameters at the optimum.
+    pub x: Vec<f64>,
+    /// Sum of squared residuals.
+    pub sse: f64,
+    /// Number of residuals.
+    pub n: usize,
+    /// Unscaled covariance (J^T J)^-1 at the optimum.
+    pub cov_unscaled: Option<DMatrix<f64>>,
+    /// Which parameters ended on a bound.
+    pub at_bound: Vec<bool>,
+    /// Iterations used.
+    pub iterations: usize,
+    /// True when a convergence test was met (not the iteration cap).
+    pub converged: bool,
+}
+
+impl NlFit {
+    /// Standard error of parameter i from s^2 (J^T J)^-1.
+    pub fn se(&self, i: usize) -> f64 {
+        let dof = self.n.saturating_sub(self.x.len());
+        match (&self.cov_unscaled, dof) {
+            (Some(c), d) if d > 0 => (self.sse / d as f64 * c[(i, i)]).max(0.0).sqrt(),
+            _ => f64::NAN,
+        }
+    }
+}
+
+fn jacobian<F: Fn(&[f64], &mut [f64])>(
+    f: &F,
+    x: &[f64],
+    r0: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    scale: &[f64],
+) -> DMatrix<f64> {
+    let n = r0.len();
+    let p = x.len();
+    let mut j = DMatrix::zeros(n, p);
+    let mut xp = x.to_vec();
+    let mut rp = vec![0.0; n];
+    for i in 0..p {
+        // Forward step of 1e-7 of the parameter's scale (sqrt of machine
+        // epsilon, times a little), backward when the forward step leaves the box.
+        let mut h = 1e-7 * scale[i].max(x[i].abs());
+        if x[i] + h > hi[i] {
+            h = -h;
+        }
+        if x[i] + h < lo[i] {
+            h = 0.5 * (hi[i] - x[i]);
+        }
+        xp[i] = x[i] + h;
+        f(&xp, &mut rp);
+        for k in 0..n {
+            j[(k, i)] = (rp[k] - r0[k]) / h;
+        }
+        xp[i] = x[i];
+    }
+    j
+}
+
+/// Bounded Levenberg-Marquardt (Marquardt scaling, steps projected onto the box).
+///
+/// `f(x, r)` writes the residuals. `scale` gives each parameter's typical size
+/// (for the finite-difference step). Stops when the relative decrease of the
+/// sum of squares falls below 1e-14, or after `max_iter` iterations.
+pub(crate) fn lm_bounded<F: Fn(&[f64], &mut [f64])>(
+    f: F,
+    n: usize,
+    x0: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    scale: &[f64],
+    max_iter: usize,
+) -> NlFit {
+    let p = x0.len();
+    let mut x: Vec<f64> = (0..p).map(|i| x0[i].clamp(lo[i], hi[i])).collect();
+    let mut r = vec![0.0; n];
+    f(&x, &mut r);
+    let mut sse: f64 = r.iter().map(|v| v * v).sum();
+    let mut lambda = 1e-3;
+    let mut converged = false;
+    let mut iterations = 0;
+    let mut rt = vec![0.0; n];
+    while iterations < max_iter {
+        iterations += 1;
+        let j = jacobian(&f, &x, &r, lo, hi, scale);
+        let jtj = j.transpose() * &j;
+        let jtr = j.transpose() * DVector::from_column_slice(&r);
+        // Active set: a parameter on a bound whose descent direction -J^T r
+        // points out of the box is held there this iteration; projecting an
+        // unconstrained step instead would distort the free parameters' step.
+        let free: Vec<usize> = (0..p)
+            .filter(|&i| {
+                let tol = 1e-12 * scale[i];
+                let at_lo = x[i] <= lo[i] + tol && jtr[i] > 0.0;
+                let at_hi = x[i] >= hi[i] - tol && jtr[i] < 0.0;
+                !(at_lo || at_hi)
+            })
+            .collect();
+        if free.is_empty() {
+            converged = true;
+            break;
+        }
+        let nf = free.len();
+        let mut improved = false;
+        for _ in 0..30 {
+            let mut a = DMatrix::from_fn(nf, nf, |r, c| jtj[(free[r], free[c])]);
+            for (r, &i) in free.iter().enumerate() {
+                // Marquardt: damp relative to the curvature, with a floor so a
+                // parameter the data do not see still gets a finite step.
+                a[(r, r)] += lambda * jtj[(i, i)].max(1e-30);
+            }
+            let Some(ch) = a.cholesky() else {
+                lambda *= 10.0;
+                continue;
+            };
+            let rhs = DVector::from_fn(nf, |r, _| -jtr[free[r]]);
+            let sf = ch.solve(&rhs);
+            let mut step = vec![0.0; p];
+            for (r, &i) in free.iter().enumerate() {
+                step[i] = sf[r];
+            }
+            let xt: Vec<f64> = (0..p)
+                .map(|i| (x[i] + step[i]).clamp(lo[i], hi[i]))
+                .collect();
+            f(&xt, &mut rt);
+            let st: f64 = rt.iter().map(|v| v * v).sum();
+            if st.is_finite() && st <= sse {
+                let rel = (sse - st) / sse.max(f64::MIN_POSITIVE);
+                // Step below 1e-10 of every parameter's scale: converged (a
+                // parameter pressed on a bound otherwise creeps forever).
+                let tiny = (0..p).all(|i| (xt[i] - x[i]).abs() <= 1e-10 * scale[i]);
+                x = xt;
+                r.copy_from_slice(&rt);
+                sse = st;
+                lambda = (lambda * 0.3).max(1e-12);
+                improved = true;
+                if rel < 1e-14 || tiny {
+                    converged = true;
+                }
+                break;
+            }
+            lambda *= 10.0;
+            if lambda > 1e16 {
+                break;
+            }
+        }
+        if !improved {
+            // No downhill step at any damping: a (bounded) stationary point.
+            converged = true;
+        }
+        if converged {
+            break;
+        }
+    }
+    let j = jacobian(&f, &x, &r, lo, hi, scale);
+    let cov = {
+        let qr = j.clone().qr();
+        cov_from_r(&qr.r())
+    };
+    let at_bound = (0..p)
+        .map(|i| {
+            let tol = 1e-9 * scale[i];
+            x[i] <= lo[i] + tol || x[i] >= hi[i] - tol
+        })
+        .collect();
+    NlFit {
+        x,
+        sse,
+        n,
+        cov_unscaled: cov,
+        at_bound,
+        iterations,
+        converged,
+    }
+}
+
+/// Two-sided 97.5 % quantile of Student's t with `dof` degrees of freedom
+/// (the half-width multiplier of a 95 % interval).
+pub(crate) fn t975(dof: usize) -> f64 {
+    if dof == 0 {
+        return f64::NAN;
+    }
+    StudentsT::new(0.0, 1.0, dof as f64)
+        .map(|d| d.inverse_cdf(0.975))
+        .unwrap_or(f64::NAN)
+}
+
+/// Upper tail probability of F(d1, d2) at `f`.
+pub(crate) fn f_test_p(f: f64, d1: usize, d2: usize) -> f64 {
+    if !(f.is_finite()) || d1 == 0 || d2 == 0 {
+        return f64::NAN;
+    }
+    if f <= 0.0 {
+        return 1.0;
+    }
+    FisherSnedecor::new(d1 as f64, d2 as f64)
+        .map(|d| 1.0 - d.cdf(f))
+        .unwrap_or(f64::NAN)
+}
+
+/// Median of a slice (NaN when empty); the slice is reordered.
+pub(crate) fn median_mut(v: &mut [f64]) -> f64 {
+    let n = v.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    let (_, m, _) = v.select_nth_unstable_by(n / 2, |a, b| a.total_cmp(b));
+    let m = *m;
+    if n % 2 == 1 {
+        m
+    } else {
+        let lower = v[..n / 2].iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        0.5 * (lower + m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn box_lstsq_matches_unconstrained_inside_and_clips_outside() {
+        // y = 0.9 x - 0.1 exactly: interior optimum.
+        let xs = [1.0, 2.0, 3.0, 4.0, 5.0];
+        let x = DMatrix::from_fn(5, 2, |r, c| if c == 0 { xs[r] } else { -1.0 });
+        let y: Vec<f64> = xs.iter().map(|v| 0.9 * v - 0.1).collect();
+        let (f, act) = box_lstsq2(&x, &y, [0.0, 0.0], [1.0, f64::INFINITY]).unwrap();
+        assert!((f.coef[0] - 0.9).abs() < 1e-12 && (f.coef[1] - 0.1).abs() < 1e-12);
+        assert_eq!(act, [false, false]);
+        // y = 0.9 x + 0.3: the unconstrained b is -0.3 < 0, so b = 0 is active and
+        // a is the through-origin slope sum(xy)/sum(x^2).
+        let y: Vec<f64> = xs.iter().map(|v| 0.9 * v + 0.3).collect();
+        let (f, act) = box_lstsq2(&x, &y, [0.0, 0.0], [1.0, f64::INFINITY]).unwrap();
+        let sxy: f64 = xs.iter().zip(&y).map(|(a, b)| a * b).sum();
+        let sxx: f64 = xs.iter().map(|a| a * a).sum();
+        assert!((f.coef[0] - sxy / sxx).abs() < 1e-12);
+        assert_eq!(f.coef[1], 0.0);
+        assert_eq!(act, [false, true]);
+    }
+
+    #[test]
+    fn lm_recovers_exponential() {
+        let t: Vec<f64> = (0..20).map(|i| i as f64 * 0.5).collect();
+        let y: Vec<f64> = t.iter().map(|t| 2.0 * (-0.3 * t).exp()).collect();
+        let fit = lm_bounded(
+            |p, r| {
+                for (k, tk) in t.iter().enumerate() {
+                    r[k] = p[0] * (-p[1] * tk).exp() - y[k];
+                }
+            },
+            t.len(),
+            &[1.0, 0.1],
+            &[0.0, 0.0],
+            &[10.0, 10.0],
+            &[1.0, 0.1],
+            200,
+        );
+        assert!((fit.x[0] - 2.0).abs() < 1e-6 && (fit.x[1] - 0.3).abs() < 1e-6);
+    }
+
+    #[test]
+    fn quantiles() {
+        // t_{0.975, 10} = 2.228139 (tables); F(1, 10) at 4.964603 has p = 0.05.
+        assert!((t975(10) - 2.228139).abs() < 1e-5);
+        assert!((f_test_p(4.964603, 1, 10) - 0.05).abs() < 1e-5);
+    }
+}
