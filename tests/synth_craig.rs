@@ -181,13 +181,13 @@ fn truth_toml_agrees_with_the_recipe_and_the_run_files() {
         "parameters.c_r_N_s_per_m",
         "parameters.c_theta_N_m_s_per_rad",
         "parameters.tau_c_N_m",
+        "parameters.k3_N_per_m3",
         "rig.mass_kg",
         "rig.spring_mass_kg",
         "rig.unstretched_length_m",
         "rig.gravity_m_s2",
-        "parameters.k3_N_per_m3",
     ];
-    for (key, value) in keys.iter().zip(p) {
+    for (key, value) in keys.iter().zip(p.iter().copied()) {
         assert_eq!(f(&t, key), value, "{key}");
     }
     assert_eq!(
@@ -212,15 +212,15 @@ fn truth_toml_agrees_with_the_recipe_and_the_run_files() {
         recipe.pull_test.as_ref().unwrap().hysteresis_N
     );
     // The documented rig and the brief's effect sizes.
-    assert_eq!((p[5], p[6], p[7], p[8]), (1.815, 0.1445, 0.333, 9.81));
+    assert_eq!((p[6], p[7], p[8], p[9]), (1.815, 0.1445, 0.333, 9.81));
     let tau = f(&t, "derived.bounce_amplitude_time_constant_s");
     assert!((25.0..=30.0).contains(&tau), "bounce time constant {tau} s");
     let extra = f(&t, "derived.stiffening_extra_force_at_0_12_m_percent");
     assert!((1.0..=2.0).contains(&extra), "stiffening {extra}%");
     // Static equilibrium of the recorded truth: Ft + k rs + k3 rs^3 = mu g.
     let rs = f(&t, "derived.static_stretch_m");
-    let force = p[1] + p[0] * rs + p[9] * rs.powi(3);
-    assert!((force - (p[5] + p[6] / 2.0) * p[8]).abs() < 1e-12);
+    let force = p[1] + p[0] * rs + p[5] * rs.powi(3);
+    assert!((force - (p[6] + p[7] / 2.0) * p[9]).abs() < 1e-12);
 
     let ds = dataset();
     for run in &recipe.runs {
@@ -229,8 +229,9 @@ fn truth_toml_agrees_with_the_recipe_and_the_run_files() {
         assert_eq!(f(rt, "theta0_rad"), run.theta0_rad);
         let loaded = ds.runs.iter().find(|r| r.name == run.name).unwrap();
         assert_eq!(f(rt, "samples") as usize, loaded.time_s.len());
-        assert_eq!(loaded.meta.initial.r, Some(run.r0_m));
-        assert_eq!(loaded.meta.initial.theta, Some(run.theta0_rad));
+        // Only "released from rest" is declared: the start itself is in TRUTH.toml alone.
+        assert_eq!(loaded.meta.initial.r, None);
+        assert_eq!(loaded.meta.initial.theta, None);
         assert_eq!(usize_list(&rt["dropout_indices"]).len(), run.dropouts);
     }
     let documented = |n: &str| recipe.runs.iter().find(|r| r.name == n).unwrap();

@@ -40,6 +40,9 @@ pub struct FitArgs {
     /// Robust loss against drop-outs: huber or cauchy, optionally with a scale in sigma units (huber:3).
     #[arg(long)]
     robust: Option<String>,
+    /// Estimate the sensor latency of these channels (e.g. stretch_m), shared by all runs.
+    #[arg(long, value_delimiter = ',')]
+    latency: Vec<String>,
     /// Bootstrap replicates for percentile intervals.
     #[arg(long, default_value_t = 0)]
     bootstrap: usize,
@@ -137,6 +140,7 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
             .into_iter()
             .collect::<BTreeMap<_, _>>(),
         loss: parse_loss(a.robust.as_deref())?,
+        latency: a.latency.clone(),
         options,
     };
     let prepared = prepare(&ds, &req)?;
@@ -148,13 +152,10 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
             seed: a.seed,
             block: 50,
         };
-        summary.bootstrap = Some(bootstrap(
-            &req.model,
-            &prepared.setup,
-            &fit,
-            &req.options,
-            &boot,
-        )?);
+        summary.bootstrap = Some(
+            bootstrap(&req.model, &prepared.setup, &fit, &req.options, &boot)
+                .map_err(|e| anyhow::anyhow!("bootstrap: {}", e.reason))?,
+        );
         summary.provenance.options.insert(
             "bootstrap".into(),
             format!("{} replicates, seed {}", a.bootstrap, a.seed),

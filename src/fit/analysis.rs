@@ -35,7 +35,7 @@ pub enum NotIdentifiable {
 pub struct Uncertainty {
     /// Degrees of freedom `m - p_free` (p_free: parameters not at a bound).
     pub dof: usize,
-    /// Residual variance `s^2 = chi_square / dof` (robust: `sum rho(r^2) / dof`).
+    /// Residual variance `s^2 = chi_square / dof` (robust: `sum psi(r)^2 / dof`, psi = rho'(r^2) r).
     pub residual_variance: f64,
     /// Covariance `s^2 (J^T J)^-1`, row-major p×p, in parameter units squared;
     /// rows and columns of parameters held at a bound or without a standard
@@ -94,8 +94,18 @@ pub fn analyze(
         return None;
     }
     let dof = m - pf;
-    let rho_sum: f64 = residuals.iter().map(|r| loss.rho(r * r).0).sum();
-    let s2 = rho_sum / dof as f64;
+    // M-estimator scale (Huber 1981, sec. 7.6; as in IRLS regression software):
+    // s^2 = sum psi(r)^2 / dof with psi(r) = rho'(r^2) r, so a down-weighted
+    // drop-out adds at most c^2, not its full square. Equals chi_square / dof
+    // without a robust loss.
+    let psi2_sum: f64 = residuals
+        .iter()
+        .map(|r| {
+            let psi = loss.rho(r * r).1 * r;
+            psi * psi
+        })
+        .sum();
+    let s2 = psi2_sum / dof as f64;
 
     let nf = free.len();
     let mut cov = DMatrix::zeros(p, p);

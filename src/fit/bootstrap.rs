@@ -71,15 +71,8 @@ pub fn bootstrap(
     fit: &DynamicFit,
     options: &DynamicOptions,
     boot: &BootstrapOptions,
-) -> Result<BootstrapSummary, crate::sim::IntegrationError> {
-    let fitted = predictions(
-        model,
-        &setup.runs,
-        &fit.params,
-        &fit.initial_states,
-        &fit.offsets,
-        &options.tol,
-    )?;
+) -> Result<BootstrapSummary, super::EvalFailure> {
+    let fitted = predictions(model, &fit.solved, &options.tol)?;
     let residuals: Vec<Vec<Vec<f64>>> = setup
         .runs
         .iter()
@@ -97,17 +90,7 @@ pub fn bootstrap(
         first_window_s: None,
         ..options.clone()
     };
-    let mut base = setup.clone();
-    base.params = fit.params.clone();
-    for ((run, x0), off) in base
-        .runs
-        .iter_mut()
-        .zip(&fit.initial_states)
-        .zip(&fit.offsets)
-    {
-        run.initial = x0.clone();
-        run.offsets = off.clone();
-    }
+    let base = fit.solved.clone();
     let block = boot.block.max(1);
     let replicates: Vec<Option<Vec<f64>>> = (0..boot.replicates)
         .into_par_iter()

@@ -75,7 +75,26 @@ pub struct FitSetup {
     pub offsets: bool,
     /// Priors on parameters.
     pub priors: Vec<Prior>,
+    /// Sensor latency per channel name [s] (the sensor reports the state `d`
+    /// seconds late), shared by all runs: value and whether it is estimated.
+    pub latency: Vec<Latency>,
 }
+
+/// A channel's sensor latency.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Latency {
+    /// Channel name (`stretch_m`, `angle_rad`).
+    pub channel: String,
+    /// Delay [s]: start value when estimated, held value otherwise.
+    pub seconds: f64,
+    /// Whether it is estimated.
+    pub free: bool,
+}
+
+/// Largest latency the fitter considers [s]: the prediction `x(t - d)` is
+/// expanded to second order in `d`, whose truncation error d^3/6 times the third
+/// derivative stays below 1e-6 of the signal for d < 50 ms at the rig's 1.6 Hz bounce.
+pub const MAX_LATENCY_S: f64 = 0.05;
 
 /// Options of a dynamic fit.
 #[derive(Debug, Clone)]
@@ -112,6 +131,8 @@ impl Default for DynamicOptions {
 pub struct Layout {
     /// Free physical parameters come first, in this order (model indices).
     pub free: Vec<usize>,
+    /// Then the estimated latencies: (index into `FitSetup::latency`, column).
+    pub latency: Vec<(usize, usize)>,
     /// Per run: first column of its block, free initial-state components, offset columns.
     pub runs: Vec<RunBlock>,
     /// Total number of decision variables.
@@ -130,6 +151,13 @@ pub struct RunBlock {
 impl Layout {
     fn new(setup: &FitSetup) -> Self {
         let mut n = setup.free.len();
+        let mut latency = vec![];
+        for (i, l) in setup.latency.iter().enumerate() {
+            if l.free {
+                latency.push((i, n));
+                n += 1;
+            }
+        }
         let runs = setup
             .runs
             .iter()
@@ -156,6 +184,7 @@ impl Layout {
             .collect();
         Self {
             free: setup.free.clone(),
+            latency,
             runs,
             n,
         }
@@ -216,6 +245,9 @@ impl<'a> DynamicProblem<'a> {
         for (c, &p) in self.layout.free.iter().enumerate() {
             v[c] = self.setup.params[p];
         }
+        for &(i, c) in &self.layout.latency {
+            v[c] = self.setup.latency[i].seconds;
+        }
         for (run, block) in self.setup.runs.iter().zip(&self.layout.runs) {
             for &(i, c) in &block.initial {
                 v[c] = run.initial[i];
@@ -238,7 +270,20 @@ impl<'a> DynamicProblem<'a> {
             lower[c] = specs[p].lower;
             upper[c] = specs[p].upper;
         }
+        for &(_, c) in &self.layout.latency {
+            lower[c] = -MAX_LATENCY_S;
+            upper[c] = MAX_LATENCY_S;
+        }
         Bounds { lower, upper }
+    }
+
+    /// Latency of every channel of the setup [s] from a decision vector.
+    pub fn latencies(&self, v: &DVector<f64>) -> Vec<f64> {
+        let mut d: Vec<f64> = self.setup.latency.iter().map(|l| l.seconds).collect();
+        for &(i, c) in &self.layout.latency {
+            d[i] = v[c];
+        }
+        d
     }
 
     /// Model parameters and per-run initial states and offsets from a decision vector.
@@ -296,6 +341,9 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
 
     fn evaluate(&self, v: &DVector<f64>, want_jacobian: bool) -> Result<Evaluation, EvalFailure> {
         let (p, x0s, offs) = self.unpack(v);
+        let delays = self.latencies(v);
+        let n_states = self.model.n_states();
+        let n_p = p.len();
         let spec = SensitivitySpec {
             params: self.layout.free.clone(),
             initial_state: true,
@@ -322,21 +370,66 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
                 let mut residuals = Vec::with_capacity(times.len() * run.channels.len());
                 let mut jacobian = vec![];
                 let mut row = 0;
+                let mut x = vec![0.0; n_states];
+                let mut f = vec![0.0; n_states];
+                let mut fx = vec![0.0; n_states * n_states];
+                let mut fp = vec![0.0; n_states * n_p];
                 for (ci, ch) in run.channels.iter().enumerate() {
                     let w = 1.0 / ch.sigma;
+                    let s = ch.state;
+                    let lat = self.setup.latency.iter().position(|l| l.channel == ch.name);
+                    let d = lat.map_or(0.0, |i| delays[i]);
+                    let d_col = lat.and_then(|i| {
+                        self.layout
+                            .latency
+                            .iter()
+                            .find(|(j, _)| *j == i)
+                            .map(|(_, c)| *c)
+                    });
                     for k in 0..times.len() {
-                        let predicted = traj.state(k, ch.state) + offs[ri][ci];
+                        // A late sensor shows x_s(t - d) = x_s - d f_s + d^2/2 (f_x f)_s + O(d^3).
+                        let (mut predicted, mut dy_dd) = (traj.state(k, s), 0.0);
+                        if lat.is_some() {
+                            for i in 0..n_states {
+                                x[i] = traj.state(k, i);
+                            }
+                            self.model.rhs(&x, &p, &mut f);
+                            self.model.jacobians(&x, &p, &mut fx, &mut fp);
+                            let second: f64 =
+                                (0..n_states).map(|i| fx[s * n_states + i] * f[i]).sum();
+                            predicted += -d * f[s] + 0.5 * d * d * second;
+                            dy_dd = -f[s] + d * second;
+                        }
+                        predicted += offs[ri][ci];
                         residuals.push((ch.values[k] - predicted) * w);
                         if want_jacobian {
+                            // d/dtheta of x_s - d f_s(x(theta), p) is S_s - d (f_x S + f_p)_s;
+                            // the d^2 term's derivative (relative size d^2 omega^2 / 2 < 1e-3
+                            // at 5 ms) is left out of the Jacobian, not of the prediction.
+                            let sens = |col: usize| -> f64 {
+                                let mut v = traj.sensitivity(k, s, col);
+                                if d != 0.0 {
+                                    let mut fs: f64 = (0..n_states)
+                                        .map(|i| fx[s * n_states + i] * traj.sensitivity(k, i, col))
+                                        .sum();
+                                    if col < n_free {
+                                        fs += fp[s * n_p + self.layout.free[col]];
+                                    }
+                                    v -= d * fs;
+                                }
+                                v
+                            };
                             for c in 0..n_free {
-                                jacobian.push((row, c, -w * traj.sensitivity(k, ch.state, c)));
+                                jacobian.push((row, c, -w * sens(c)));
                             }
                             for &(i, c) in &block.initial {
-                                let s = traj.sensitivity(k, ch.state, n_free + i);
-                                jacobian.push((row, c, -w * s));
+                                jacobian.push((row, c, -w * sens(n_free + i)));
                             }
                             if let Some(c) = block.offsets[ci] {
                                 jacobian.push((row, c, -w));
+                            }
+                            if let Some(c) = d_col {
+                                jacobian.push((row, c, -w * dy_dd));
                             }
                         }
                         row += 1;
@@ -410,6 +503,10 @@ pub struct DynamicFit {
     pub initial_states: Vec<Vec<f64>>,
     /// Offsets per run and channel (zero when not fitted).
     pub offsets: Vec<Vec<f64>>,
+    /// Latency per entry of `FitSetup::latency` [s].
+    pub latencies: Vec<f64>,
+    /// The setup with every estimated value at the solution (predict with this).
+    pub solved: FitSetup,
     /// Layout of the decision vector.
     pub layout: Layout,
     /// Continuation stages in order.
@@ -483,20 +580,27 @@ pub fn fit_dynamic(
             reduced_chi_square: result.chi_square / dof as f64,
             termination: result.termination.text().to_string(),
         });
-        let (p, x0s, offs) = problem.unpack(&DVector::from_column_slice(&result.parameters));
+        let solution = DVector::from_column_slice(&result.parameters);
+        let (p, x0s, offs) = problem.unpack(&solution);
+        let delays = problem.latencies(&solution);
         let layout = problem.layout().clone();
         drop(problem);
         current.params = p.clone();
+        for (l, d) in current.latency.iter_mut().zip(&delays) {
+            l.seconds = *d;
+        }
         for ((run, x0), off) in current.runs.iter_mut().zip(&x0s).zip(&offs) {
             run.initial = x0.clone();
             run.offsets = off.clone();
         }
         if si == last {
             return Ok(DynamicFit {
+                solved: current.clone(),
                 result,
                 params: p,
                 initial_states: x0s,
                 offsets: offs,
+                latencies: delays,
                 layout,
                 stages,
                 total_iterations,
@@ -507,41 +611,34 @@ pub fn fit_dynamic(
     unreachable!("the last window is always the whole record")
 }
 
-/// Model predictions of every channel of every run (run, channel, sample),
-/// offsets included, at the given parameters and initial states.
+/// Model predictions of every channel of every run (run, channel, sample) for
+/// a setup holding the values to predict with (e.g. [`DynamicFit::solved`]),
+/// with offsets and latencies applied exactly as in the fit.
 pub fn predictions(
     model: &dyn Model,
-    runs: &[RunData],
-    params: &[f64],
-    initial_states: &[Vec<f64>],
-    offsets: &[Vec<f64>],
+    setup: &FitSetup,
     tol: &Tolerances,
-) -> Result<Vec<Vec<Vec<f64>>>, crate::sim::IntegrationError> {
-    runs.par_iter()
-        .enumerate()
-        .map(|(ri, run)| {
-            let traj = simulate(
-                model,
-                params,
-                &initial_states[ri],
-                run.time_s[0],
-                &run.time_s,
-                tol,
-                None,
-            )?;
-            Ok(run
-                .channels
+) -> Result<Vec<Vec<Vec<f64>>>, EvalFailure> {
+    let problem = DynamicProblem::new(model, setup, f64::INFINITY, *tol);
+    let eval = problem.evaluate(&problem.start(), false)?;
+    let mut row = 0;
+    Ok(setup
+        .runs
+        .iter()
+        .map(|run| {
+            run.channels
                 .iter()
-                .enumerate()
-                .map(|(ci, ch)| {
-                    let off = offsets
-                        .get(ri)
-                        .and_then(|o| o.get(ci))
-                        .copied()
-                        .unwrap_or(0.0);
-                    traj.series(ch.state).iter().map(|v| v + off).collect()
+                .map(|ch| {
+                    let out: Vec<f64> = ch
+                        .values
+                        .iter()
+                        .enumerate()
+                        .map(|(k, y)| y - eval.residuals[row + k] * ch.sigma)
+                        .collect();
+                    row += ch.values.len();
+                    out
                 })
-                .collect())
+                .collect()
         })
-        .collect()
+        .collect())
 }

@@ -55,6 +55,8 @@ pub struct IdentifyRequest {
     pub noise: BTreeMap<String, f64>,
     /// Robust loss against drop-outs.
     pub loss: RobustLoss,
+    /// Channels whose sensor latency is estimated (shared by all runs).
+    pub latency: Vec<String>,
     /// Fitter options.
     pub options: DynamicOptions,
 }
@@ -141,6 +143,8 @@ pub struct FitSummary {
     pub initial_states: BTreeMap<String, InitialOut>,
     /// Per run and channel offsets (when fitted).
     pub offsets: BTreeMap<String, BTreeMap<String, f64>>,
+    /// Sensor latency per channel [s], when estimated.
+    pub latency: BTreeMap<String, ParamOut>,
     /// Noise level per channel used as weight (median over runs).
     pub noise: BTreeMap<String, f64>,
     /// Per run and channel noise used.
@@ -149,15 +153,21 @@ pub struct FitSummary {
     pub cost: f64,
     /// `sum (r/sigma)^2`.
     pub chi_square: f64,
-    /// Reduced chi-square `chi_square / (n - p)`.
+    /// Reduced chi-square `chi_square / (n - p)` over the samples the loss did not
+    /// down-weight (all samples without a robust loss).
     pub reduced_chi_square: f64,
+    /// The minimised objective `sum rho(r^2)` (equals `chi_square` without a robust loss).
+    pub objective: f64,
+    /// Samples the reduced chi-square counts.
+    pub n_inliers: usize,
     /// Samples (residuals from data, priors excluded).
     pub n_samples: usize,
     /// Estimated decision variables (parameters, initial states, offsets).
     pub n_estimated: usize,
-    /// AIC = chi_square + 2 p (noise levels known; see the adequacy module).
+    /// AIC = objective + 2 p (noise levels known, so the chi-square form; with a
+    /// robust loss the objective replaces chi-square, so drop-outs do not swamp it).
     pub aic: f64,
-    /// BIC = chi_square + p ln n.
+    /// BIC = objective + p ln n.
     pub bic: f64,
     /// Names of the free physical parameters, the order of `correlation`.
     pub correlation_order: Vec<String>,
@@ -357,6 +367,8 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             ("c_r", None) => 2.0 * big_m / 60.0,
             ("c_theta", None) => 2.0 * big_m * (l + 0.07).powi(2) / 60.0,
             ("tau_c", None) => 1e-4 * mu * g * (l + 0.07),
+            // A linear spring is the neutral start of the cubic term.
+            ("k3", None) => 0.0,
             (name, None) => {
                 return Err(IdentifyError::NoStart(
                     name.into(),
@@ -468,6 +480,15 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             runs: run_data,
             offsets: req.offsets,
             priors,
+            latency: req
+                .latency
+                .iter()
+                .map(|c| super::dynamic::Latency {
+                    channel: c.clone(),
+                    seconds: 0.0,
+                    free: true,
+                })
+                .collect(),
         },
         free_names,
         warnings,
@@ -572,6 +593,21 @@ pub fn summarise(
         .into_iter()
         .map(|(k, v)| (k, median(&v)))
         .collect();
+    let mut latency = BTreeMap::new();
+    for &(i, c) in &fit.layout.latency {
+        let value = fit.latencies[i];
+        let std_err = se(c);
+        latency.insert(
+            prepared.setup.latency[i].channel.clone(),
+            ParamOut {
+                value,
+                std_err,
+                ci95: std_err.map(|s| [value - t * s, value + t * s]),
+                unit: "s".into(),
+                free: true,
+            },
+        );
+    }
 
     let mut warnings = prepared.warnings.clone();
     let free_cols: Vec<usize> = (0..fit.layout.free.len()).collect();
@@ -592,6 +628,9 @@ pub fn summarise(
     let col_name = |c: usize| -> String {
         if c < fit.layout.free.len() {
             return specs[fit.layout.free[c]].name.to_string();
+        }
+        if let Some((i, _)) = fit.layout.latency.iter().find(|(_, cc)| *cc == c) {
+            return format!("latency of {}", prepared.setup.latency[*i].channel);
         }
         for (ri, block) in fit.layout.runs.iter().enumerate() {
             let run = &prepared.setup.runs[ri];
@@ -631,6 +670,16 @@ pub fn summarise(
         ));
     }
     let p = n_params as f64;
+    let n_data_rows = n_samples;
+    let inlier_chi: Vec<f64> = r
+        .residuals
+        .iter()
+        .take(n_data_rows)
+        .filter(|v| !req.loss.is_downweighted(**v))
+        .map(|v| v * v)
+        .collect();
+    let n_inliers = inlier_chi.len();
+    let objective = 2.0 * r.robust_cost;
     let mut options = BTreeMap::new();
     options.insert("model".into(), model.name());
     options.insert("free".into(), prepared.free_names.join(","));
@@ -653,15 +702,19 @@ pub fn summarise(
         parameter_order: specs.iter().map(|s| s.name.to_string()).collect(),
         initial_states,
         offsets,
+        latency,
         noise,
         noise_per_run,
         cost: r.cost,
         chi_square: r.chi_square,
-        reduced_chi_square: r.chi_square / dof as f64,
+        reduced_chi_square: inlier_chi.iter().sum::<f64>()
+            / n_inliers.saturating_sub(n_params).max(1) as f64,
+        objective,
+        n_inliers,
         n_samples,
         n_estimated: n_params,
-        aic: r.chi_square + 2.0 * p,
-        bic: r.chi_square + p * (n_samples as f64).ln(),
+        aic: objective + 2.0 * p,
+        bic: objective + p * (n_samples as f64).ln(),
         correlation_order: fit
             .layout
             .free

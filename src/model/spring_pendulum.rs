@@ -22,15 +22,26 @@ pub enum Feature {
     PivotViscous,
     /// Pivot Coulomb torque -tau_c sgn(theta').
     PivotCoulomb,
+    /// Cubic spring law Ft + k r + k3 r^3 (beyond MODEL.md's truth model: relaxes
+    /// the documents' "ideal (linear) spring").
+    SpringCubic,
 }
 
 impl Feature {
-    /// Every switch, in the order of MODEL.md.
-    pub const ALL: [Feature; 4] = [
+    /// The switches of MODEL.md, in its order; all on is "truth".
+    pub const MODEL_MD: [Feature; 4] = [
         Feature::SpringMass,
         Feature::RadialDamping,
         Feature::PivotViscous,
         Feature::PivotCoulomb,
+    ];
+    /// Every switch, MODEL.md's first.
+    pub const ALL: [Feature; 5] = [
+        Feature::SpringMass,
+        Feature::RadialDamping,
+        Feature::PivotViscous,
+        Feature::PivotCoulomb,
+        Feature::SpringCubic,
     ];
     /// Name on the command line and in files.
     pub fn as_str(self) -> &'static str {
@@ -39,6 +50,7 @@ impl Feature {
             Feature::RadialDamping => "radial-damping",
             Feature::PivotViscous => "pivot-viscous",
             Feature::PivotCoulomb => "pivot-coulomb",
+            Feature::SpringCubic => "spring-cubic",
         }
     }
     /// The assumption of the source documents this switch relaxes.
@@ -48,6 +60,7 @@ impl Feature {
             Feature::RadialDamping => "no material or air damping",
             Feature::PivotViscous => "frictionless pivot (viscous part)",
             Feature::PivotCoulomb => "frictionless pivot (dry friction)",
+            Feature::SpringCubic => "ideal (linear) spring",
         }
     }
 }
@@ -58,11 +71,12 @@ const FT: usize = 1;
 const CR: usize = 2;
 const CT: usize = 3;
 const TC: usize = 4;
-const M: usize = 5;
-const MS: usize = 6;
-const L: usize = 7;
-const G: usize = 8;
-const N_SLOTS: usize = 9;
+const K3: usize = 5;
+const M: usize = 6;
+const MS: usize = 7;
+const L: usize = 8;
+const G: usize = 9;
+const N_SLOTS: usize = 10;
 
 const SPECS: [ParamSpec; N_SLOTS] = [
     spec("k", "N/m", 0.0, false),
@@ -70,6 +84,8 @@ const SPECS: [ParamSpec; N_SLOTS] = [
     spec("c_r", "N s/m", 0.0, false),
     spec("c_theta", "N m s/rad", 0.0, false),
     spec("tau_c", "N m", 0.0, false),
+    // A spring may stiffen or soften: k3 has no sign constraint.
+    spec("k3", "N/m^3", f64::NEG_INFINITY, false),
     spec("m", "kg", 0.0, true),
     spec("m_s", "kg", 0.0, true),
     spec("l", "m", 0.0, true),
@@ -89,8 +105,8 @@ const fn spec(name: &'static str, unit: &'static str, lower: f64, rig: bool) -> 
 /// The spring pendulum with a chosen set of switches on top of the design model.
 ///
 /// State `x = [r, theta, r', theta']` (m, rad, m/s, rad/s). Parameters, in order,
-/// are those of MODEL.md the switches use: `k, Ft, [c_r], [c_theta], [tau_c], m,
-/// [m_s], l, g`.
+/// are those of MODEL.md the switches use: `k, Ft, [c_r], [c_theta], [tau_c], [k3],
+/// m, [m_s], l, g`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpringPendulum {
     features: Vec<Feature>,
@@ -105,6 +121,7 @@ struct Full {
     cr: f64,
     ct: f64,
     tc: f64,
+    k3: f64,
     m: f64,
     ms: f64,
     l: f64,
@@ -128,6 +145,9 @@ impl SpringPendulum {
         if on(Feature::PivotCoulomb) {
             slots.push(TC);
         }
+        if on(Feature::SpringCubic) {
+            slots.push(K3);
+        }
         slots.push(M);
         if on(Feature::SpringMass) {
             slots.push(MS);
@@ -142,9 +162,9 @@ impl SpringPendulum {
         Self::new(&[])
     }
 
-    /// Every switch on.
+    /// Every switch of MODEL.md on (its "truth" model).
     pub fn truth() -> Self {
-        Self::new(&Feature::ALL)
+        Self::new(&Feature::MODEL_MD)
     }
 
     /// Parse `design`, `truth`, or `design+radial-damping+pivot-coulomb` (order free).
@@ -157,7 +177,7 @@ impl SpringPendulum {
         let base = parts.next().unwrap_or_default();
         let mut features = match base {
             "design" => vec![],
-            "truth" => Feature::ALL.to_vec(),
+            "truth" => Feature::MODEL_MD.to_vec(),
             _ => return Err(unknown()),
         };
         for part in parts {
@@ -191,6 +211,7 @@ impl SpringPendulum {
             cr: v[CR],
             ct: v[CT],
             tc: v[TC],
+            k3: v[K3],
             m: v[M],
             ms: v[MS],
             l: v[L],
@@ -198,21 +219,42 @@ impl SpringPendulum {
         }
     }
 
-    /// Static equilibrium stretch rs = (mu g - Ft)/k [m] for parameters `p`.
+    /// Static equilibrium stretch rs [m]: the root of Ft + k r + k3 r^3 = mu g,
+    /// i.e. (mu g - Ft)/k for a linear spring (Newton from there otherwise,
+    /// converged to 1e-15 m).
     pub fn static_stretch(&self, p: &[f64]) -> f64 {
         let f = self.full(p);
-        ((f.m + f.ms / 2.0) * f.g - f.ft) / f.k
+        let target = (f.m + f.ms / 2.0) * f.g - f.ft;
+        let mut r = target / f.k;
+        if f.k3 != 0.0 {
+            for _ in 0..50 {
+                let step = (f.k * r + f.k3 * r * r * r - target) / (f.k + 3.0 * f.k3 * r * r);
+                r -= step;
+                if step.abs() < 1e-15 {
+                    break;
+                }
+            }
+        }
+        r
+    }
+
+    /// Spring force [N] at stretch `r` [m] (for stretch above zero): Ft + k r + k3 r^3.
+    pub fn spring_force(&self, p: &[f64], r: f64) -> f64 {
+        let f = self.full(p);
+        f.ft + f.k * r + f.k3 * r * r * r
     }
 
     /// Linearised bounce and swing frequencies about the equilibrium [rad/s]:
-    /// omega_r = sqrt(k/M), omega_theta = sqrt(mu g / (M (l + rs))).
+    /// omega_r = sqrt(k_t/M) with the tangent stiffness k_t = k + 3 k3 rs^2,
+    /// omega_theta = sqrt(mu g / (M (l + rs))).
     pub fn linear_frequencies(&self, p: &[f64]) -> (f64, f64) {
         let f = self.full(p);
         let big_m = f.m + f.ms / 3.0;
         let mu = f.m + f.ms / 2.0;
         let rs = self.static_stretch(p);
+        let k_t = f.k + 3.0 * f.k3 * rs * rs;
         (
-            (f.k / big_m).sqrt(),
+            (k_t / big_m).sqrt(),
             (mu * f.g / (big_m * (f.l + rs))).sqrt(),
         )
     }
@@ -220,18 +262,15 @@ impl SpringPendulum {
 
 impl Model for SpringPendulum {
     fn name(&self) -> String {
-        if self.features.len() == Feature::ALL.len() {
-            "truth".into()
-        } else if self.features.is_empty() {
-            "design".into()
-        } else {
-            let mut s = String::from("design");
-            for f in &self.features {
+        let truth = Feature::MODEL_MD.iter().all(|f| self.has(*f));
+        let mut s = String::from(if truth { "truth" } else { "design" });
+        for f in &self.features {
+            if !(truth && Feature::MODEL_MD.contains(f)) {
                 s.push('+');
                 s.push_str(f.as_str());
             }
-            s
         }
+        s
     }
 
     fn state_names(&self) -> &'static [&'static str] {
@@ -260,7 +299,8 @@ impl Model for SpringPendulum {
         let friction = f.ct * thd + f.tc * (thd / COULOMB_SMOOTHING_RAD_S).tanh();
         dx[0] = rd;
         dx[1] = thd;
-        dx[2] = len * thd * thd - (f.k * r + f.ft + f.cr * rd) / big_m + mu_over_m * f.g * cos;
+        let spring = f.ft + f.k * r + f.k3 * r * r * r;
+        dx[2] = len * thd * thd - (spring + f.cr * rd) / big_m + mu_over_m * f.g * cos;
         dx[3] =
             -2.0 * rd * thd / len - mu_over_m * f.g * sin / len - friction / (big_m * len * len);
     }
@@ -276,13 +316,13 @@ impl Model for SpringPendulum {
         let s = (thd / COULOMB_SMOOTHING_RAD_S).tanh();
         let ds = (1.0 - s * s) / COULOMB_SMOOTHING_RAD_S;
         let friction = f.ct * thd + f.tc * s;
-        let radial = f.k * r + f.ft + f.cr * rd;
+        let radial = f.k * r + f.ft + f.k3 * r * r * r + f.cr * rd;
         let ml2 = big_m * len * len;
 
         dfdx.fill(0.0);
         dfdx[2] = 1.0; // dr/dt = r'
         dfdx[4 + 3] = 1.0; // dtheta/dt = theta'
-        dfdx[8] = thd * thd - f.k / big_m;
+        dfdx[8] = thd * thd - (f.k + 3.0 * f.k3 * r * r) / big_m;
         dfdx[8 + 1] = -mu_over_m * f.g * sin;
         dfdx[8 + 2] = -f.cr / big_m;
         dfdx[8 + 3] = 2.0 * len * thd;
@@ -304,6 +344,7 @@ impl Model for SpringPendulum {
         f2[K] = -r / big_m;
         f2[FT] = -1.0 / big_m;
         f2[CR] = -rd / big_m;
+        f2[K3] = -r * r * r / big_m;
         f2[M] = radial / (big_m * big_m) + dratio_dm * f.g * cos;
         f2[MS] = radial / (3.0 * big_m * big_m) + dratio_dms * f.g * cos;
         f2[L] = thd * thd;
@@ -329,7 +370,8 @@ impl Model for SpringPendulum {
         let mu = f.m + f.ms / 2.0;
         let len = f.l + r;
         let kinetic = 0.5 * big_m * (rd * rd + len * len * thd * thd);
-        let potential = 0.5 * f.k * r * r + f.ft * r - mu * f.g * len * th.cos();
+        let potential =
+            0.5 * f.k * r * r + 0.25 * f.k3 * r.powi(4) + f.ft * r - mu * f.g * len * th.cos();
         Some(kinetic + potential)
     }
 }
@@ -340,7 +382,9 @@ mod tests {
     use crate::model::fd_jacobians;
 
     fn truth_params() -> Vec<f64> {
-        vec![172.8, 5.71, 0.35, 0.004, 0.002, 1.815, 0.1445, 0.333, 9.81]
+        vec![
+            172.8, 5.71, 0.35, 0.004, 0.002, 230.0, 1.815, 0.1445, 0.333, 9.81,
+        ]
     }
 
     #[test]
@@ -381,14 +425,14 @@ mod tests {
 
     #[test]
     fn exact_jacobians_match_central_differences() {
-        let model = SpringPendulum::truth();
+        let model = SpringPendulum::from_name("truth+spring-cubic").unwrap();
         let p = truth_params();
         // theta' well outside the friction smoothing band, and inside it.
         for x in [[0.09, -0.2, 0.3, 0.7], [0.05, 0.1, -0.2, 1e-4]] {
             let mut ax = vec![0.0; 16];
-            let mut ap = vec![0.0; 36];
+            let mut ap = vec![0.0; 40];
             let mut nx = vec![0.0; 16];
-            let mut np = vec![0.0; 36];
+            let mut np = vec![0.0; 40];
             model.jacobians(&x, &p, &mut ax, &mut ap);
             fd_jacobians(&model, &x, &p, &mut nx, &mut np);
             for (a, n) in ax.iter().zip(&nx).chain(ap.iter().zip(&np)) {

@@ -12,11 +12,12 @@ pub fn fit_table(s: &FitSummary) -> String {
         s.runs.join(", ")
     );
     out.push_str(&format!(
-        "    samples {}  estimated {}  chi-square {:.1}  reduced chi-square {:.3}\n    AIC {:.1}  BIC {:.1}  iterations {}  simulations {}  {}\n",
+        "    samples {}  estimated {}  chi-square {:.1}  reduced chi-square {:.3} (over {} samples)\n    AIC {:.1}  BIC {:.1}  iterations {}  simulations {}  {}\n",
         s.n_samples,
         s.n_estimated,
         s.chi_square,
         s.reduced_chi_square,
+        s.n_inliers,
         s.aic,
         s.bic,
         s.iterations,
@@ -42,6 +43,19 @@ pub fn fit_table(s: &FitSummary) -> String {
         };
         out.push_str(&line);
         out.push('\n');
+    }
+    for (ch, p) in &s.latency {
+        match p.std_err {
+            Some(se) => out.push_str(&format!(
+                "    latency of {ch} = {:.3} +/- {:.3} ms\n",
+                p.value * 1e3,
+                se * 1e3
+            )),
+            None => out.push_str(&format!(
+                "    latency of {ch} = {:.3} ms (no interval)\n",
+                p.value * 1e3
+            )),
+        }
     }
     if let Some(b) = &s.bootstrap {
         out.push_str(&format!(

@@ -5,9 +5,9 @@
 //! others byte for byte as they were. Numbers are written with fixed decimals.
 
 use super::recipe::{Recipe, RunRecipe, SensorRecipe, TableRecipe};
-use super::truth::{StiffeningTruth, N_TRUTH_PARAMS};
 use super::SynthError;
 use crate::data::{run_csv, LinearSensor, SensorUnit};
+use crate::model::SpringPendulum;
 use crate::model::COULOMB_SMOOTHING_RAD_S;
 use crate::sim::{simulate, Tolerances};
 use rand::Rng;
@@ -132,20 +132,26 @@ impl Channel {
     }
 }
 
-/// The truth parameter vector `k, Ft, c_r, c_theta, tau_c, m, m_s, l, g, k3`.
-pub fn truth_parameters(r: &Recipe) -> [f64; N_TRUTH_PARAMS] {
+/// The model behind the data: MODEL.md's truth with a cubic (stiffening) spring.
+pub fn truth_model() -> SpringPendulum {
+    SpringPendulum::from_name("truth+spring-cubic").expect("a known model")
+}
+
+/// The truth parameter vector in [`truth_model`]'s order:
+/// `k, Ft, c_r, c_theta, tau_c, k3, m, m_s, l, g`.
+pub fn truth_parameters(r: &Recipe) -> Vec<f64> {
     let t = &r.truth;
-    [
+    vec![
         t.k_N_per_m,
         t.pretension_N,
         t.c_r_N_s_per_m,
         t.c_theta_N_m_s_per_rad,
         t.tau_c_N_m,
+        t.k3_N_per_m3,
         r.rig.mass_kg,
         r.rig.spring_mass_kg,
         r.rig.unstretched_length_m,
         r.rig.gravity_m_s2,
-        t.k3_N_per_m3,
     ]
 }
 
@@ -256,7 +262,7 @@ fn extension_at(p: &[f64], force: f64) -> f64 {
     }
     let mut x = (force - p[1]) / p[0];
     for _ in 0..50 {
-        let step = (StiffeningTruth::spring_force(p, x) - force) / (p[0] + 3.0 * p[9] * x * x);
+        let step = (truth_model().spring_force(p, x) - force) / (p[0] + 3.0 * p[5] * x * x);
         x -= step;
         if step.abs() < 1e-15 {
             break;
@@ -321,7 +327,7 @@ fn run_file(
     run: &RunRecipe,
     rng: &mut ChaCha8Rng,
 ) -> Result<(String, RunTruth), SynthError> {
-    let model = StiffeningTruth::new();
+    let model = truth_model();
     let p = truth_parameters(r);
     let bits = r.effects.adc_bits;
     let angle = Channel::new(&r.sensors.angle, bits);
@@ -465,9 +471,9 @@ fn run_toml(run: &RunRecipe) -> String {
     if let Some(role) = &run.role {
         s.push_str(&format!("role = {}\n", toml_str(role)));
     }
+    // What an experimenter knows: the bob was let go from rest. Where exactly
+    // (r, theta at release) is for the fitter to read off the record.
     s.push_str("\n[initial]\n");
-    s.push_str(&format!("r = {}\n", toml_f64(run.r0_m)));
-    s.push_str(&format!("theta = {}\n", toml_f64(run.theta0_rad)));
     s.push_str(&format!("r_dot = {}\n", toml_f64(run.r_dot0_m_s)));
     s.push_str(&format!("theta_dot = {}\n", toml_f64(run.theta_dot0_rad_s)));
     s
@@ -478,7 +484,7 @@ fn truth_toml(r: &Recipe, runs: &[RunTruth]) -> String {
     let t = &r.truth;
     let big_m = r.rig.mass_kg + r.rig.spring_mass_kg / 3.0;
     let mu = r.rig.mass_kg + r.rig.spring_mass_kg / 2.0;
-    let rs = StiffeningTruth::static_stretch(&p);
+    let rs = truth_model().static_stretch(&p);
     let k_tangent = t.k_N_per_m + 3.0 * t.k3_N_per_m3 * rs * rs;
     let omega_r = (k_tangent / big_m).sqrt();
     let omega_theta =

@@ -9,17 +9,15 @@
 
 mod generate;
 mod recipe;
-mod truth;
 
 pub use generate::{
-    file_stream, generate, truth_parameters, Generated, GeneratedFile, RunTruth,
+    file_stream, generate, truth_model, truth_parameters, Generated, GeneratedFile, RunTruth,
     JITTER_CLIP_FRACTION, TIME_DECIMALS, VOLTS_DECIMALS,
 };
 pub use recipe::{
     load_recipe, parse_recipe, EffectsRecipe, NominalRecipe, PullTestRecipe, Recipe, RigRecipe,
     RunRecipe, SensorRecipe, SensorTablesRecipe, SensorsRecipe, TableRecipe, TruthRecipe,
 };
-pub use truth::{StiffeningTruth, N_TRUTH_PARAMS};
 
 use crate::io::{sha256_hex, write_output, OutputError, WriteOutcome};
 use serde::Serialize;
