@@ -22,6 +22,7 @@
 
 pub mod diagnose;
 pub mod envelope;
+pub mod investigate;
 pub mod spectrum;
 pub mod stats;
 pub mod verdict;

@@ -140,7 +140,15 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
             .into_iter()
             .collect::<BTreeMap<_, _>>(),
         loss: parse_loss(a.robust.as_deref())?,
-        latency: a.latency.clone(),
+        latency: a
+            .latency
+            .iter()
+            .map(|c| springid::fit::dynamic::Latency {
+                channel: c.clone(),
+                seconds: 0.0,
+                free: true,
+            })
+            .collect(),
         options,
     };
     let prepared = prepare(&ds, &req)?;

@@ -3,6 +3,7 @@
 mod calibrate;
 mod check;
 mod fit;
+mod investigate;
 mod nist;
 mod simulate;
 mod synth;
@@ -32,6 +33,8 @@ enum Command {
     Calibrate(calibrate::CalibrateArgs),
     /// Fit a sensor calibration line to a volts table; prints the [sensors] TOML.
     CalibrateSensor(calibrate::CalibrateSensorArgs),
+    /// The whole loop: calibrations, decay runs, fits up the hierarchy, adequacy, report.
+    Investigate(investigate::InvestigateArgs),
     /// Fit a model of the hierarchy to recorded runs (parameters, initial states, intervals).
     Fit(fit::FitArgs),
     /// Certified accuracy of the linear least-squares engine (NIST StRD, LRE table).
@@ -53,6 +56,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Calibrate(a) => calibrate::run(&a),
         Command::CalibrateSensor(a) => calibrate::run_sensor(&a),
         Command::Fit(a) => fit::run(&a),
+        Command::Investigate(a) => investigate::run(&a),
         Command::NistLinear(a) => nist::linear(&a),
         Command::NistNonlinear(a) => nist::nonlinear(&a),
     }

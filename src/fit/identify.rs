@@ -55,8 +55,8 @@ pub struct IdentifyRequest {
     pub noise: BTreeMap<String, f64>,
     /// Robust loss against drop-outs.
     pub loss: RobustLoss,
-    /// Channels whose sensor latency is estimated (shared by all runs).
-    pub latency: Vec<String>,
+    /// Sensor latencies (estimated or held), shared by all runs.
+    pub latency: Vec<super::dynamic::Latency>,
     /// Fitter options.
     pub options: DynamicOptions,
 }
@@ -480,15 +480,7 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             runs: run_data,
             offsets: req.offsets,
             priors,
-            latency: req
-                .latency
-                .iter()
-                .map(|c| super::dynamic::Latency {
-                    channel: c.clone(),
-                    seconds: 0.0,
-                    free: true,
-                })
-                .collect(),
+            latency: req.latency.clone(),
         },
         free_names,
         warnings,

@@ -17,6 +17,7 @@ pub mod fit_text;
 pub mod font;
 pub mod format;
 pub mod html;
+pub mod investigation;
 pub mod markdown;
 pub mod plot;
 pub mod table;

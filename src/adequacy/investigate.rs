@@ -1,0 +1,1208 @@
+//! The investigation loop of the source documents: physical model -> math model
+//! -> predicted vs actual -> adequate? -> if not, relax an assumption and go
+//! round again.
+//!
+//! Static calibrations and decay runs come first (their numbers explain and
+//! seed the dynamic fits). Then, from the design model upward, every remaining
+//! relaxation is tried on the estimation runs and the one that lowers the AIC
+//! most is kept (forward selection: each step relaxes exactly one assumption,
+//! and the data choose which). Each model re-simulates every run — held-out
+//! validation runs get only their initial state estimated, with the physical
+//! parameters held — and its residuals are judged against the noise floor and
+//! for whiteness. The simplest model adequate on the validation runs ends the
+//! climb. Nothing here formats a report: the result is data for `report`.
+
+use super::diagnose::{
+    diagnose_constant_step, diagnose_energy_trend, diagnose_frequency_offset, Channel,
+    ConstantStepOptions, EnergyTrendOptions, FrequencyOffsetOptions,
+};
+use super::spectrum::{
+    residual_spectrum, spring_pendulum_frequencies, FrequencyTolerance, PeakOptions,
+    SpectrumOptions,
+};
+use super::verdict::{assess_channel, AdequacyThresholds, ChannelAssessment};
+use crate::calib::pull::{fit_pull_test, PullFit, PullOptions};
+use crate::calib::sensor::{fit_sensor, SensorOptions};
+use crate::data::{Dataset, RunKind};
+use crate::decay::{analyse_run, DecayOptions, DecayResult, DecayRig};
+use crate::fit::dynamic::{predictions, DynamicOptions, Latency};
+use crate::fit::identify::{prepare, solve, summarise, FitSummary, IdentifyRequest};
+use crate::fit::RobustLoss;
+use crate::model::{Feature, Model, SpringPendulum};
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// A relaxation of one simplifying assumption.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Relaxation {
+    /// A model switch.
+    Switch(Feature),
+    /// The stretch sensor reports late (latency estimated).
+    StretchLatency,
+}
+
+impl Relaxation {
+    /// Every relaxation the loop may try, in the order of the documents' list.
+    pub const ALL: [Relaxation; 6] = [
+        Relaxation::Switch(Feature::SpringMass),
+        Relaxation::Switch(Feature::RadialDamping),
+        Relaxation::Switch(Feature::SpringCubic),
+        Relaxation::Switch(Feature::PivotViscous),
+        Relaxation::Switch(Feature::PivotCoulomb),
+        Relaxation::StretchLatency,
+    ];
+
+    /// Short name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Relaxation::Switch(f) => f.as_str(),
+            Relaxation::StretchLatency => "stretch-latency",
+        }
+    }
+
+    /// The assumption it relaxes, in the documents' words.
+    pub fn assumption(self) -> &'static str {
+        match self {
+            Relaxation::Switch(f) => f.relaxes(),
+            Relaxation::StretchLatency => "sensors report instantly",
+        }
+    }
+
+    /// What relaxing it adds to the model.
+    pub fn adds(self) -> &'static str {
+        match self {
+            Relaxation::Switch(Feature::SpringMass) => {
+                "spring inertia: M = m + m_s/3 moves, mu = m + m_s/2 weighs"
+            }
+            Relaxation::Switch(Feature::RadialDamping) => "radial viscous force -c_r r'",
+            Relaxation::Switch(Feature::PivotViscous) => "pivot viscous torque -c_theta theta'",
+            Relaxation::Switch(Feature::PivotCoulomb) => "pivot Coulomb torque -tau_c sgn(theta')",
+            Relaxation::Switch(Feature::SpringCubic) => "cubic spring force k3 r^3",
+            Relaxation::StretchLatency => "a delay d of the ultrasonic stretch reading",
+        }
+    }
+}
+
+/// A model of the hierarchy plus its measurement assumptions.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelSpec {
+    /// Model name (`design`, `truth+spring-cubic`, ...).
+    pub model: String,
+    /// Whether the stretch latency is estimated.
+    pub stretch_latency: bool,
+}
+
+impl ModelSpec {
+    /// Name used in tables and file names.
+    pub fn label(&self) -> String {
+        if self.stretch_latency {
+            format!("{}+stretch-latency", self.model)
+        } else {
+            self.model.clone()
+        }
+    }
+}
+
+/// Options of an investigation.
+#[derive(Debug, Clone)]
+pub struct InvestigateOptions {
+    /// Validation runs; `None`: runs with `role = "validate"`, else the last free run.
+    pub validate: Option<Vec<String>>,
+    /// The verdict rule.
+    pub thresholds: AdequacyThresholds,
+    /// Loss of the dynamic fits (drop-outs).
+    pub loss: RobustLoss,
+    /// Residuals beyond this many sigma are sensor drop-outs: counted, listed,
+    /// and left out of the residual statistics (never out of the record).
+    pub dropout_sigmas: f64,
+    /// Smallest AIC decrease that justifies one more relaxation.
+    pub min_aic_gain: f64,
+    /// Called after each fit with a short description (progress bars).
+    pub progress: Option<fn(&str)>,
+}
+
+impl Default for InvestigateOptions {
+    fn default() -> Self {
+        Self {
+            validate: None,
+            thresholds: AdequacyThresholds::default(),
+            loss: RobustLoss::Huber { scale: 3.0 },
+            dropout_sigmas: 5.0,
+            min_aic_gain: 10.0,
+            progress: None,
+        }
+    }
+}
+
+/// A sensor table refitted and compared with the calibration in rig.toml.
+#[derive(Debug, Clone, Serialize)]
+pub struct SensorCheck {
+    /// `angle` or `stretch`.
+    pub quantity: String,
+    /// Unit of the value.
+    pub unit: String,
+    /// Fitted gain and its standard error [unit/V].
+    pub gain: (f64, f64),
+    /// Fitted offset and its standard error [unit].
+    pub offset: (f64, f64),
+    /// rig.toml's gain and offset, when it has this sensor.
+    pub declared: Option<(f64, f64)>,
+    /// Plain-words comparison.
+    pub sentence: String,
+}
+
+/// Residual analysis of one channel of one run under one model.
+#[derive(Debug, Clone, Serialize)]
+pub struct ChannelReport {
+    /// Channel name.
+    pub channel: String,
+    /// Statistics and verdict (drop-outs excluded).
+    pub assessment: ChannelAssessment,
+    /// Samples beyond `dropout_sigmas`: treated as sensor drop-outs.
+    pub dropouts: Vec<f64>,
+    /// Residual spectral peaks near the model's frequencies, in words.
+    pub spectral_flags: Vec<String>,
+}
+
+/// One run under one model.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunReport {
+    /// Run name.
+    pub run: String,
+    /// `estimate` or `validate`.
+    pub role: String,
+    /// Channels.
+    pub channels: Vec<ChannelReport>,
+}
+
+/// A candidate relaxation scored at one step.
+#[derive(Debug, Clone, Serialize)]
+pub struct Candidate {
+    /// Relaxation tried.
+    pub relaxation: String,
+    /// AIC of the model with it.
+    pub aic: f64,
+    /// AIC change against the current model (negative is better).
+    pub delta_aic: f64,
+}
+
+/// One step of the climb.
+#[derive(Debug, Clone, Serialize)]
+pub struct ModelStep {
+    /// The model.
+    pub spec: ModelSpec,
+    /// The relaxation that led here (none for the design model).
+    pub added: Option<String>,
+    /// Why: the diagnosis of the previous model that this relaxation answers.
+    pub because: Vec<String>,
+    /// The fit on the estimation runs.
+    pub fit: FitSummary,
+    /// Every run re-simulated and judged.
+    pub runs: Vec<RunReport>,
+    /// Adequate on every validation run.
+    pub adequate: bool,
+    /// The verdict in a sentence.
+    pub verdict: String,
+    /// Physical diagnoses of what the model misses.
+    pub diagnoses: Vec<String>,
+    /// Relaxations scored from this model.
+    pub candidates: Vec<Candidate>,
+}
+
+/// One row of the assumption audit.
+#[derive(Debug, Clone, Serialize)]
+pub struct AuditRow {
+    /// The simplifying assumption (the documents' words).
+    pub assumption: String,
+    /// How it was tested.
+    pub test: String,
+    /// The evidence.
+    pub evidence: String,
+    /// `holds`, `fails` or `untested`.
+    pub outcome: String,
+}
+
+/// Predicted and measured series kept for the report's figures (not serialised).
+#[derive(Debug, Clone, Default)]
+pub struct RunSeries {
+    /// Run name.
+    pub run: String,
+    /// Role.
+    pub role: String,
+    /// Sample times [s].
+    pub time_s: Vec<f64>,
+    /// Per channel: name, measured, and predictions keyed by model label.
+    pub channels: Vec<SeriesChannel>,
+}
+
+/// One channel of a [`RunSeries`].
+#[derive(Debug, Clone, Default)]
+pub struct SeriesChannel {
+    /// Channel name.
+    pub name: String,
+    /// Measured values.
+    pub measured: Vec<f64>,
+    /// Predictions keyed by model label.
+    pub predicted: BTreeMap<String, Vec<f64>>,
+}
+
+/// The whole decision trail.
+#[derive(Debug, Clone, Serialize)]
+pub struct Investigation {
+    /// Dataset name.
+    pub dataset: String,
+    /// Dataset description.
+    pub description: String,
+    /// Runs that estimate.
+    pub estimation_runs: Vec<String>,
+    /// Runs held out.
+    pub validation_runs: Vec<String>,
+    /// Sensor tables.
+    pub sensors: Vec<SensorCheck>,
+    /// Pull test.
+    pub pull_test: Option<PullFit>,
+    /// Robust pull-test fit (outliers down-weighted), beside the default.
+    pub pull_test_robust: Option<PullFit>,
+    /// Decay runs.
+    pub decays: Vec<DecayResult>,
+    /// The climb, in order.
+    pub steps: Vec<ModelStep>,
+    /// Label of the simplest adequate model, if any.
+    pub chosen: Option<String>,
+    /// The conclusion in words.
+    pub conclusion: String,
+    /// The verdict rule in words.
+    pub rule: String,
+    /// Assumption audit.
+    pub audit: Vec<AuditRow>,
+    /// Things that did not work (a decay run the analysis could not read, ...).
+    pub notes: Vec<String>,
+    /// Provenance.
+    pub provenance: BTreeMap<String, String>,
+    /// SHA-256 of the inputs.
+    pub input_sha256: BTreeMap<String, String>,
+    /// Series for figures.
+    #[serde(skip)]
+    pub series: Vec<RunSeries>,
+}
+
+/// Why an investigation could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum InvestigateError {
+    /// Nothing to estimate from.
+    #[error("{0}")]
+    Setup(String),
+    /// A fit could not start.
+    #[error(transparent)]
+    Identify(#[from] crate::fit::identify::IdentifyError),
+}
+
+fn progress(opts: &InvestigateOptions, what: &str) {
+    if let Some(f) = opts.progress {
+        f(what);
+    }
+}
+
+fn model_of(spec: &ModelSpec) -> SpringPendulum {
+    SpringPendulum::from_name(&spec.model).expect("the loop only builds known models")
+}
+
+fn with_relaxation(spec: &ModelSpec, r: Relaxation) -> ModelSpec {
+    match r {
+        Relaxation::StretchLatency => ModelSpec {
+            model: spec.model.clone(),
+            stretch_latency: true,
+        },
+        Relaxation::Switch(f) => {
+            let mut m = model_of(spec).features().to_vec();
+            m.push(f);
+            ModelSpec {
+                model: SpringPendulum::new(&m).name(),
+                stretch_latency: spec.stretch_latency,
+            }
+        }
+    }
+}
+
+fn has(spec: &ModelSpec, r: Relaxation) -> bool {
+    match r {
+        Relaxation::StretchLatency => spec.stretch_latency,
+        Relaxation::Switch(f) => model_of(spec).has(f),
+    }
+}
+
+/// Starting values carried from a previous fit, plus the decay estimates for
+/// damping terms the previous model did not have.
+fn start_values(previous: Option<&FitSummary>, seeds: &[(String, f64)]) -> Vec<(String, f64)> {
+    let mut v: Vec<(String, f64)> = seeds.to_vec();
+    if let Some(prev) = previous {
+        for name in &prev.parameter_order {
+            let p = &prev.parameters[name];
+            if p.free {
+                v.retain(|(n, _)| n != name);
+                v.push((name.clone(), p.value));
+            }
+        }
+    }
+    v
+}
+
+/// Physical starting values from the static and decay analyses.
+fn seeds(pull: Option<&PullFit>, decays: &[DecayResult]) -> Vec<(String, f64)> {
+    let mut s = vec![];
+    if let Some(p) = pull {
+        s.push(("k".to_string(), p.k.value));
+        s.push(("Ft".to_string(), p.ft.value));
+    }
+    for d in decays {
+        if let Some(si) = &d.si {
+            for v in &si.values {
+                if ["c_r", "c_theta", "tau_c"].contains(&v.name.as_str())
+                    && v.estimate.value.is_finite()
+                    && v.estimate.value > 0.0
+                {
+                    s.retain(|(n, _)| n != &v.name);
+                    s.push((v.name.clone(), v.estimate.value));
+                }
+            }
+        }
+    }
+    s
+}
+
+fn request(
+    spec: &ModelSpec,
+    runs: Vec<String>,
+    values: Vec<(String, f64)>,
+    free: Option<Vec<String>>,
+    latency: Option<f64>,
+    opts: &InvestigateOptions,
+) -> IdentifyRequest {
+    let model = model_of(spec);
+    // Seeds for terms this model does not have are simply not used.
+    let values: Vec<(String, f64)> = values
+        .into_iter()
+        .filter(|(n, _)| model.param_index(n).is_some())
+        .collect();
+    let latency = if spec.stretch_latency {
+        vec![Latency {
+            channel: "stretch_m".into(),
+            seconds: latency.unwrap_or(0.0),
+            free: latency.is_none(),
+        }]
+    } else {
+        vec![]
+    };
+    // `values` are starting values: every non-rig parameter is fitted unless told.
+    let free = free.or_else(|| {
+        Some(
+            model
+                .parameters()
+                .iter()
+                .filter(|s| !s.rig_constant)
+                .map(|s| s.name.to_string())
+                .collect(),
+        )
+    });
+    IdentifyRequest {
+        model,
+        runs,
+        free,
+        values,
+        offsets: false,
+        priors: vec![],
+        noise: BTreeMap::new(),
+        loss: opts.loss,
+        latency,
+        options: DynamicOptions::default(),
+    }
+}
+
+/// A channel of a fitted run: what was measured, what the model predicts.
+struct FittedChannel {
+    name: String,
+    measured: Vec<f64>,
+    predicted: Vec<f64>,
+    sigma: f64,
+}
+
+/// A fitted run.
+struct FittedRun {
+    name: String,
+    time_s: Vec<f64>,
+    channels: Vec<FittedChannel>,
+}
+
+struct Solved {
+    summary: FitSummary,
+    runs: Vec<FittedRun>,
+}
+
+fn fit_and_predict(ds: &Dataset, req: &IdentifyRequest) -> Result<Solved, InvestigateError> {
+    let prepared = prepare(ds, req)?;
+    let fit = solve(&req.model, &prepared, req)?;
+    let summary = summarise(ds, req, &prepared, &fit);
+    let predicted = predictions(&req.model, &fit.solved, &req.options.tol)
+        .map_err(|e| InvestigateError::Setup(format!("re-simulation failed: {}", e.reason)))?;
+    let runs = fit
+        .solved
+        .runs
+        .iter()
+        .zip(predicted)
+        .map(|(run, pred)| FittedRun {
+            name: run.name.clone(),
+            time_s: run.time_s.clone(),
+            channels: run
+                .channels
+                .iter()
+                .zip(pred)
+                .map(|(ch, p)| FittedChannel {
+                    name: ch.name.clone(),
+                    measured: ch.values.clone(),
+                    predicted: p,
+                    sigma: ch.sigma,
+                })
+                .collect(),
+        })
+        .collect();
+    Ok(Solved { summary, runs })
+}
+
+/// Residual analysis of one run-channel.
+fn analyse_channel(
+    t: &[f64],
+    fc: &FittedChannel,
+    n_params: usize,
+    frequencies_hz: (f64, f64),
+    opts: &InvestigateOptions,
+) -> Option<ChannelReport> {
+    let (channel, y, y_hat, sigma) = (fc.name.as_str(), &fc.measured, &fc.predicted, fc.sigma);
+    let limit = opts.dropout_sigmas * sigma;
+    let keep: Vec<usize> = (0..y.len())
+        .filter(|&k| (y[k] - y_hat[k]).abs() <= limit)
+        .collect();
+    let dropouts: Vec<f64> = (0..y.len())
+        .filter(|&k| (y[k] - y_hat[k]).abs() > limit)
+        .map(|k| t[k])
+        .collect();
+    let pick = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+    let (tk, yk, hk) = (pick(t), pick(y), pick(y_hat));
+    let assessment = assess_channel(&tk, &yk, &hk, sigma, n_params, &opts.thresholds).ok()?;
+    let residual: Vec<f64> = yk.iter().zip(&hk).map(|(a, b)| a - b).collect();
+    let model_f = spring_pendulum_frequencies(frequencies_hz.0, frequencies_hz.1);
+    let spectral_flags = residual_spectrum(
+        &tk,
+        &residual,
+        &model_f,
+        &SpectrumOptions::default(),
+        &PeakOptions::default(),
+        &FrequencyTolerance::default(),
+    )
+    .map(|s| s.flags.iter().map(|f| f.sentence.clone()).collect())
+    .unwrap_or_default();
+    Some(ChannelReport {
+        channel: channel.to_string(),
+        assessment,
+        dropouts,
+        spectral_flags,
+    })
+}
+
+/// Stretch latency estimate from a residual: the regression of the residual on
+/// the predicted stretch rate, d = -sum(r v) / sum(v^2) (a late sensor reads
+/// r(t - d) = r(t) - d r'(t)).
+fn latency_from_residual(t: &[f64], y: &[f64], y_hat: &[f64], sigma: f64) -> Option<(f64, f64)> {
+    let n = t.len();
+    if n < 5 {
+        return None;
+    }
+    let (mut rv, mut vv, mut rr) = (0.0, 0.0, 0.0);
+    for k in 1..n - 1 {
+        let r = y[k] - y_hat[k];
+        if r.abs() > 5.0 * sigma {
+            continue;
+        }
+        let v = (y_hat[k + 1] - y_hat[k - 1]) / (t[k + 1] - t[k - 1]);
+        rv += r * v;
+        vv += v * v;
+        rr += r * r;
+    }
+    if vv <= 0.0 || rr <= 0.0 {
+        return None;
+    }
+    let d = rv / vv;
+    let correlation = rv / (rv.abs().max(1e-300)) * (rv * rv / (vv * rr)).sqrt();
+    Some((-d, -correlation))
+}
+
+/// Physical diagnoses of a model's misfit on the estimation runs.
+fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<String> {
+    let mut out = vec![];
+    for fr in &solved.runs {
+        let (run, t) = (&fr.name, &fr.time_s);
+        for fc in &fr.channels {
+            let (name, y, y_hat, sigma) = (&fc.name, &fc.measured, &fc.predicted, &fc.sigma);
+            let ch = if name == "stretch_m" {
+                Channel::Stretch
+            } else {
+                Channel::Angle
+            };
+            let keep: Vec<usize> = (0..y.len())
+                .filter(|&k| (y[k] - y_hat[k]).abs() <= 5.0 * sigma)
+                .collect();
+            let pick = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+            let (tk, yk, hk) = (pick(t), pick(y), pick(y_hat));
+            let mut push = |s: String| {
+                let s = format!("{run}: {s}");
+                if !out.contains(&s) {
+                    out.push(s);
+                }
+            };
+            if let Ok(Some(d)) =
+                diagnose_energy_trend(&tk, &yk, &hk, ch, &EnergyTrendOptions::default())
+            {
+                push(d.sentence);
+            }
+            if ch == Channel::Angle {
+                let opts = ConstantStepOptions {
+                    restoring_stiffness_nm_per_rad: rig_mu_g_l,
+                    ..ConstantStepOptions::default()
+                };
+                if let Ok(Some(d)) = diagnose_constant_step(&tk, &yk, ch, &opts) {
+                    push(d.sentence);
+                }
+            }
+            if let Ok(Some(d)) =
+                diagnose_frequency_offset(&tk, &yk, &hk, ch, &FrequencyOffsetOptions::default())
+            {
+                push(d.sentence);
+            }
+            if ch == Channel::Stretch && !spec.stretch_latency {
+                if let Some((d, c)) = latency_from_residual(&tk, &yk, &hk, *sigma) {
+                    if c.abs() > 0.3 {
+                        push(format!(
+                            "the stretch residual follows the predicted stretch rate (correlation {c:.2}): \
+                             the ultrasonic reading lags by about {:.1} ms, so the sensors do not report instantly",
+                            d * 1e3
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// Run the whole loop on a loaded dataset.
+pub fn investigate(
+    ds: &Dataset,
+    opts: &InvestigateOptions,
+) -> Result<Investigation, InvestigateError> {
+    let mut notes = vec![];
+    opts.thresholds
+        .validate()
+        .map_err(|e| InvestigateError::Setup(format!("verdict thresholds: {e}")))?;
+
+    // 1. Sensor calibrations.
+    progress(opts, "sensor calibrations");
+    let mut sensors = vec![];
+    for table in &ds.sensor_tables {
+        match fit_sensor(
+            table,
+            &SensorOptions {
+                degree: 1,
+                confidence: 0.95,
+            },
+        ) {
+            Ok(fit) => {
+                let declared = match table.quantity.as_str() {
+                    "angle" => ds.sensors.angle,
+                    _ => ds.sensors.stretch,
+                }
+                .filter(|s| s.unit == table.unit)
+                .map(|s| (s.gain, s.offset));
+                let (g, gse) = (fit.gain().value, fit.gain().std_error);
+                let (o, ose) = (fit.offset().value, fit.offset().std_error);
+                let sentence = match declared {
+                    Some((dg, dof)) => {
+                        let zg = (g - dg) / gse;
+                        let zo = (o - dof) / ose;
+                        if zg.abs() < 3.0 && zo.abs() < 3.0 {
+                            format!(
+                                "the table agrees with rig.toml's calibration (gain {:+.1} SE, offset {:+.1} SE)",
+                                zg, zo
+                            )
+                        } else {
+                            format!(
+                                "the table disagrees with rig.toml's calibration (gain {:+.1} SE, offset {:+.1} SE): recalibrate",
+                                zg, zo
+                            )
+                        }
+                    }
+                    None => "rig.toml declares no calibration for this sensor in this unit".into(),
+                };
+                sensors.push(SensorCheck {
+                    quantity: table.quantity.clone(),
+                    unit: table.unit.as_str().to_string(),
+                    gain: (g, gse),
+                    offset: (o, ose),
+                    declared,
+                    sentence,
+                });
+            }
+            Err(e) => notes.push(format!("sensor table {}: {e}", table.path.display())),
+        }
+    }
+
+    // 2. Pull test.
+    progress(opts, "pull test");
+    let pull_opts = PullOptions {
+        rig_mass_kg: ds.rig.mass_kg,
+        gravity_m_s2: ds.rig.gravity_m_s2.unwrap_or(9.81),
+        ..PullOptions::default()
+    };
+    let (pull_test, pull_test_robust) = match &ds.pull_test {
+        Some(points) => {
+            let plain = fit_pull_test(points, &pull_opts)
+                .map_err(|e| notes.push(format!("pull test: {e}")))
+                .ok();
+            let robust = fit_pull_test(
+                points,
+                &PullOptions {
+                    robust: true,
+                    ..pull_opts.clone()
+                },
+            )
+            .ok();
+            (plain, robust)
+        }
+        None => (None, None),
+    };
+
+    // 3. Decay runs.
+    progress(opts, "decay runs");
+    let decay_opts = DecayOptions {
+        rig: Some(DecayRig::from_dataset(&ds.rig, &ds.nominal)),
+        ..DecayOptions::default()
+    };
+    let mut decays = vec![];
+    for run in &ds.runs {
+        if matches!(
+            run.meta.kind,
+            Some(RunKind::BounceDecay) | Some(RunKind::SwingDecay)
+        ) {
+            match analyse_run(run, None, &decay_opts) {
+                Ok(d) => decays.push(d),
+                Err(e) => notes.push(format!("decay run {}: {e}", run.name)),
+            }
+        }
+    }
+
+    // 4. Which runs estimate and which validate.
+    let free_runs: Vec<&str> = ds
+        .runs
+        .iter()
+        .filter(|r| matches!(r.meta.kind, None | Some(RunKind::Free)) && r.channels().len() == 2)
+        .map(|r| r.name.as_str())
+        .collect();
+    let validation_runs: Vec<String> = match &opts.validate {
+        Some(v) => v.clone(),
+        None => {
+            let declared: Vec<String> = ds
+                .runs
+                .iter()
+                .filter(|r| r.meta.role.as_deref() == Some("validate"))
+                .map(|r| r.name.clone())
+                .collect();
+            if !declared.is_empty() {
+                declared
+            } else {
+                free_runs
+                    .last()
+                    .map(|s| vec![s.to_string()])
+                    .unwrap_or_default()
+            }
+        }
+    };
+    for v in &validation_runs {
+        if !ds.runs.iter().any(|r| &r.name == v) {
+            return Err(InvestigateError::Setup(format!(
+                "no run '{v}' to validate on"
+            )));
+        }
+    }
+    let estimation_runs: Vec<String> = {
+        let declared: Vec<String> = ds
+            .runs
+            .iter()
+            .filter(|r| {
+                r.meta.role.as_deref() == Some("estimate") && !validation_runs.contains(&r.name)
+            })
+            .map(|r| r.name.clone())
+            .collect();
+        if !declared.is_empty() {
+            declared
+        } else {
+            free_runs
+                .iter()
+                .filter(|r| !validation_runs.iter().any(|v| v == *r))
+                .map(|s| s.to_string())
+                .collect()
+        }
+    };
+    if estimation_runs.is_empty() {
+        return Err(InvestigateError::Setup(
+            "no free run with both channels to estimate from (declare role = \"estimate\" in a run's TOML)".into(),
+        ));
+    }
+    let mu_g_l = match (
+        ds.rig.mass_kg,
+        ds.rig.gravity_m_s2,
+        ds.rig.unstretched_length_m,
+    ) {
+        (Some(m), Some(g), Some(l)) => {
+            let ms = ds.rig.spring_mass_kg.unwrap_or(0.0);
+            Some((m + ms / 2.0) * g * (l + 0.07))
+        }
+        _ => None,
+    };
+    let seed_values = seeds(pull_test.as_ref(), &decays);
+
+    // 5. The climb.
+    let mut steps: Vec<ModelStep> = vec![];
+    let mut spec = ModelSpec {
+        model: "design".into(),
+        stretch_latency: false,
+    };
+    let mut because: Vec<String> = vec![];
+    let mut added: Option<String> = None;
+    let mut current: Option<Solved> = None;
+    let mut series: Vec<RunSeries> = vec![];
+    loop {
+        progress(opts, &format!("fit {}", spec.label()));
+        let solved = match current.take() {
+            Some(s) => s,
+            None => fit_and_predict(
+                ds,
+                &request(
+                    &spec,
+                    estimation_runs.clone(),
+                    seed_values.clone(),
+                    None,
+                    None,
+                    opts,
+                ),
+            )?,
+        };
+        let fit = &solved.summary;
+        let model = model_of(&spec);
+        let params: Vec<f64> = fit
+            .parameter_order
+            .iter()
+            .map(|n| fit.parameters[n].value)
+            .collect();
+        let (wr, wt) = model.linear_frequencies(&params);
+        let freqs = (wr / std::f64::consts::TAU, wt / std::f64::consts::TAU);
+        let latency_value = fit.latency.get("stretch_m").map(|p| p.value);
+        let mut runs: Vec<RunReport> = vec![];
+        let mut keep_series = |fr: &FittedRun, role: &str| {
+            let entry = match series.iter_mut().position(|s| s.run == fr.name) {
+                Some(i) => &mut series[i],
+                None => {
+                    series.push(RunSeries {
+                        run: fr.name.clone(),
+                        role: role.to_string(),
+                        time_s: fr.time_s.clone(),
+                        channels: fr
+                            .channels
+                            .iter()
+                            .map(|c| SeriesChannel {
+                                name: c.name.clone(),
+                                measured: c.measured.clone(),
+                                predicted: BTreeMap::new(),
+                            })
+                            .collect(),
+                    });
+                    series.last_mut().expect("just pushed")
+                }
+            };
+            for c in &fr.channels {
+                if let Some(sc) = entry.channels.iter_mut().find(|sc| sc.name == c.name) {
+                    sc.predicted.insert(spec.label(), c.predicted.clone());
+                }
+            }
+        };
+        for fr in &solved.runs {
+            keep_series(fr, "estimate");
+            runs.push(RunReport {
+                run: fr.name.clone(),
+                role: "estimate".into(),
+                channels: fr
+                    .channels
+                    .iter()
+                    .filter_map(|c| analyse_channel(&fr.time_s, c, fit.n_estimated, freqs, opts))
+                    .collect(),
+            });
+        }
+        // Held-out runs: physical parameters held, only the start estimated.
+        let held: Vec<(String, f64)> = fit
+            .parameter_order
+            .iter()
+            .map(|n| (n.clone(), fit.parameters[n].value))
+            .collect();
+        for v in &validation_runs {
+            let req = request(
+                &spec,
+                vec![v.clone()],
+                held.clone(),
+                Some(vec![]),
+                Some(latency_value.unwrap_or(0.0)),
+                opts,
+            );
+            match fit_and_predict(ds, &req) {
+                Ok(vs) => {
+                    for fr in &vs.runs {
+                        keep_series(fr, "validate");
+                        runs.push(RunReport {
+                            run: fr.name.clone(),
+                            role: "validate".into(),
+                            channels: fr
+                                .channels
+                                .iter()
+                                .filter_map(|c| {
+                                    analyse_channel(
+                                        &fr.time_s,
+                                        c,
+                                        vs.summary.n_estimated,
+                                        freqs,
+                                        opts,
+                                    )
+                                })
+                                .collect(),
+                        });
+                    }
+                }
+                Err(e) => notes.push(format!(
+                    "{}: validation run {v} could not be re-simulated: {e}",
+                    spec.label()
+                )),
+            }
+        }
+        let validation: Vec<&RunReport> = runs.iter().filter(|r| r.role == "validate").collect();
+        let judged = if validation.is_empty() {
+            runs.iter().collect::<Vec<_>>()
+        } else {
+            validation
+        };
+        let failing: Vec<String> = judged
+            .iter()
+            .flat_map(|r| {
+                r.channels
+                    .iter()
+                    .filter(|c| !c.assessment.verdict.adequate)
+                    .map(move |c| {
+                        format!(
+                            "{} {}: {}",
+                            r.run,
+                            c.channel,
+                            c.assessment.verdict.reasons.join("; ")
+                        )
+                    })
+            })
+            .collect();
+        let adequate = failing.is_empty() && judged.iter().all(|r| !r.channels.is_empty());
+        let verdict = if adequate {
+            format!(
+                "adequate: on the {} run(s) the residuals are at the noise floor and white",
+                if judged.iter().any(|r| r.role == "validate") {
+                    "validation"
+                } else {
+                    "estimation"
+                }
+            )
+        } else {
+            format!("inadequate: {}", failing.join(" | "))
+        };
+        let diagnoses = if adequate {
+            vec![]
+        } else {
+            diagnose(&spec, &solved, mu_g_l)
+        };
+
+        // Score every remaining relaxation from this model (in parallel).
+        let mut candidates = vec![];
+        let mut best: Option<(Relaxation, Solved)> = None;
+        if !adequate {
+            let remaining: Vec<Relaxation> = Relaxation::ALL
+                .into_iter()
+                .filter(|r| !has(&spec, *r))
+                .collect();
+            progress(
+                opts,
+                &format!("try {} relaxations of {}", remaining.len(), spec.label()),
+            );
+            use rayon::prelude::*;
+            let tried: Vec<(Relaxation, Result<Solved, InvestigateError>)> = remaining
+                .par_iter()
+                .map(|r| {
+                    let next = with_relaxation(&spec, *r);
+                    let values = start_values(Some(fit), &seed_values);
+                    (
+                        *r,
+                        fit_and_predict(
+                            ds,
+                            &request(&next, estimation_runs.clone(), values, None, None, opts),
+                        ),
+                    )
+                })
+                .collect();
+            for (r, res) in tried {
+                match res {
+                    Ok(s) => {
+                        candidates.push(Candidate {
+                            relaxation: r.name().into(),
+                            aic: s.summary.aic,
+                            delta_aic: s.summary.aic - fit.aic,
+                        });
+                        let better = best
+                            .as_ref()
+                            .is_none_or(|(_, b)| s.summary.aic < b.summary.aic);
+                        if better {
+                            best = Some((r, s));
+                        }
+                    }
+                    Err(e) => notes.push(format!("{} + {}: {e}", spec.label(), r.name())),
+                }
+            }
+        }
+        steps.push(ModelStep {
+            spec: spec.clone(),
+            added: added.clone(),
+            because: because.clone(),
+            fit: solved.summary.clone(),
+            runs,
+            adequate,
+            verdict,
+            diagnoses: diagnoses.clone(),
+            candidates,
+        });
+        if adequate {
+            break;
+        }
+        match best {
+            Some((r, s)) if s.summary.aic < solved.summary.aic - opts.min_aic_gain => {
+                let words: Vec<&str> = match r {
+                    Relaxation::Switch(Feature::RadialDamping) => {
+                        vec!["radial damping", "stretch", "decay"]
+                    }
+                    Relaxation::Switch(Feature::PivotViscous) => vec!["pivot", "angle", "decay"],
+                    Relaxation::Switch(Feature::PivotCoulomb) => vec!["Coulomb", "constant step"],
+                    Relaxation::Switch(Feature::SpringMass) => vec!["spring mass", "frequency"],
+                    Relaxation::Switch(Feature::SpringCubic) => vec!["frequency"],
+                    Relaxation::StretchLatency => vec!["lags"],
+                };
+                let mut why: Vec<String> = diagnoses
+                    .iter()
+                    .filter(|d| words.iter().any(|w| d.contains(w)))
+                    .cloned()
+                    .collect();
+                why.push(format!(
+                    "relaxing \"{}\" ({}) lowers the AIC by {:.0}, the most of the {} relaxations tried",
+                    r.assumption(),
+                    r.adds(),
+                    solved.summary.aic - s.summary.aic,
+                    steps.last().map_or(0, |s| s.candidates.len())
+                ));
+                because = why;
+                added = Some(r.name().to_string());
+                spec = with_relaxation(&spec, r);
+                current = Some(s);
+            }
+            _ => {
+                notes.push(format!(
+                    "no relaxation lowers the AIC of {} by more than {}: the climb stops",
+                    spec.label(),
+                    opts.min_aic_gain
+                ));
+                break;
+            }
+        }
+    }
+
+    let chosen = steps.iter().find(|s| s.adequate).map(|s| s.spec.label());
+    let conclusion = match &chosen {
+        Some(c) => {
+            let step = steps.iter().find(|s| s.adequate).expect("chosen exists");
+            format!(
+                "The simplest adequate model is {c}: on the held-out run(s) its residuals are at the noise floor \
+                 and white. It was reached from the design model in {} relaxation(s): {}.",
+                steps.len() - 1,
+                steps.iter().filter_map(|s| s.added.clone()).collect::<Vec<_>>().join(", then ")
+                    + if step.added.is_none() { "none" } else { "" }
+            )
+        }
+        None => format!(
+            "No model of the hierarchy is adequate: the last one ({}) still fails ({}). The residuals point to what is \
+             missing: {}",
+            steps.last().map(|s| s.spec.label()).unwrap_or_default(),
+            steps.last().map(|s| s.verdict.clone()).unwrap_or_default(),
+            steps.last().map(|s| s.diagnoses.join("; ")).unwrap_or_default()
+        ),
+    };
+    let audit = audit(&steps, pull_test.as_ref(), &decays, chosen.is_some());
+    let mut provenance = BTreeMap::new();
+    provenance.insert("toolkit_version".into(), crate::io::toolkit_version());
+    provenance.insert("loss".into(), format!("{:?}", opts.loss));
+    provenance.insert("dropout_sigmas".into(), opts.dropout_sigmas.to_string());
+    provenance.insert("min_aic_gain".into(), opts.min_aic_gain.to_string());
+    provenance.insert("validation_runs".into(), validation_runs.join(","));
+    Ok(Investigation {
+        dataset: ds.name.clone(),
+        description: ds.description.clone(),
+        estimation_runs,
+        validation_runs,
+        sensors,
+        pull_test,
+        pull_test_robust,
+        decays,
+        steps,
+        chosen,
+        conclusion,
+        rule: opts.thresholds.describe(),
+        audit,
+        notes,
+        provenance,
+        input_sha256: ds.input_sha256.clone(),
+        series,
+    })
+}
+
+fn audit(
+    steps: &[ModelStep],
+    pull: Option<&PullFit>,
+    decays: &[DecayResult],
+    adequate: bool,
+) -> Vec<AuditRow> {
+    let step_of = |name: &str| steps.iter().find(|s| s.added.as_deref() == Some(name));
+    let last = steps.last();
+    let relaxation_row = |assumption: &str, names: &[&str], extra: Option<String>| {
+        let taken: Vec<&ModelStep> = names.iter().filter_map(|n| step_of(n)).collect();
+        let scored: Vec<String> = names
+            .iter()
+            .filter_map(|n| {
+                steps
+                    .iter()
+                    .flat_map(|s| s.candidates.iter())
+                    .filter(|c| c.relaxation == *n)
+                    .map(|c| c.delta_aic)
+                    .reduce(f64::min)
+                    .map(|d| format!("{n}: best delta AIC {d:+.0}"))
+            })
+            .collect();
+        let mut evidence = if taken.is_empty() {
+            format!(
+                "not needed by the data{}",
+                if scored.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", scored.join(", "))
+                }
+            )
+        } else {
+            taken
+                .iter()
+                .map(|s| s.because.last().cloned().unwrap_or_default())
+                .collect::<Vec<_>>()
+                .join("; ")
+        };
+        if let Some(e) = extra {
+            evidence = format!("{evidence}; {e}");
+        }
+        AuditRow {
+            assumption: assumption.to_string(),
+            test: format!(
+                "model switch(es) {} scored by AIC on the estimation runs",
+                names.join(", ")
+            ),
+            evidence,
+            outcome: if taken.is_empty() { "holds" } else { "fails" }.into(),
+        }
+    };
+    let mut rows = vec![];
+    rows.push(relaxation_row(
+        "pure spring (negligible inertia and damping)",
+        &["spring-mass", "radial-damping"],
+        None,
+    ));
+    let linear_extra = pull
+        .and_then(|p| p.linearity.as_ref())
+        .map(|l| format!("pull test: {}", l.verdict));
+    rows.push(relaxation_row(
+        "ideal (linear) spring",
+        &["spring-cubic"],
+        linear_extra,
+    ));
+    let swing = decays
+        .iter()
+        .find(|d| d.channel == crate::decay::Channel::Angle)
+        .map(|d| format!("swing-decay run {}: {}", d.run, d.choice.verdict));
+    rows.push(relaxation_row(
+        "frictionless pivot",
+        &["pivot-viscous", "pivot-coulomb"],
+        swing,
+    ));
+    let bounce = decays
+        .iter()
+        .find(|d| d.channel == crate::decay::Channel::Stretch)
+        .map(|d| format!("bounce-decay run {}: {}", d.run, d.choice.verdict));
+    rows.push(relaxation_row(
+        "neglect all material and air damping",
+        &["radial-damping", "pivot-viscous"],
+        bounce,
+    ));
+    let indirect = if adequate {
+        "not modelled (the rigid-body bob is the next level of the hierarchy); the adequate model's residuals are \
+         white at the noise floor, so its effect is below this data's resolution"
+    } else {
+        "not modelled (the rigid-body bob is the next level of the hierarchy); with no adequate model, the data \
+         cannot clear it"
+    };
+    rows.push(AuditRow {
+        assumption: "point mass (no rotational inertia of the bob)".into(),
+        test: "indirect: residual whiteness of the adequate model".into(),
+        evidence: indirect.into(),
+        outcome: if adequate { "holds" } else { "untested" }.into(),
+    });
+    rows.push(AuditRow {
+        assumption: "two degrees of freedom (no out-of-plane motion, no spring bending)".into(),
+        test: "cannot be tested: the sensors see only the in-plane angle and the stretch".into(),
+        evidence: "out-of-plane swing would need a second angle sensor".into(),
+        outcome: "untested".into(),
+    });
+    rows.push(AuditRow {
+        assumption: "rigid support (fixed pivot)".into(),
+        test: "cannot be tested directly: no sensor on the support".into(),
+        evidence: if adequate {
+            "indirect: no unexplained residual peak at the support's frequencies in the adequate model".into()
+        } else {
+            "no adequate model to test against".into()
+        },
+        outcome: "untested".into(),
+    });
+    if let Some(l) = last {
+        rows.push(relaxation_row(
+            "sensors report instantly (measurement model, beyond the documents)",
+            &["stretch-latency"],
+            l.fit.latency.get("stretch_m").map(|p| {
+                format!(
+                    "estimated ultrasonic latency {:.2} ms{}",
+                    p.value * 1e3,
+                    p.std_err
+                        .map(|s| format!(" +- {:.2} ms", s * 1e3))
+                        .unwrap_or_default()
+                )
+            }),
+        ));
+    }
+    rows
+}

@@ -1,0 +1,117 @@
+use super::fit::dataset_dir_name;
+use super::BadInput;
+use springid::adequacy::investigate::{investigate, InvestigateOptions};
+use springid::adequacy::verdict::AdequacyThresholds;
+use springid::data::load_dataset;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+#[derive(Debug, clap::Args)]
+pub struct InvestigateArgs {
+    /// Dataset folder.
+    dataset: PathBuf,
+    /// Runs held out for validation (comma-separated); default: role = "validate" in the runs' TOML, else the last free run.
+    #[arg(long, value_delimiter = ',')]
+    validate: Option<Vec<String>>,
+    /// Verdict thresholds (TOML; see the report for the rule and its defaults).
+    #[arg(long)]
+    thresholds: Option<PathBuf>,
+    /// Replace earlier results made from different inputs or options.
+    #[arg(long)]
+    force: bool,
+    /// Output folder for fits.
+    #[arg(long, default_value = "fits")]
+    fits_dir: PathBuf,
+    /// Output folder for reports.
+    #[arg(long, default_value = "reports")]
+    reports_dir: PathBuf,
+}
+
+static BAR: OnceLock<indicatif::ProgressBar> = OnceLock::new();
+
+fn show_progress(what: &str) {
+    if let Some(bar) = BAR.get() {
+        bar.set_message(what.to_string());
+        bar.tick();
+    }
+}
+
+/// Write every output, or none: a refused overwrite is found before anything is written.
+pub fn write_all(files: &[(PathBuf, Vec<u8>)], force: bool) -> anyhow::Result<()> {
+    if !force {
+        let refused: Vec<String> = files
+            .iter()
+            .filter(|(p, bytes)| std::fs::read(p).is_ok_and(|old| &old != bytes))
+            .map(|(p, _)| p.display().to_string())
+            .collect();
+        if !refused.is_empty() {
+            return Err(BadInput(format!(
+                "these results exist from different inputs or options and would be replaced: {}; rerun with --force (nothing was written)",
+                refused.join(", ")
+            ))
+            .into());
+        }
+    }
+    for (p, bytes) in files {
+        springid::io::write_output(p, bytes, force)?;
+    }
+    Ok(())
+}
+
+fn load_thresholds(path: &Path) -> anyhow::Result<AdequacyThresholds> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| BadInput(format!("{}: cannot read: {e}", path.display())))?;
+    AdequacyThresholds::from_toml_str(&text)
+        .map_err(|e| BadInput(format!("{}: {e}", path.display())).into())
+}
+
+pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
+    let ds = load_dataset(&a.dataset)?;
+    let mut opts = InvestigateOptions {
+        validate: a.validate.clone(),
+        ..InvestigateOptions::default()
+    };
+    if let Some(p) = &a.thresholds {
+        opts.thresholds = load_thresholds(p)?;
+    }
+    if std::io::stderr().is_terminal() {
+        let bar = indicatif::ProgressBar::new_spinner();
+        bar.enable_steady_tick(std::time::Duration::from_millis(120));
+        let _ = BAR.set(bar);
+        opts.progress = Some(show_progress);
+    }
+    let inv = investigate(&ds, &opts).map_err(|e| BadInput(e.to_string()))?;
+    if let Some(bar) = BAR.get() {
+        bar.finish_and_clear();
+    }
+    let name = dataset_dir_name(&a.dataset);
+    let fits = a.fits_dir.join(&name);
+    let reports = a.reports_dir.join(&name);
+    let mut files: Vec<(PathBuf, Vec<u8>)> = vec![];
+    for step in &inv.steps {
+        let json = serde_json::to_string_pretty(&step.fit)? + "\n";
+        files.push((
+            fits.join(format!("{}.json", step.spec.label())),
+            json.into_bytes(),
+        ));
+    }
+    files.push((
+        fits.join("investigation.json"),
+        (serde_json::to_string_pretty(&inv)? + "\n").into_bytes(),
+    ));
+    let report = springid::report::investigation::render(&inv)?;
+    for (file, bytes) in report.files {
+        files.push((reports.join(file), bytes));
+    }
+    write_all(&files, a.force)?;
+    super::emit(&report.summary_text)?;
+    eprintln!(
+        "wrote {} files under {} and {}; open {}",
+        files.len(),
+        fits.display(),
+        reports.display(),
+        reports.join("index.html").display()
+    );
+    Ok(())
+}

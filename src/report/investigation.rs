@@ -1,0 +1,672 @@
+//! The investigation report: `index.html` (self-contained: inline SVG, embedded
+//! CSS, no script, no network), `summary.md` with the same tables, and every
+//! figure as SVG and PNG. Built from an [`Investigation`] only: it draws and
+//! formats what the loop found, it never fits.
+
+use super::figures::{acf_panel, documents_figure, residual_panel, spectrum_panel, Channel};
+use super::format::{fmt_ci, fmt_p_value, fmt_sig, fmt_value_unc};
+use super::html::{Callout, HtmlDoc};
+use super::markdown::MdDoc;
+use super::plot::{render_png_bytes, render_svg, FigureSet};
+use super::table::Table;
+use super::ReportError;
+use crate::adequacy::investigate::{Investigation, ModelStep, RunSeries};
+use crate::adequacy::spectrum::{amplitude_spectrum, SpectrumOptions};
+use crate::fit::identify::FitSummary;
+
+/// A rendered report: files relative to `reports/<dataset>/`, and the short
+/// summary the command prints.
+pub struct RenderedReport {
+    /// (relative path, bytes).
+    pub files: Vec<(String, Vec<u8>)>,
+    /// Terminal summary.
+    pub summary_text: String,
+}
+
+/// HTML and Markdown written side by side, so both carry the same content.
+struct Both {
+    html: HtmlDoc,
+    md: MdDoc,
+    files: Vec<(String, Vec<u8>)>,
+}
+
+impl Both {
+    fn section(&mut self, t: &str) {
+        self.html.section(t);
+        self.md.heading(2, t);
+    }
+    fn subsection(&mut self, t: &str) {
+        self.html.subsection(t);
+        self.md.heading(3, t);
+    }
+    fn paragraph(&mut self, t: &str) {
+        self.html.paragraph(t);
+        self.md.paragraph(t);
+    }
+    fn list(&mut self, items: &[String]) {
+        if !items.is_empty() {
+            self.html.list(items);
+            self.md.list(items);
+        }
+    }
+    fn table(&mut self, t: &Table) {
+        self.html.table(t);
+        self.md.table(t);
+    }
+    fn figure(&mut self, set: &FigureSet, stem: &str, caption: &str) -> Result<(), ReportError> {
+        let svg = render_svg(set)?;
+        let png = render_png_bytes(set)?;
+        self.html.figure_trusted_svg(&svg, caption)?;
+        self.md.raw(&format!(
+            "![{}]({stem}.png)\n\n*{}*\n",
+            stem,
+            super::markdown::escape_markdown(caption)
+        ));
+        self.files.push((format!("{stem}.svg"), svg.into_bytes()));
+        self.files.push((format!("{stem}.png"), png));
+        Ok(())
+    }
+}
+
+fn unit_of(channel: &str) -> (&'static str, &'static str) {
+    match channel {
+        "stretch_m" => ("r", "stretch r [m]"),
+        _ => ("theta", "angle theta [rad]"),
+    }
+}
+
+fn parameter_rows(fit: &FitSummary) -> Table {
+    let mut t = Table::new(["parameter", "estimate", "95% interval", "free"]);
+    for name in &fit.parameter_order {
+        let p = &fit.parameters[name];
+        t.push_row([
+            name.clone(),
+            if p.free {
+                fmt_value_unc(p.value, p.std_err.unwrap_or(f64::NAN), &p.unit)
+            } else {
+                format!("{} {} (held)", fmt_sig(p.value, 6), p.unit)
+            },
+            p.ci95
+                .map(|[lo, hi]| fmt_ci(lo, hi, &p.unit))
+                .unwrap_or_else(|| "-".into()),
+            if p.free { "yes" } else { "no" }.into(),
+        ]);
+    }
+    for (ch, p) in &fit.latency {
+        t.push_row([
+            format!("latency of {ch}"),
+            fmt_value_unc(p.value * 1e3, p.std_err.map_or(f64::NAN, |s| s * 1e3), "ms"),
+            p.ci95
+                .map(|[lo, hi]| fmt_ci(lo * 1e3, hi * 1e3, "ms"))
+                .unwrap_or_else(|| "-".into()),
+            "yes".into(),
+        ]);
+    }
+    t
+}
+
+fn correlation_table(fit: &FitSummary) -> Table {
+    let mut headers = vec![String::new()];
+    headers.extend(fit.correlation_order.iter().cloned());
+    let mut t = Table::new(headers);
+    for (i, name) in fit.correlation_order.iter().enumerate() {
+        let mut row = vec![name.clone()];
+        for j in 0..fit.correlation_order.len() {
+            let c = fit
+                .correlation
+                .get(i)
+                .and_then(|r| r.get(j))
+                .copied()
+                .unwrap_or(f64::NAN);
+            row.push(format!("{c:+.3}"));
+        }
+        t.push_row(row);
+    }
+    t
+}
+
+fn comparison_table(inv: &Investigation) -> Table {
+    let mut t = Table::new([
+        "step",
+        "model",
+        "relaxes",
+        "estimated",
+        "reduced chi2 (estimation)",
+        "fit % (validation: r, theta)",
+        "reduced chi2 (validation: r, theta)",
+        "AIC",
+        "BIC",
+        "verdict",
+    ]);
+    for (i, s) in inv.steps.iter().enumerate() {
+        let val: Vec<_> = s.runs.iter().filter(|r| r.role == "validate").collect();
+        let fitp = val
+            .iter()
+            .flat_map(|r| {
+                r.channels
+                    .iter()
+                    .map(|c| format!("{:.2}", c.assessment.statistics.fit_percent))
+            })
+            .collect::<Vec<_>>()
+            .join(", ");
+        let chi = val
+            .iter()
+            .flat_map(|r| {
+                r.channels
+                    .iter()
+                    .map(|c| fmt_sig(c.assessment.statistics.chi_square.reduced, 3))
+            })
+            .collect::<Vec<_>>()
+            .join(", ");
+        t.push_row([
+            i.to_string(),
+            s.spec.label(),
+            s.added.clone().unwrap_or_else(|| "-".into()),
+            s.fit.n_estimated.to_string(),
+            fmt_sig(s.fit.reduced_chi_square, 3),
+            fitp,
+            chi,
+            format!("{:.0}", s.fit.aic),
+            format!("{:.0}", s.fit.bic),
+            if s.adequate { "adequate" } else { "inadequate" }.into(),
+        ]);
+    }
+    t
+}
+
+fn run_table(step: &ModelStep) -> Table {
+    let mut t = Table::new([
+        "run",
+        "role",
+        "channel",
+        "fit %",
+        "residual RMS",
+        "noise sigma",
+        "reduced chi2",
+        "ACF lags outside 99%",
+        "Ljung-Box p",
+        "drop-outs",
+        "verdict",
+    ]);
+    for r in &step.runs {
+        for c in &r.channels {
+            let s = &c.assessment.statistics;
+            t.push_row([
+                r.run.clone(),
+                r.role.clone(),
+                c.channel.clone(),
+                format!("{:.3}", s.fit_percent),
+                fmt_sig(s.residual_rms, 3),
+                fmt_sig(s.sigma, 3),
+                fmt_sig(s.chi_square.reduced, 3),
+                format!(
+                    "{} of {}",
+                    s.whiteness.lags_outside.len(),
+                    s.whiteness.acf.len()
+                ),
+                fmt_p_value(s.whiteness.ljung_box_p),
+                c.dropouts.len().to_string(),
+                if c.assessment.verdict.adequate {
+                    "adequate".to_string()
+                } else {
+                    format!("inadequate: {}", c.assessment.verdict.reasons.join("; "))
+                },
+            ]);
+        }
+    }
+    t
+}
+
+fn documents_figures(
+    doc: &mut Both,
+    series: &[RunSeries],
+    label: &str,
+    stem: &str,
+) -> Result<(), ReportError> {
+    for s in series {
+        let mut chans = vec![];
+        for c in &s.channels {
+            let (short, ylab) = unit_of(&c.name);
+            chans.push(Channel {
+                name: short,
+                y_label: ylab,
+                measured: &c.measured,
+                predicted: c.predicted.get(label).map(|v| v.as_slice()),
+            });
+        }
+        if chans.iter().all(|c| c.predicted.is_none()) {
+            continue;
+        }
+        let fig = documents_figure(
+            &format!(
+                "run {} ({}): measured and predicted by {label}",
+                s.run, s.role
+            ),
+            &s.time_s,
+            &chans,
+            5.0,
+        );
+        doc.figure(
+            &fig,
+            &format!("{stem}-{}", s.run),
+            &format!(
+                "Run {} ({} run): measured (black) and predicted by {label} (vermillion) stretch and angle against time, with the first and last 5 s enlarged.",
+                s.run, s.role
+            ),
+        )?;
+    }
+    Ok(())
+}
+
+fn residual_figures(
+    doc: &mut Both,
+    step: &ModelStep,
+    series: &[RunSeries],
+) -> Result<(), ReportError> {
+    let label = step.spec.label();
+    for s in series {
+        let mut rows = vec![];
+        for sc in &s.channels {
+            let (name, y) = (&sc.name, &sc.measured);
+            let Some(p) = sc.predicted.get(&label) else {
+                continue;
+            };
+            let (short, ylab) = unit_of(name);
+            let residual: Vec<f64> = y.iter().zip(p).map(|(a, b)| a - b).collect();
+            let unit = if name == "stretch_m" { "[m]" } else { "[rad]" };
+            let mut row = vec![residual_panel(
+                &format!("{short} residual"),
+                &format!("residual {unit}"),
+                &s.time_s,
+                &residual,
+            )];
+            let _ = ylab;
+            let report = step
+                .runs
+                .iter()
+                .find(|r| r.run == s.run)
+                .and_then(|r| r.channels.iter().find(|c| &c.channel == name));
+            if let Some(c) = report {
+                let w = &c.assessment.statistics.whiteness;
+                let dt = (s.time_s[s.time_s.len() - 1] - s.time_s[0]) / (s.time_s.len() - 1) as f64;
+                row.push(acf_panel(
+                    &format!("{short} residual autocorrelation"),
+                    &w.acf,
+                    w.n,
+                    dt,
+                    "lag [s]",
+                ));
+                // Spectrum of the residuals without the drop-outs the statistics excluded.
+                let keep: Vec<usize> = (0..residual.len())
+                    .filter(|&k| !c.dropouts.contains(&s.time_s[k]))
+                    .collect();
+                let tk: Vec<f64> = keep.iter().map(|&k| s.time_s[k]).collect();
+                let rk: Vec<f64> = keep.iter().map(|&k| residual[k]).collect();
+                if let Ok(spec) = amplitude_spectrum(&tk, &rk, &SpectrumOptions::default()) {
+                    let (f, a): (Vec<f64>, Vec<f64>) = spec
+                        .frequencies_hz
+                        .iter()
+                        .zip(&spec.amplitudes)
+                        .filter(|(f, a)| **f > 0.0 && **f <= 5.0 && **a > 0.0)
+                        .map(|(f, a)| (*f, *a))
+                        .unzip();
+                    row.push(spectrum_panel(
+                        &format!("{short} residual spectrum"),
+                        &format!("amplitude {unit}"),
+                        &f,
+                        &a,
+                        &[],
+                    ));
+                }
+            }
+            rows.push(row);
+        }
+        if rows.is_empty() {
+            continue;
+        }
+        let mut fig = FigureSet::new(Some(&format!(
+            "run {} ({}): residuals of {label}",
+            s.run, s.role
+        )));
+        for row in rows {
+            fig = fig.with_row(row);
+        }
+        doc.figure(
+            &fig,
+            &format!("residuals-{}", s.run),
+            &format!(
+                "Run {}: residuals of {label} against time (drop-outs show as spikes), their autocorrelation with the 99% white-noise bounds, and their amplitude spectrum.",
+                s.run
+            ),
+        )?;
+    }
+    Ok(())
+}
+
+/// Render the report of an investigation.
+pub fn render(inv: &Investigation) -> Result<RenderedReport, ReportError> {
+    let mut doc = Both {
+        html: HtmlDoc::new(&format!("springid investigation: {}", inv.dataset)),
+        md: MdDoc::new(),
+        files: vec![],
+    };
+    doc.md
+        .heading(1, &format!("springid investigation: {}", inv.dataset));
+    doc.paragraph(&inv.description);
+    let chosen_step = inv.steps.iter().find(|s| s.adequate);
+    let final_step = chosen_step.or(inv.steps.last());
+    match chosen_step {
+        Some(_) => {
+            doc.html
+                .callout(Callout::Pass, "Conclusion.", &inv.conclusion);
+        }
+        None => {
+            doc.html
+                .callout(Callout::Fail, "Conclusion.", &inv.conclusion);
+        }
+    }
+    doc.md
+        .paragraph(&format!("**Conclusion.** {}", inv.conclusion));
+    doc.paragraph(&format!(
+        "Estimation runs: {}. Validation (held-out) runs: {}. Held-out runs are re-simulated with the physical parameters fixed at the estimates; only their initial state is fitted.",
+        inv.estimation_runs.join(", "),
+        if inv.validation_runs.is_empty() { "none".to_string() } else { inv.validation_runs.join(", ") }
+    ));
+
+    if let Some(step) = final_step {
+        doc.section(&format!("Parameters of {}", step.spec.label()));
+        doc.table(&parameter_rows(&step.fit));
+        doc.paragraph(&format!(
+            "{} samples, {} estimated quantities (physical parameters, initial states, latency); reduced chi-square {} over the {} samples the robust loss did not down-weight ({} down-weighted); condition number {}.",
+            step.fit.n_samples,
+            step.fit.n_estimated,
+            fmt_sig(step.fit.reduced_chi_square, 4),
+            step.fit.n_inliers,
+            step.fit.downweighted_samples,
+            fmt_sig(step.fit.condition_number, 3)
+        ));
+        doc.subsection("Correlations of the physical parameters");
+        doc.table(&correlation_table(&step.fit));
+        doc.list(&step.fit.warnings);
+    }
+
+    doc.section("Model comparison across the hierarchy");
+    doc.table(&comparison_table(inv));
+    doc.subsection("The verdict rule");
+    doc.paragraph(&inv.rule);
+    doc.paragraph("A model must meet the rule on every channel of every validation run. Residuals beyond 5 noise sigmas are counted as sensor drop-outs and left out of the statistics (they stay in the record and in the figures).");
+
+    doc.section("Decision trail");
+    for (i, s) in inv.steps.iter().enumerate() {
+        doc.subsection(&format!("Step {i}: {}", s.spec.label()));
+        if let Some(a) = &s.added {
+            doc.paragraph(&format!("Relaxed: {a}. Why:"));
+            doc.list(&s.because);
+        } else {
+            doc.paragraph(
+                "The design model of the source documents: every simplifying assumption in place.",
+            );
+        }
+        doc.paragraph(&format!("Verdict: {}", s.verdict));
+        if !s.diagnoses.is_empty() {
+            doc.paragraph("What the residuals say is missing:");
+            doc.list(&s.diagnoses);
+        }
+        if !s.candidates.is_empty() {
+            let mut t = Table::new(["relaxation tried", "AIC", "change in AIC"]);
+            for c in &s.candidates {
+                t.push_row([
+                    c.relaxation.clone(),
+                    format!("{:.0}", c.aic),
+                    format!("{:+.0}", c.delta_aic),
+                ]);
+            }
+            doc.table(&t);
+        }
+    }
+
+    doc.section("Predicted against measured");
+    if let Some(step) = final_step {
+        documents_figures(&mut doc, &inv.series, &step.spec.label(), "compare")?;
+    }
+    if let (Some(first), Some(step)) = (inv.steps.first(), final_step) {
+        if first.spec != step.spec {
+            let est: Vec<RunSeries> = inv
+                .series
+                .iter()
+                .filter(|s| s.role == "validate")
+                .cloned()
+                .collect();
+            documents_figures(&mut doc, &est, &first.spec.label(), "compare-design")?;
+        }
+    }
+
+    if let Some(step) = final_step {
+        doc.section(&format!("Residual analysis of {}", step.spec.label()));
+        doc.table(&run_table(step));
+        residual_figures(&mut doc, step, &inv.series)?;
+        let flags: Vec<String> = step
+            .runs
+            .iter()
+            .flat_map(|r| {
+                r.channels.iter().flat_map(move |c| {
+                    c.spectral_flags
+                        .iter()
+                        .map(move |f| format!("{} {}: {f}", r.run, c.channel))
+                })
+            })
+            .collect();
+        if !flags.is_empty() {
+            doc.paragraph("Residual spectral peaks near the model's own frequencies:");
+            doc.list(&flags);
+        }
+    }
+
+    doc.section("Static calibration: the pull test");
+    match &inv.pull_test {
+        Some(p) => {
+            let mut t = Table::new([
+                "quantity",
+                "least squares (physics-constrained)",
+                "Huber-robust",
+            ]);
+            let r = inv.pull_test_robust.as_ref();
+            let est = |e: &crate::calib::stats::Estimate, unit: &str| {
+                fmt_value_unc(e.value, e.std_error, unit)
+            };
+            t.push_row([
+                "k".to_string(),
+                est(&p.k, "N/m"),
+                r.map(|r| est(&r.k, "N/m")).unwrap_or_default(),
+            ]);
+            t.push_row([
+                "Ft".to_string(),
+                est(&p.ft, "N"),
+                r.map(|r| est(&r.ft, "N")).unwrap_or_default(),
+            ]);
+            if let Some(rs) = &p.static_stretch_m {
+                t.push_row(["static stretch rs".to_string(), est(rs, "m"), String::new()]);
+            }
+            t.push_row([
+                "residual SD".to_string(),
+                format!("{} N", fmt_sig(p.residual_sd_n, 3)),
+                String::new(),
+            ]);
+            t.push_row([
+                "R^2".to_string(),
+                format!("{:.6}", p.r_squared),
+                String::new(),
+            ]);
+            doc.table(&t);
+            let mut notes = vec![];
+            if let Some(l) = &p.linearity {
+                notes.push(format!("Linearity: {}", l.verdict));
+            }
+            if let Some(b) = &p.branches {
+                notes.push(format!(
+                    "Load and unload branches: k {} (load) and {} (unload); hysteresis loop area {} J; F = {:.2}, p = {}: {}",
+                    fmt_value_unc(b.load.k.value, b.load.k.std_error, "N/m"),
+                    fmt_value_unc(b.unload.k.value, b.unload.k.std_error, "N/m"),
+                    fmt_sig(b.loop_area_j, 3),
+                    b.f_statistic,
+                    fmt_p_value(b.p_value),
+                    if b.branches_differ { "the branches differ significantly" } else { "the branches do not differ significantly" }
+                ));
+            }
+            if p.ft_at_bound {
+                notes.push(format!(
+                    "Ft sits on its lower bound {} N set by the points at zero extension (the spring had not opened).",
+                    fmt_sig(p.ft_lower_bound_n, 5)
+                ));
+            }
+            if !p.outlier_lines.is_empty() {
+                notes.push(format!(
+                    "Flagged points (|studentised residual| > 3): lines {:?}",
+                    p.outlier_lines
+                ));
+            }
+            doc.list(&notes);
+            doc.paragraph("A linear fit to a stiffening spring returns a secant slope over the tested range; the dynamic fits see the stiffness around the operating point. The two agree once the spring law has its cubic term.");
+            let fig = super::views::pull_test_figure(p, &inv.dataset);
+            doc.figure(&fig, "pull-test", "Pull test: force against extension with the fitted line (points at zero extension bound Ft from above) and the residuals.")?;
+        }
+        None => doc.paragraph("The dataset has no pull test."),
+    }
+
+    doc.section("Sensor calibration");
+    if inv.sensors.is_empty() {
+        doc.paragraph("The dataset has no sensor calibration tables.");
+    } else {
+        let mut t = Table::new([
+            "sensor",
+            "gain",
+            "offset",
+            "rig.toml (gain, offset)",
+            "comparison",
+        ]);
+        for s in &inv.sensors {
+            t.push_row([
+                format!("{} [{}]", s.quantity, s.unit),
+                fmt_value_unc(s.gain.0, s.gain.1, &format!("{}/V", s.unit)),
+                fmt_value_unc(s.offset.0, s.offset.1, &s.unit),
+                s.declared
+                    .map(|(g, o)| format!("{g}, {o}"))
+                    .unwrap_or_else(|| "-".into()),
+                s.sentence.clone(),
+            ]);
+        }
+        doc.table(&t);
+    }
+
+    doc.section("Decay runs");
+    if inv.decays.is_empty() {
+        doc.paragraph("The dataset has no bounce-decay or swing-decay runs.");
+    }
+    for d in &inv.decays {
+        doc.subsection(&format!("{} ({} channel)", d.run, d.unit));
+        doc.paragraph(&d.choice.verdict);
+        if d.exchange.flagged {
+            doc.paragraph("This run shows 2:1 energy exchange between bounce and swing: a single-mode decrement is unreliable here; the full-model fits above use both channels.");
+        }
+        if let Some(si) = &d.si {
+            let mut t = Table::new(["quantity", "estimate", "95% interval", "meaning"]);
+            for v in &si.values {
+                t.push_row([
+                    v.name.clone(),
+                    format!("{} {}", fmt_sig(v.estimate.value, 4), v.unit),
+                    fmt_ci(v.estimate.lo, v.estimate.hi, &v.unit),
+                    v.meaning.clone(),
+                ]);
+            }
+            doc.table(&t);
+        }
+    }
+
+    doc.section("Assumption audit");
+    let mut t = Table::new([
+        "simplifying assumption",
+        "how it was tested",
+        "evidence",
+        "at this data's precision",
+    ]);
+    for a in &inv.audit {
+        t.push_row([
+            a.assumption.clone(),
+            a.test.clone(),
+            a.evidence.clone(),
+            a.outcome.clone(),
+        ]);
+    }
+    doc.table(&t);
+
+    if !inv.notes.is_empty() {
+        doc.section("Notes");
+        doc.list(&inv.notes);
+    }
+
+    doc.section("Provenance");
+    let mut t = Table::new(["item", "value"]);
+    for (k, v) in &inv.provenance {
+        t.push_row([k.clone(), v.clone()]);
+    }
+    for (k, v) in &inv.input_sha256 {
+        t.push_row([format!("sha256 {k}"), v.clone()]);
+    }
+    doc.table(&t);
+    doc.html.footer("Generated by springid investigate. Reproduce: cargo run --release -- investigate <dataset>.");
+
+    let mut files = std::mem::take(&mut doc.files);
+    files.push(("index.html".into(), doc.html.render().into_bytes()));
+    files.push(("summary.md".into(), doc.md.render().into_bytes()));
+    files.sort_by(|a, b| a.0.cmp(&b.0));
+    Ok(RenderedReport {
+        files,
+        summary_text: summary_text(inv),
+    })
+}
+
+/// The short summary the command prints.
+pub fn summary_text(inv: &Investigation) -> String {
+    let mut s = format!("investigation of {}\n", inv.dataset);
+    for (i, step) in inv.steps.iter().enumerate() {
+        s.push_str(&format!(
+            "  step {i}: {:<45} AIC {:>12.0}  {}\n",
+            step.spec.label(),
+            step.fit.aic,
+            if step.adequate {
+                "adequate"
+            } else {
+                "inadequate"
+            }
+        ));
+        if let Some(a) = &step.added {
+            s.push_str(&format!(
+                "          relaxed {a}: {}\n",
+                step.because.last().cloned().unwrap_or_default()
+            ));
+        }
+    }
+    if let Some(step) = inv.steps.iter().find(|s| s.adequate) {
+        s.push_str(&format!("chosen model: {}\n", step.spec.label()));
+        for name in &step.fit.parameter_order {
+            let p = &step.fit.parameters[name];
+            if p.free {
+                s.push_str(&format!(
+                    "  {name:<8} {:<28} 95% {}\n",
+                    fmt_value_unc(p.value, p.std_err.unwrap_or(f64::NAN), &p.unit),
+                    p.ci95
+                        .map(|[a, b]| fmt_ci(a, b, &p.unit))
+                        .unwrap_or_else(|| "-".into())
+                ));
+            }
+        }
+        for (ch, p) in &step.fit.latency {
+            s.push_str(&format!(
+                "  latency of {ch}: {}\n",
+                fmt_value_unc(p.value * 1e3, p.std_err.map_or(f64::NAN, |e| e * 1e3), "ms")
+            ));
+        }
+    }
+    s.push_str(&format!("{}\n", inv.conclusion));
+    s
+}
