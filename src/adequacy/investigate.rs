@@ -112,8 +112,10 @@ pub struct InvestigateOptions {
     pub thresholds: AdequacyThresholds,
     /// Loss of the dynamic fits (drop-outs).
     pub loss: RobustLoss,
-    /// Residuals beyond this many sigma are sensor drop-outs: counted, listed,
-    /// and left out of the residual statistics (never out of the record).
+    /// Samples that leave the signal's own course by this many noise sigmas
+    /// ([`crate::signal::spikes`]) are sensor drop-outs: counted, listed and left
+    /// out of the residual statistics (never out of the record or the fits,
+    /// where the robust loss handles them).
     pub dropout_sigmas: f64,
     /// Smallest AIC decrease that justifies one more relaxation.
     pub min_aic_gain: f64,
@@ -127,7 +129,7 @@ impl Default for InvestigateOptions {
             validate: None,
             thresholds: AdequacyThresholds::default(),
             loss: RobustLoss::Huber { scale: 3.0 },
-            dropout_sigmas: 5.0,
+            dropout_sigmas: 8.0,
             min_aic_gain: 10.0,
             progress: None,
         }
@@ -477,14 +479,9 @@ fn analyse_channel(
     opts: &InvestigateOptions,
 ) -> Option<ChannelReport> {
     let (channel, y, y_hat, sigma) = (fc.name.as_str(), &fc.measured, &fc.predicted, fc.sigma);
-    let limit = opts.dropout_sigmas * sigma;
-    let keep: Vec<usize> = (0..y.len())
-        .filter(|&k| (y[k] - y_hat[k]).abs() <= limit)
-        .collect();
-    let dropouts: Vec<f64> = (0..y.len())
-        .filter(|&k| (y[k] - y_hat[k]).abs() > limit)
-        .map(|k| t[k])
-        .collect();
+    let flagged = crate::signal::spikes(t, y, sigma, opts.dropout_sigmas);
+    let keep: Vec<usize> = (0..y.len()).filter(|k| flagged.binary_search(k).is_err()).collect();
+    let dropouts: Vec<f64> = flagged.iter().map(|&k| t[k]).collect();
     let pick = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
     let (tk, yk, hk) = (pick(t), pick(y), pick(y_hat));
     let assessment = assess_channel(&tk, &yk, &hk, sigma, n_params, &opts.thresholds).ok()?;
@@ -547,9 +544,8 @@ fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<S
             } else {
                 Channel::Angle
             };
-            let keep: Vec<usize> = (0..y.len())
-                .filter(|&k| (y[k] - y_hat[k]).abs() <= 5.0 * sigma)
-                .collect();
+            let flagged = crate::signal::spikes(t, y, *sigma, 8.0);
+            let keep: Vec<usize> = (0..y.len()).filter(|k| flagged.binary_search(k).is_err()).collect();
             let pick = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
             let (tk, yk, hk) = (pick(t), pick(y), pick(y_hat));
             let mut push = |s: String| {
@@ -947,12 +943,13 @@ pub fn investigate(
                 .map(|r| {
                     let next = with_relaxation(&spec, *r);
                     let values = start_values(Some(fit), &seed_values);
+                    // Scoring needs the AIC to a few units, not full convergence of
+                    // models the data will reject anyway.
+                    let mut req = request(&next, estimation_runs.clone(), values, None, None, opts);
+                    req.options.lm.max_iterations = 60;
                     (
                         *r,
-                        fit_and_predict(
-                            ds,
-                            &request(&next, estimation_runs.clone(), values, None, None, opts),
-                        ),
+                        fit_and_predict(ds, &req),
                     )
                 })
                 .collect();
@@ -992,13 +989,11 @@ pub fn investigate(
         match best {
             Some((r, s)) if s.summary.aic < solved.summary.aic - opts.min_aic_gain => {
                 let words: Vec<&str> = match r {
-                    Relaxation::Switch(Feature::RadialDamping) => {
-                        vec!["radial damping", "stretch", "decay"]
-                    }
-                    Relaxation::Switch(Feature::PivotViscous) => vec!["pivot", "angle", "decay"],
+                    Relaxation::Switch(Feature::RadialDamping) => vec!["radial damping"],
+                    Relaxation::Switch(Feature::PivotViscous) => vec!["pivot damping"],
                     Relaxation::Switch(Feature::PivotCoulomb) => vec!["Coulomb", "constant step"],
-                    Relaxation::Switch(Feature::SpringMass) => vec!["spring mass", "frequency"],
-                    Relaxation::Switch(Feature::SpringCubic) => vec!["frequency"],
+                    Relaxation::Switch(Feature::SpringMass) => vec!["spring's own mass", "frequency"],
+                    Relaxation::Switch(Feature::SpringCubic) => vec!["frequency", "stiff"],
                     Relaxation::StretchLatency => vec!["lags"],
                 };
                 let mut why: Vec<String> = diagnoses

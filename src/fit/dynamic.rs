@@ -107,6 +107,9 @@ pub struct DynamicOptions {
     pub first_window_s: Option<f64>,
     /// Window growth factor per stage.
     pub window_growth: f64,
+    /// Iteration cap of the early (partial-window) stages: they only steer into
+    /// the right basin, the final stage converges.
+    pub stage_max_iterations: u64,
 }
 
 impl Default for DynamicOptions {
@@ -122,6 +125,7 @@ impl Default for DynamicOptions {
             tol: Tolerances::default(),
             first_window_s: Some(2.0),
             window_growth: 2.0,
+            stage_max_iterations: 40,
         }
     }
 }
@@ -559,6 +563,7 @@ pub fn fit_dynamic(
                     ftol: 1e-6,
                     xtol: 1e-6,
                     gtol: 1e-6,
+                    max_iterations: options.stage_max_iterations.min(options.lm.max_iterations),
                     ..options.lm.clone()
                 },
             )

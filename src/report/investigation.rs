@@ -131,7 +131,7 @@ fn comparison_table(inv: &Investigation) -> Table {
         "model",
         "relaxes",
         "estimated",
-        "reduced chi2 (estimation)",
+        "reduced chi2 (estimation: r, theta)",
         "fit % (validation: r, theta)",
         "reduced chi2 (validation: r, theta)",
         "AIC",
@@ -140,6 +140,21 @@ fn comparison_table(inv: &Investigation) -> Table {
     ]);
     for (i, s) in inv.steps.iter().enumerate() {
         let val: Vec<_> = s.runs.iter().filter(|r| r.role == "validate").collect();
+        // Mean over the estimation runs, per channel.
+        let est_chi = ["stretch_m", "angle_rad"]
+            .iter()
+            .filter_map(|ch| {
+                let v: Vec<f64> = s
+                    .runs
+                    .iter()
+                    .filter(|r| r.role == "estimate")
+                    .flat_map(|r| r.channels.iter().filter(|c| c.channel == *ch))
+                    .map(|c| c.assessment.statistics.chi_square.reduced)
+                    .collect();
+                (!v.is_empty()).then(|| fmt_sig(v.iter().sum::<f64>() / v.len() as f64, 3))
+            })
+            .collect::<Vec<_>>()
+            .join(", ");
         let fitp = val
             .iter()
             .flat_map(|r| {
@@ -163,7 +178,7 @@ fn comparison_table(inv: &Investigation) -> Table {
             s.spec.label(),
             s.added.clone().unwrap_or_else(|| "-".into()),
             s.fit.n_estimated.to_string(),
-            fmt_sig(s.fit.reduced_chi_square, 3),
+            est_chi,
             fitp,
             chi,
             format!("{:.0}", s.fit.aic),
@@ -394,7 +409,7 @@ pub fn render(inv: &Investigation) -> Result<RenderedReport, ReportError> {
     doc.table(&comparison_table(inv));
     doc.subsection("The verdict rule");
     doc.paragraph(&inv.rule);
-    doc.paragraph("A model must meet the rule on every channel of every validation run. Residuals beyond 5 noise sigmas are counted as sensor drop-outs and left out of the statistics (they stay in the record and in the figures).");
+    doc.paragraph("A model must meet the rule on every channel of every validation run. Samples that leave the signal's own course by more than 8 noise sigmas (judged from the data alone, so every model sees the same list) are counted as sensor drop-outs and left out of the statistics; they stay in the record, in the fits (where the robust loss down-weights them) and in the figures.");
 
     doc.section("Decision trail");
     for (i, s) in inv.steps.iter().enumerate() {

@@ -65,6 +65,62 @@ pub fn dominant_frequency_hz(time_s: &[f64], values: &[f64], band: (f64, f64)) -
     Some((k as f64 + shift.clamp(-0.5, 0.5)) * df)
 }
 
+/// Indices of samples that leave the signal's own course: sensor drop-outs
+/// (an ultrasonic reading zero or full scale) and other spikes.
+///
+/// Each sample is compared with the least-squares quadratic through its six
+/// nearest unflagged neighbours (within 12 samples), and flagged when it misses
+/// by more than `threshold` times the prediction's own standard deviation
+/// sigma sqrt(1 + h) (h: the leverage of the centre, from a solve of the 3x3
+/// normal matrix). Flags are refined until they stop changing, so a run of
+/// adjacent drop-outs does not drag its clean neighbours along. The quadratic
+/// follows the rig's motion to well under sigma at 100 Hz (third-derivative
+/// error ~(omega h)^3 A ~ 1e-3 A); a white-noise sample passes 8 sigma with
+/// probability 1 - 1e-15. Depends on the data only, so every model sees the
+/// same list.
+pub fn spikes(time_s: &[f64], values: &[f64], sigma: f64, threshold: f64) -> Vec<usize> {
+    let n = values.len();
+    if n < 7 || sigma <= 0.0 {
+        return vec![];
+    }
+    let misses = |k: usize, flagged: &[bool]| -> bool {
+        let mut idx: Vec<usize> = (k.saturating_sub(12)..=(k + 12).min(n - 1))
+            .filter(|&j| j != k && !flagged[j])
+            .collect();
+        idx.sort_by_key(|&j| j.abs_diff(k));
+        idx.truncate(6);
+        if idx.len() < 4 {
+            // Too few clean neighbours to judge: keep the current verdict.
+            return flagged[k];
+        }
+        let t0 = time_s[k];
+        let mut ata = nalgebra::Matrix3::<f64>::zeros();
+        let mut atb = nalgebra::Vector3::<f64>::zeros();
+        for &j in &idx {
+            let dt = time_s[j] - t0;
+            let row = nalgebra::Vector3::new(1.0, dt, dt * dt);
+            ata += row * row.transpose();
+            atb += row * values[j];
+        }
+        // 3x3 and well scaled (dt ~ 10 ms): Cholesky of the normal matrix is exact enough here.
+        let Some(chol) = ata.cholesky() else {
+            return false;
+        };
+        let c = chol.solve(&atb);
+        let h = chol.solve(&nalgebra::Vector3::new(1.0, 0.0, 0.0))[0];
+        (values[k] - c[0]).abs() > threshold * sigma * (1.0 + h).sqrt()
+    };
+    let mut flagged = vec![false; n];
+    for _ in 0..10 {
+        let next: Vec<bool> = (0..n).map(|k| misses(k, &flagged)).collect();
+        if next == flagged {
+            break;
+        }
+        flagged = next;
+    }
+    (0..n).filter(|&k| flagged[k]).collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -87,5 +143,12 @@ mod tests {
         let f = dominant_frequency_hz(&t, &y, (0.3, 10.0)).unwrap();
         // Bin width 1/60 Hz; interpolation brings it well inside a bin.
         assert!((f - 1.553).abs() < 0.005, "f {f}");
+        // No white-noise sample is a spike at 8 sigma; injected drop-outs are.
+        assert!(spikes(&t, &y, s, 8.0).is_empty());
+        let mut z = y.clone();
+        for (k, v) in [(100, 0.2064), (101, 0.2064), (3000, -0.079), (5999, 0.2064)] {
+            z[k] = v;
+        }
+        assert_eq!(spikes(&t, &z, s, 8.0), vec![100, 101, 3000, 5999]);
     }
 }
