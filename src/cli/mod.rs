@@ -2,6 +2,7 @@
 
 mod calibrate;
 mod check;
+mod decay;
 mod fit;
 mod investigate;
 mod nist;
@@ -35,6 +36,8 @@ enum Command {
     CalibrateSensor(calibrate::CalibrateSensorArgs),
     /// The whole loop: calibrations, decay runs, fits up the hierarchy, adequacy, report.
     Investigate(investigate::InvestigateArgs),
+    /// Damping and friction from a free-decay run (decrement, peak map, law choice, ODE refinement).
+    Decay(decay::DecayArgs),
     /// Fit a model of the hierarchy to recorded runs (parameters, initial states, intervals).
     Fit(fit::FitArgs),
     /// Certified accuracy of the linear least-squares engine (NIST StRD, LRE table).
@@ -57,6 +60,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::CalibrateSensor(a) => calibrate::run_sensor(&a),
         Command::Fit(a) => fit::run(&a),
         Command::Investigate(a) => investigate::run(&a),
+        Command::Decay(a) => decay::run(&a),
         Command::NistLinear(a) => nist::linear(&a),
         Command::NistNonlinear(a) => nist::nonlinear(&a),
     }

@@ -15,6 +15,7 @@
 mod lsq;
 pub mod maps;
 mod peaks;
+pub mod refine;
 mod render;
 
 use lsq::{box_lstsq2, f_test_p, lm_bounded, lstsq, median_mut, t975, wlstsq};
@@ -446,6 +447,12 @@ pub struct Refinement {
     /// Refined values; names matching [`DecayResult::si`] or
     /// [`DecayResult::normalised`] are shown side by side.
     pub values: Vec<NamedEstimate>,
+    /// Samples fitted (all channels).
+    pub n_samples: usize,
+    /// Samples the robust loss down-weighted (e.g. sensor drop-outs).
+    pub downweighted_samples: usize,
+    /// Reduced chi-square over the samples not down-weighted.
+    pub reduced_chi_square: f64,
     /// Remarks.
     pub note: Option<String>,
 }
@@ -500,8 +507,130 @@ pub struct DecayResult {
     pub exchange: Exchange,
     /// Non-fatal findings.
     pub warnings: Vec<String>,
+    /// The viscous, Coulomb and viscous + Coulomb laws, and the chosen law
+    /// when it is another, drawn over the data (for figures).
+    pub curves: Vec<LawCurves>,
     /// Slot for a refinement attached later (None from this module).
     pub refinement: Option<Refinement>,
+}
+
+/// One damping law drawn over the data: its envelope fit through the turning
+/// points and its one-step peak-map line. Computed here so figures only draw.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LawCurves {
+    /// Which law.
+    pub model: DampingModel,
+    /// Offset (equilibrium) of the law's envelope fit [unit].
+    pub envelope_offset: f64,
+    /// Envelope amplitude A_k at each turning point's time
+    /// ([`DecayResult::peaks`]), from the fitted first amplitude [unit].
+    pub envelope_amplitude: Vec<f64>,
+    /// Root-mean-square residual of the envelope fit [unit].
+    pub envelope_rms: f64,
+    /// Peak-map abscissa A(n) [unit] (a grid over the observed amplitudes).
+    pub map_a_n: Vec<f64>,
+    /// Peak-map ordinate A(n+1) = law's half-cycle map of A(n), with the
+    /// one-step fit's parameters [unit].
+    pub map_a_next: Vec<f64>,
+}
+
+/// Envelope fit and map line of the viscous, Coulomb and viscous + Coulomb
+/// laws, and of the chosen law when it is another.
+fn law_curves(
+    peaks: &[Peak],
+    amps: &[f64],
+    centre: f64,
+    map: AmplitudeMap,
+    methods: &[MethodResult],
+    choice: &ModelChoice,
+    unit: &str,
+) -> Vec<LawCurves> {
+    let of = |m: Method| methods.iter().find(|r| r.method == m);
+    let zeta_ld = of(Method::LogDecrement)
+        .and_then(|r| r.zeta)
+        .map_or(1e-3, |i| i.value.max(1e-5));
+    let delta_lin = of(Method::LinearDecrease)
+        .and_then(|r| r.coulomb_drop_per_half_cycle)
+        .map_or(0.0, |i| 0.5 * i.value.max(0.0));
+    let pm = of(Method::PeakMap);
+    let amin = amps.iter().copied().fold(f64::INFINITY, f64::min);
+    let amax = amps.iter().copied().fold(0.0, f64::max);
+    let grid: Vec<f64> = (0..=40)
+        .map(|i| amin + (amax - amin) * i as f64 / 40.0)
+        .collect();
+    let mut laws = vec![
+        DampingModel::Viscous,
+        DampingModel::Coulomb,
+        DampingModel::ViscousCoulomb,
+    ];
+    if !laws.contains(&choice.chosen) {
+        laws.push(choice.chosen);
+    }
+    laws.into_iter()
+        .map(|model| {
+            let start = match model {
+                DampingModel::Viscous => MapParams {
+                    zeta: zeta_ld,
+                    delta: 0.0,
+                    q: 0.0,
+                },
+                DampingModel::Coulomb => MapParams {
+                    zeta: 0.0,
+                    delta: delta_lin.max(1e-6 * amax),
+                    q: 0.0,
+                },
+                DampingModel::ViscousQuadratic | DampingModel::ViscousCoulombQuadratic => {
+                    let f = choice
+                        .fits
+                        .iter()
+                        .find(|f| f.model == model)
+                        .expect("chosen law is among the fits");
+                    MapParams {
+                        zeta: f.raw[2].map_or(0.0, |i| i.value),
+                        delta: f.raw[3].map_or(0.0, |i| i.value),
+                        q: f.raw[4].map_or(0.0, |i| i.value),
+                    }
+                }
+                _ => MapParams {
+                    zeta: pm
+                        .and_then(|r| r.zeta)
+                        .map_or(zeta_ld, |i| i.value.max(1e-5)),
+                    delta: pm
+                        .and_then(|r| r.coulomb_drop_per_half_cycle)
+                        .map_or(0.0, |i| 0.5 * i.value),
+                    q: 0.0,
+                },
+            };
+            let env = fit_model(model, peaks, amps, centre, map, start, unit, false);
+            let par = |f: &ModelFit| MapParams {
+                zeta: f.raw[2].map_or(0.0, |i| i.value),
+                delta: f.raw[3].map_or(0.0, |i| i.value),
+                q: f.raw[4].map_or(0.0, |i| i.value),
+            };
+            let mut a = Vec::with_capacity(peaks.len());
+            sequence(
+                map,
+                par(&env),
+                env.raw[1].map_or(amps[0], |i| i.value),
+                peaks.len(),
+                &mut a,
+            );
+            let one = choice
+                .fits
+                .iter()
+                .find(|f| f.model == model)
+                .expect("every basic law is among the fits");
+            let mp = par(one);
+            LawCurves {
+                model,
+                envelope_offset: env.raw[0].map_or(centre, |i| i.value),
+                envelope_amplitude: a,
+                envelope_rms: env.rms,
+                map_a_next: grid.iter().map(|&x| maps::step(map, mp, x)).collect(),
+                map_a_n: grid.clone(),
+            }
+        })
+        .collect()
 }
 
 /// Analyse a dataset run: the channel comes from `channel`, else from the run
@@ -539,6 +668,57 @@ pub fn analyse_run(
         },
         opts,
     )
+}
+
+/// The channel to analyse when none is given, and why (in words): the run
+/// kind's channel (bounce-decay: stretch, swing-decay: angle) when recorded,
+/// else the only channel, else the channel whose turning-point amplitude falls
+/// by the larger fraction over the record (first to last).
+pub fn choose_channel(run: &Run, opts: &DecayOptions) -> Result<(Channel, String), DecayError> {
+    match (run.meta.kind, &run.stretch_m, &run.angle_rad) {
+        (Some(RunKind::BounceDecay), Some(_), _) => {
+            return Ok((Channel::Stretch, "bounce-decay run: stretch channel".into()))
+        }
+        (Some(RunKind::SwingDecay), _, Some(_)) => {
+            return Ok((Channel::Angle, "swing-decay run: angle channel".into()))
+        }
+        (_, Some(_), None) => return Ok((Channel::Stretch, "the only channel".into())),
+        (_, None, Some(_)) => return Ok((Channel::Angle, "the only channel".into())),
+        (_, None, None) => return Err(DecayError::ChannelAmbiguous(run.name.clone())),
+        _ => {}
+    }
+    let fraction = |ch: Channel| {
+        analyse_run(run, Some(ch), opts).ok().and_then(|r| {
+            let (a, b) = (r.amplitudes.first()?, r.amplitudes.last()?);
+            Some(1.0 - b / a)
+        })
+    };
+    match (fraction(Channel::Stretch), fraction(Channel::Angle)) {
+        (Some(s), Some(a)) => {
+            let ch = if s >= a {
+                Channel::Stretch
+            } else {
+                Channel::Angle
+            };
+            Ok((
+                ch,
+                format!(
+                    "larger relative decay: stretch amplitude falls by {:.1}%, angle by {:.1}%",
+                    100.0 * s,
+                    100.0 * a
+                ),
+            ))
+        }
+        (Some(_), None) => Ok((
+            Channel::Stretch,
+            "the angle channel shows no decaying oscillation".into(),
+        )),
+        (None, Some(_)) => Ok((
+            Channel::Angle,
+            "the stretch channel shows no decaying oscillation".into(),
+        )),
+        (None, None) => Err(DecayError::ChannelAmbiguous(run.name.clone())),
+    }
 }
 
 fn validate(input: &DecayInput) -> Result<(), DecayError> {
@@ -747,6 +927,7 @@ pub fn analyse(input: &DecayInput, opts: &DecayOptions) -> Result<DecayResult, D
             " Energy exchange between the modes is visible, so this single-mode decrement is unreliable: use the full model over both channels.",
         );
     }
+    let curves = law_curves(&peaks, &amps, centre, map, &methods, &choice, unit);
     let rms = best.rms;
     let mut ses: Vec<f64> = peaks
         .iter()
@@ -781,6 +962,7 @@ pub fn analyse(input: &DecayInput, opts: &DecayOptions) -> Result<DecayResult, D
         si,
         exchange,
         warnings,
+        curves,
         refinement: None,
     })
 }
@@ -1385,13 +1567,11 @@ fn si_values(rig: &DecayRig, best: &ModelFit, fr: &Frequency, ch: Channel) -> Si
     let basis;
     match ch {
         Channel::Stretch => {
-            let wn = match (rig.k_n_per_m, big_m) {
-                (Some(k), Some(bm)) => (k / bm).sqrt(),
-                _ => wn_meas,
-            };
+            // The measured natural frequency is the actual sqrt(k_t/M) of the
+            // rig (to ~3e-5 here); a nominal k can be off by a percent.
+            let wn = wn_meas;
             basis = format!(
-                "bounce: M = m + m_s/3, omega_n = {} ({:.5} rad/s); c_r = 2 zeta omega_n M, F_c = dead band x M omega_n^2, c2 = q M{}",
-                if rig.k_n_per_m.is_some() && big_m.is_some() { "sqrt(k/M)" } else { "measured" },
+                "bounce: M = m + m_s/3, omega_n measured ({:.5} rad/s); c_r = 2 zeta omega_n M, F_c = dead band x M omega_n^2, c2 = q M{}",
                 wn,
                 if rig.spring_mass_kg.is_none() { "; spring mass not given, taken as 0" } else { "" }
             );

@@ -172,8 +172,15 @@ pub fn render_text(r: &DecayResult) -> String {
                 iv(&v.estimate)
             );
         }
+        let _ = writeln!(
+            s,
+            "  {} samples, {} down-weighted by the robust loss, reduced chi-square {:.3} (inliers)",
+            rf.n_samples, rf.downweighted_samples, rf.reduced_chi_square
+        );
         if let Some(n) = &rf.note {
-            let _ = writeln!(s, "  {n}");
+            for line in n.lines() {
+                let _ = writeln!(s, "  {line}");
+            }
         }
     }
     for w in &r.warnings {

@@ -12,6 +12,7 @@
 //! - [`format`]: value ± uncertainty, intervals, significant digits.
 //! - [`table`]: the [`table::Table`] shared by the HTML and Markdown builders.
 
+pub mod decay_views;
 pub mod figures;
 pub mod fit_text;
 pub mod font;

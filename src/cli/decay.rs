@@ -1,0 +1,183 @@
+use super::fit::dataset_dir_name;
+use super::BadInput;
+use springid::data::{load_dataset, load_run, Dataset, Run, Sensors};
+use springid::decay::refine::{refine, DecayReport, RefineError, RefineOptions};
+use springid::decay::{analyse_run, choose_channel, render_text, Channel, DecayOptions, DecayRig};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+enum ChannelArg {
+    Stretch,
+    Angle,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct DecayArgs {
+    /// A run CSV, or a dataset run (datasets/<name>/runs/<run>[.csv]).
+    run: PathBuf,
+    /// Channel to analyse (default: from the run kind, else the one that decays more).
+    #[arg(long, value_enum)]
+    channel: Option<ChannelArg>,
+    /// Print the JSON to stdout.
+    #[arg(long)]
+    json: bool,
+    /// Replace existing results from different inputs.
+    #[arg(long)]
+    force: bool,
+    /// Skip the ODE refinement.
+    #[arg(long)]
+    no_refine: bool,
+    /// Output folder for fits.
+    #[arg(long, default_value = "fits")]
+    fits_dir: PathBuf,
+    /// Output folder for reports (figures).
+    #[arg(long, default_value = "reports")]
+    reports_dir: PathBuf,
+}
+
+/// `x/runs/name` or `x/runs/name.csv` -> the CSV path.
+fn csv_path(p: &Path) -> PathBuf {
+    if p.extension().is_none() && !p.exists() {
+        p.with_extension("csv")
+    } else {
+        p.to_path_buf()
+    }
+}
+
+/// The dataset root when the CSV sits in `<root>/runs/` beside a rig.toml.
+fn dataset_root(csv: &Path) -> Option<PathBuf> {
+    let runs = csv.parent()?;
+    if runs.file_name()? != "runs" {
+        return None;
+    }
+    let root = runs.parent()?;
+    root.join("rig.toml").is_file().then(|| root.to_path_buf())
+}
+
+pub fn run(a: &DecayArgs) -> anyhow::Result<()> {
+    let csv = csv_path(&a.run);
+    if !csv.is_file() {
+        return Err(BadInput(format!("{}: no such run CSV", csv.display())).into());
+    }
+    let stem = csv
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let (ds, run, dataset, hashes): (Option<Dataset>, Run, String, BTreeMap<String, String>) =
+        match dataset_root(&csv) {
+            Some(root) => {
+                let ds = load_dataset(&root)?;
+                let run = ds
+                    .runs
+                    .iter()
+                    .find(|r| r.name == stem)
+                    .cloned()
+                    .ok_or_else(|| BadInput(format!("{}: run not in dataset", csv.display())))?;
+                let hashes = ds.input_sha256.clone();
+                (Some(ds), run, dataset_dir_name(&root), hashes)
+            }
+            None => {
+                let (run, warnings) = load_run(&csv, &Sensors::default())?;
+                for w in warnings {
+                    eprintln!("warning: {w}");
+                }
+                let bytes = std::fs::read(&csv)?;
+                let mut hashes = BTreeMap::new();
+                hashes.insert(format!("{stem}.csv"), springid::io::sha256_hex(&bytes));
+                let folder = csv.parent().unwrap_or(Path::new("."));
+                let folder = if folder.as_os_str().is_empty() {
+                    Path::new(".")
+                } else {
+                    folder
+                };
+                (None, run, dataset_dir_name(folder), hashes)
+            }
+        };
+    let opts = DecayOptions {
+        rig: ds
+            .as_ref()
+            .map(|d| DecayRig::from_dataset(&d.rig, &d.nominal)),
+        ..DecayOptions::default()
+    };
+    let bad = |e: springid::decay::DecayError| BadInput(format!("{}: {e}", csv.display()));
+    let (channel, why) = match a.channel {
+        Some(ChannelArg::Stretch) => (Channel::Stretch, "given with --channel".to_string()),
+        Some(ChannelArg::Angle) => (Channel::Angle, "given with --channel".to_string()),
+        None => choose_channel(&run, &opts).map_err(bad)?,
+    };
+    let mut result = analyse_run(&run, Some(channel), &opts).map_err(bad)?;
+    let mut prediction = None;
+    let mut report = DecayReport {
+        dataset: dataset.clone(),
+        run: run.name.clone(),
+        channel_choice: format!("{} ({why})", channel.as_str()),
+        toolkit_version: springid::io::toolkit_version(),
+        input_sha256: hashes,
+        decay: result.clone(),
+        refinement_case: None,
+        refinement_skipped: None,
+        refinement_fit: None,
+    };
+    match (&ds, a.no_refine) {
+        (_, true) => report.refinement_skipped = Some("--no-refine given".into()),
+        (None, false) => {
+            report.refinement_skipped =
+                Some("bare run CSV: no rig constants, normalised results only".into())
+        }
+        (Some(ds), false) => match refine(ds, &run, &result, &RefineOptions::default()) {
+            Ok(r) => {
+                result.refinement = Some(r.refinement);
+                report.refinement_case = Some(r.case);
+                report.refinement_fit = Some(r.summary);
+                prediction = r.prediction;
+            }
+            Err(e @ RefineError::MissingRig(_)) => {
+                report.refinement_skipped = Some(format!("{e}; normalised results only"))
+            }
+            Err(e) => report.refinement_skipped = Some(e.to_string()),
+        },
+    }
+    report.decay = result;
+    let json = serde_json::to_string_pretty(&report)? + "\n";
+    let path = a
+        .fits_dir
+        .join(&dataset)
+        .join(format!("decay-{}.json", run.name));
+    springid::io::write_output(&path, json.as_bytes(), a.force)?;
+    let y = match channel {
+        Channel::Stretch => run.stretch_m.as_deref(),
+        Channel::Angle => run.angle_rad.as_deref(),
+    }
+    .expect("analysed channel exists");
+    let fig = springid::report::decay_views::decay_figure(
+        &report.decay,
+        &run.time_s,
+        y,
+        &dataset,
+        prediction.as_deref(),
+    );
+    let saved = springid::report::save_both(
+        &fig,
+        &a.reports_dir.join(&dataset),
+        &format!("decay-{}", run.name),
+        a.force,
+    )?;
+    if a.json {
+        super::emit(&json)?;
+    } else {
+        let mut text = format!("channel: {}\n", report.channel_choice);
+        text.push_str(&render_text(&report.decay));
+        if let Some(s) = &report.refinement_skipped {
+            text.push_str(&format!("\nrefinement: none ({s})\n"));
+        }
+        super::emit(&text)?;
+        eprintln!(
+            "wrote {}, {}, {}",
+            path.display(),
+            saved.svg_path.display(),
+            saved.png_path.display()
+        );
+    }
+    Ok(())
+}
