@@ -51,9 +51,24 @@ pub struct LinearizeArgs {
 
 #[derive(Debug, clap::Args)]
 pub struct BenchArgs {
-    /// Repeats behind each median.
+    /// Repeats behind each simulation median.
     #[arg(long, default_value_t = 21)]
     repeats: usize,
+    /// Repeats behind each fit median.
+    #[arg(long, default_value_t = 5)]
+    fit_repeats: usize,
+    /// Bootstrap replicates to time (0 skips).
+    #[arg(long, default_value_t = 200)]
+    bootstrap: usize,
+    /// Also run the multi-start study with this many random starts (e.g. 100).
+    #[arg(long, default_value_t = 0, num_args = 0..=1, default_missing_value = "100")]
+    multistart: usize,
+    /// Seed of the synthetic noise and of the random starts.
+    #[arg(long, default_value_t = 2017)]
+    seed: u64,
+    /// Print every multi-start outcome, not only the summary.
+    #[arg(long)]
+    verbose: bool,
 }
 
 fn model_and_params(
@@ -137,11 +152,19 @@ pub fn linearize(a: &LinearizeArgs) -> anyhow::Result<()> {
 }
 
 pub fn bench(a: &BenchArgs) -> anyhow::Result<()> {
-    let sims = springid::bench::simulation_benchmarks(a.repeats);
-    let out = serde_json::json!({
-        "machine_threads": rayon::current_num_threads(),
-        "simulation": sims,
-    });
-    println!("{}", serde_json::to_string_pretty(&out)?);
+    let mut report = springid::bench::run_benchmarks(&springid::bench::BenchOptions {
+        repeats: a.repeats,
+        fit_repeats: a.fit_repeats,
+        bootstrap: a.bootstrap,
+        multistart: a.multistart,
+        seed: a.seed,
+    })?;
+    if !a.verbose {
+        // Keep the misses: they are the interesting ones.
+        if let Some(m) = report.multistart.as_mut() {
+            m.outcomes.retain(|o| !o.reached);
+        }
+    }
+    println!("{}", serde_json::to_string_pretty(&report)?);
     Ok(())
 }

@@ -215,9 +215,11 @@ fn median(v: &[f64]) -> f64 {
     s[s.len() / 2]
 }
 
-/// Value and slope at `t[0]` from a least-squares quadratic through the first
-/// samples (0.1 s or 10 samples), robust to one drop-out by a median pre-check.
-fn start_value_and_rate(t: &[f64], y: &[f64]) -> (f64, f64) {
+/// Value (channel unit) and slope (channel unit per second) at `t[0]` from a
+/// least-squares quadratic through the first samples (0.1 s, between 5 and 30
+/// samples), robust to a drop-out by a median pre-check: the fitter's start
+/// for a run's initial state.
+pub fn start_value_and_rate(t: &[f64], y: &[f64]) -> (f64, f64) {
     let n = t
         .iter()
         .take_while(|&&ti| ti - t[0] <= 0.1)
