@@ -286,6 +286,20 @@ pub struct Investigation {
     /// Series for figures.
     #[serde(skip)]
     pub series: Vec<RunSeries>,
+    /// The analysed channel of each decay run, for figures.
+    #[serde(skip)]
+    pub decay_signals: Vec<DecaySignal>,
+}
+
+/// The channel a decay analysis read (for its figure).
+#[derive(Debug, Clone, Default)]
+pub struct DecaySignal {
+    /// Run name.
+    pub run: String,
+    /// Sample times [s].
+    pub time_s: Vec<f64>,
+    /// The analysed channel (SI unit).
+    pub values: Vec<f64>,
 }
 
 /// Why an investigation could not run.
@@ -480,7 +494,9 @@ fn analyse_channel(
 ) -> Option<ChannelReport> {
     let (channel, y, y_hat, sigma) = (fc.name.as_str(), &fc.measured, &fc.predicted, fc.sigma);
     let flagged = crate::signal::spikes(t, y, sigma, opts.dropout_sigmas);
-    let keep: Vec<usize> = (0..y.len()).filter(|k| flagged.binary_search(k).is_err()).collect();
+    let keep: Vec<usize> = (0..y.len())
+        .filter(|k| flagged.binary_search(k).is_err())
+        .collect();
     let dropouts: Vec<f64> = flagged.iter().map(|&k| t[k]).collect();
     let pick = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
     let (tk, yk, hk) = (pick(t), pick(y), pick(y_hat));
@@ -545,7 +561,9 @@ fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<S
                 Channel::Angle
             };
             let flagged = crate::signal::spikes(t, y, *sigma, 8.0);
-            let keep: Vec<usize> = (0..y.len()).filter(|k| flagged.binary_search(k).is_err()).collect();
+            let keep: Vec<usize> = (0..y.len())
+                .filter(|k| flagged.binary_search(k).is_err())
+                .collect();
             let pick = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
             let (tk, yk, hk) = (pick(t), pick(y), pick(y_hat));
             let mut push = |s: String| {
@@ -682,13 +700,27 @@ pub fn investigate(
         ..DecayOptions::default()
     };
     let mut decays = vec![];
+    let mut decay_signals = vec![];
     for run in &ds.runs {
         if matches!(
             run.meta.kind,
             Some(RunKind::BounceDecay) | Some(RunKind::SwingDecay)
         ) {
             match analyse_run(run, None, &decay_opts) {
-                Ok(d) => decays.push(d),
+                Ok(d) => {
+                    let values = match d.channel {
+                        crate::decay::Channel::Stretch => run.stretch_m.clone(),
+                        crate::decay::Channel::Angle => run.angle_rad.clone(),
+                    };
+                    if let Some(values) = values {
+                        decay_signals.push(DecaySignal {
+                            run: run.name.clone(),
+                            time_s: run.time_s.clone(),
+                            values,
+                        });
+                    }
+                    decays.push(d);
+                }
                 Err(e) => notes.push(format!("decay run {}: {e}", run.name)),
             }
         }
@@ -947,10 +979,7 @@ pub fn investigate(
                     // models the data will reject anyway.
                     let mut req = request(&next, estimation_runs.clone(), values, None, None, opts);
                     req.options.lm.max_iterations = 60;
-                    (
-                        *r,
-                        fit_and_predict(ds, &req),
-                    )
+                    (*r, fit_and_predict(ds, &req))
                 })
                 .collect();
             for (r, res) in tried {
@@ -992,7 +1021,9 @@ pub fn investigate(
                     Relaxation::Switch(Feature::RadialDamping) => vec!["radial damping"],
                     Relaxation::Switch(Feature::PivotViscous) => vec!["pivot damping"],
                     Relaxation::Switch(Feature::PivotCoulomb) => vec!["Coulomb", "constant step"],
-                    Relaxation::Switch(Feature::SpringMass) => vec!["spring's own mass", "frequency"],
+                    Relaxation::Switch(Feature::SpringMass) => {
+                        vec!["spring's own mass", "frequency"]
+                    }
                     Relaxation::Switch(Feature::SpringCubic) => vec!["frequency", "stiff"],
                     Relaxation::StretchLatency => vec!["lags"],
                 };
@@ -1069,6 +1100,7 @@ pub fn investigate(
         provenance,
         input_sha256: ds.input_sha256.clone(),
         series,
+        decay_signals,
     })
 }
 

@@ -122,7 +122,13 @@ impl Default for DynamicOptions {
                 max_iterations: 200,
                 ..LmOptions::default()
             },
-            tol: Tolerances::default(),
+            // A 60 s run needs ~2,500 steps at rtol 1e-9; a trial that needs 80
+            // times more is a wild step (near-singular spring length, stiff
+            // friction) and is cheaper rejected than integrated.
+            tol: Tolerances {
+                max_steps: 200_000,
+                ..Tolerances::default()
+            },
             first_window_s: Some(2.0),
             window_growth: 2.0,
             stage_max_iterations: 40,

@@ -93,6 +93,52 @@ pub(crate) fn qr_pivot(mut a: DMatrix<f64>, b: &mut DVector<f64>) -> PivotedQr {
     PivotedQr { r, perm, col_norms }
 }
 
+/// Rows per block of [`compress_rows`].
+const COMPRESS_BLOCK_ROWS: usize = 2048;
+
+/// Reduce a tall least-squares system `[A | b]` (m×n, m ≫ n) to an equivalent
+/// short one with the same `A^T A`, `A^T b` and column norms: each block of
+/// rows is replaced by the triangular factor of its own Householder QR (of the
+/// augmented block), computed in parallel, and the factors are stacked. This is
+/// the tall-skinny QR of Demmel, Grigori, Hoemmen & Langou (2012, "Communication-
+/// optimal parallel and sequential QR and LU factorizations"): backward stable
+/// like one QR of the whole, so [`qr_pivot`] of the stacked system gives the
+/// same `R` (up to signs) and the same first n entries of `Q^T b`. Blocks are
+/// fixed by row count, so the result does not depend on the thread count.
+pub(crate) fn compress_rows(a: &DMatrix<f64>, b: &DVector<f64>) -> (DMatrix<f64>, DVector<f64>) {
+    use rayon::prelude::*;
+    let (m, n) = a.shape();
+    let starts: Vec<usize> = (0..m).step_by(COMPRESS_BLOCK_ROWS).collect();
+    let factors: Vec<DMatrix<f64>> = starts
+        .par_iter()
+        .map(|&r0| {
+            let rows = COMPRESS_BLOCK_ROWS.min(m - r0);
+            let mut block = DMatrix::zeros(rows, n + 1);
+            for j in 0..n {
+                block.column_mut(j).copy_from(&a.view((r0, j), (rows, 1)));
+            }
+            block.column_mut(n).copy_from(&b.rows(r0, rows));
+            if rows > n + 1 {
+                block.qr().r()
+            } else {
+                block
+            }
+        })
+        .collect();
+    let total: usize = factors.iter().map(|f| f.nrows()).sum();
+    let mut sa = DMatrix::zeros(total, n);
+    let mut sb = DVector::zeros(total);
+    let mut row = 0;
+    for f in &factors {
+        let k = f.nrows();
+        sa.view_mut((row, 0), (k, n))
+            .copy_from(&f.view((0, 0), (k, n)));
+        sb.rows_mut(row, k).copy_from(&f.column(n));
+        row += k;
+    }
+    (sa, sb)
+}
+
 /// MINPACK `qrsolv`: given `A P = Q R` (upper triangle of `r`), the diagonal `d`
 /// (original column order) and `qtb` = first n entries of `Q^T b`, solve the least
 /// squares problem `min || [A; D] x - [b; 0] ||`. The strict lower triangle of
@@ -304,6 +350,30 @@ mod tests {
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         ((*seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+    }
+
+    #[test]
+    fn compressed_rows_give_the_same_factor_and_projection() {
+        let mut seed = 11u64;
+        let (m, n) = (5000, 7);
+        let a = DMatrix::from_fn(m, n, |_, _| lcg(&mut seed) - 0.5);
+        let b = DVector::from_fn(m, |_, _| lcg(&mut seed) - 0.5);
+        let mut qb_full = b.clone();
+        let full = qr_pivot(a.clone(), &mut qb_full);
+        let (ca, cb) = compress_rows(&a, &b);
+        assert!(ca.nrows() < m / 10);
+        let mut qb_c = cb;
+        let comp = qr_pivot(ca, &mut qb_c);
+        assert_eq!(full.perm, comp.perm);
+        for j in 0..n {
+            assert!((full.col_norms[j] - comp.col_norms[j]).abs() < 1e-12 * full.col_norms[j]);
+            // Same R and Q^T b up to the sign of each row.
+            let sign = (full.r[(j, j)] * comp.r[(j, j)]).signum();
+            for k in j..n {
+                assert!((full.r[(j, k)] - sign * comp.r[(j, k)]).abs() < 1e-10);
+            }
+            assert!((qb_full[j] - sign * qb_c[j]).abs() < 1e-10);
+        }
     }
 
     #[test]

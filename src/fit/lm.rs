@@ -27,7 +27,10 @@ use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
 use super::analysis::{analyze, Uncertainty};
-use super::linalg::{lmpar, qr_pivot};
+use super::linalg::{compress_rows, lmpar, qr_pivot};
+
+/// Residual count above which the Jacobian is row-compressed before its QR.
+const COMPRESS_MIN_ROWS: usize = 4096;
 use super::{
     BoundSide, Bounds, EvalFailure, Evaluation, FailedEvaluation, FitError, LeastSquaresProblem,
     LmOptions, Termination,
@@ -232,7 +235,14 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
             }
             a
         };
-        let mut qtf = rt.clone();
+        // Tall problems (long records: 10^4-10^5 residuals, ~20 columns) are first
+        // compressed block by block in parallel; the LM step only needs R and the
+        // first n entries of Q^T f, which compression preserves.
+        let (a, mut qtf) = if m > 8 * nf + COMPRESS_MIN_ROWS {
+            compress_rows(&a, &rt)
+        } else {
+            (a, rt.clone())
+        };
         let qr = qr_pivot(a, &mut qtf);
         let perm = qr.perm;
         let acnorm = qr.col_norms;

@@ -597,6 +597,21 @@ pub fn render(inv: &Investigation) -> Result<RenderedReport, ReportError> {
         }
     }
 
+    for d in &inv.decays {
+        if let Some(sig) = inv.decay_signals.iter().find(|s| s.run == d.run) {
+            let fig =
+                super::decay_views::decay_figure(d, &sig.time_s, &sig.values, &inv.dataset, None);
+            doc.figure(
+                &fig,
+                &format!("decay-{}", d.run),
+                &format!(
+                    "Decay run {}: turning points on the signal with the envelope fits of each damping law, and the peak map A(n+1) against A(n).",
+                    d.run
+                ),
+            )?;
+        }
+    }
+
     doc.section("Assumption audit");
     let mut t = Table::new([
         "simplifying assumption",
