@@ -25,7 +25,14 @@ fn fit(model: &str, latency: &[&str]) -> FitSummary {
         priors: vec![],
         noise: Default::default(),
         loss: RobustLoss::Huber { scale: 3.0 },
-        latency: latency.iter().map(|s| s.to_string()).collect(),
+        latency: latency
+            .iter()
+            .map(|s| springid::fit::dynamic::Latency {
+                channel: s.to_string(),
+                seconds: 0.0,
+                free: true,
+            })
+            .collect(),
         options: DynamicOptions::default(),
     };
     let prepared = prepare(&ds, &req).expect("prepare");
