@@ -2,7 +2,7 @@
 //! and judge whether the fitted model is adequate.
 //!
 //! Data flows one way: [`data`] -> [`model`]/[`sim`] -> [`fit`] -> [`adequacy`]
-//! -> [`report`]. The binary (`src/main.rs`, [`cli`]) is a thin shell over these.
+//! -> [`report`]. The binary (`src/main.rs` and `src/cli/`) is a thin shell over these.
 #![warn(missing_docs)]
 
 pub mod adequacy;

@@ -2,9 +2,15 @@
 //! of the code DOP853 of Hairer, Norsett & Wanner, "Solving Ordinary
 //! Differential Equations I", 2nd ed., Springer 1993, section II.10.
 //!
-//! Same interface and semantics as [`super::dopri5::integrate`]; at the
+//! Dense output at the data's sample times, error control on the leading
+//! components only (sensitivities ride along); at the
 //! tolerances the fitter uses (rtol ~1e-9) its 8th order takes far fewer
 //! right-hand-side evaluations than DOPRI5 for a smaller error.
+//!
+//! Written here because no well-kept crate offers what the fitter needs in one
+//! piece: dense output at arbitrary sample times, error control restricted to
+//! the state (not its sensitivities), allocation-free stepping, and step
+//! statistics.
 
 // The coefficients are quoted with the digits Hairer publishes, so they can be
 // checked against dop853.f by eye; the compiler rounds them to f64.

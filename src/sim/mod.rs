@@ -2,10 +2,63 @@
 //! sensitivities (variational equations) for the fitter.
 
 pub mod dop853;
-pub mod dopri5;
-pub use dopri5::{IntegrationError, Stats, Tolerances};
 
 use crate::model::Model;
+
+/// Relative and absolute tolerances; a component is accurate when its local
+/// error is below `atol + rtol * |y|` (in the component's own unit).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tolerances {
+    /// Relative tolerance (dimensionless).
+    pub rtol: f64,
+    /// Absolute tolerance (unit of each component).
+    pub atol: f64,
+    /// Give up after this many steps.
+    pub max_steps: usize,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Self {
+            rtol: 1e-9,
+            atol: 1e-12,
+            max_steps: 2_000_000,
+        }
+    }
+}
+
+/// Work counters of one integration.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Stats {
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected steps.
+    pub rejected: usize,
+    /// Right-hand-side evaluations.
+    pub rhs_evals: usize,
+}
+
+/// Why an integration stopped early.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum IntegrationError {
+    /// The step size fell below round-off level: the solution is singular or blows up.
+    #[error("step size underflow at t = {t} s (the solution blows up or is singular there)")]
+    StepSizeUnderflow {
+        /// Time reached [s].
+        t: f64,
+    },
+    /// More steps than `max_steps`.
+    #[error("more than {max_steps} steps needed (stopped at t = {t} s)")]
+    TooManySteps {
+        /// Time reached [s].
+        t: f64,
+        /// The limit.
+        max_steps: usize,
+    },
+    /// Output times out of order or before the start.
+    #[error("output times must be non-decreasing and not before the start time")]
+    BadOutputTimes,
+}
 
 /// Which sensitivities to carry: `d x / d p_j` for the listed parameter indices,
 /// then (optionally) `d x / d x0_i` for every initial state.
