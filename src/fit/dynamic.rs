@@ -122,13 +122,10 @@ impl Default for DynamicOptions {
                 max_iterations: 200,
                 ..LmOptions::default()
             },
-            // A 60 s run needs ~2,500 steps at rtol 1e-9; a trial that needs 80
-            // times more is a wild step (near-singular spring length, stiff
-            // friction) and is cheaper rejected than integrated.
-            tol: Tolerances {
-                max_steps: 200_000,
-                ..Tolerances::default()
-            },
+            // The default step cap (2e6) on purpose: a lower cap makes some wild
+            // intermediate stages fail to start (measured: 95 instead of 100 of
+            // 100 random starts reach the optimum with a 2e5 cap).
+            tol: Tolerances::default(),
             first_window_s: Some(2.0),
             window_growth: 2.0,
             stage_max_iterations: 40,
