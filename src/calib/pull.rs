@@ -296,6 +296,10 @@ pub struct PullFit {
     pub robust: Option<RobustSummary>,
     /// Quadratic-term test (needs >= 4 line points).
     pub linearity: Option<LinearityTest>,
+    /// The cubic spring law F = Ft + k x + k3 x^3 (the dynamic models'
+    /// `spring-cubic` switch), fitted to the points on the line: the k and Ft to
+    /// compare with a dynamic fit when the linear law fails.
+    pub cubic: Option<CubicLaw>,
     /// Load/unload analysis (when both branches have >= 2 line points).
     pub branches: Option<BranchAnalysis>,
     /// Deming line, when requested.
@@ -659,6 +663,7 @@ pub fn fit_pull_test(points: &[PullPoint], opts: &PullOptions) -> Result<PullFit
         .collect();
 
     let linearity = linearity_test(&x, &f, &w, opts)?;
+    let cubic = cubic_law(&x, &f, &w, opts)?;
     let branches = branch_analysis(&on, opts)?;
     let deming = match opts.deming_lambda {
         Some(l) if x.len() >= 3 => Some(deming_fit(&x, &f, l, opts.confidence)),
@@ -689,11 +694,63 @@ pub fn fit_pull_test(points: &[PullPoint], opts: &PullOptions) -> Result<PullFit
         outlier_lines,
         robust,
         linearity,
+        cubic,
         branches,
         deming,
         solver_status: line.status,
         points: point_results,
     })
+}
+
+/// F = Ft + k x + k3 x^3 fitted to the points on the line.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CubicLaw {
+    /// Spring constant at zero extension [N/m].
+    pub k: Estimate,
+    /// Pre-tension [N].
+    pub ft: Estimate,
+    /// Cubic coefficient [N/m^3].
+    pub k3: Estimate,
+    /// Residual standard deviation [N].
+    pub residual_sd_n: f64,
+    /// Whether k3 differs from zero at the significance level.
+    pub significant: bool,
+}
+
+/// The cubic law (unconstrained, same weights as the line).
+fn cubic_law(
+    x: &[f64],
+    f: &[f64],
+    w: &[f64],
+    opts: &PullOptions,
+) -> Result<Option<CubicLaw>, PullError> {
+    if x.len() < 4 {
+        return Ok(None);
+    }
+    let fit = fit_linear(
+        &design(x, &[0, 1, 3]),
+        f,
+        &LinearOptions {
+            weights: Some(w.to_vec()),
+            ..LinearOptions::default()
+        },
+    )?;
+    let est = |i: usize| {
+        Estimate::with_t(
+            fit.estimates[i],
+            fit.std_errors[i],
+            fit.dof,
+            opts.confidence,
+        )
+    };
+    let p = t_two_sided_p(fit.estimates[2] / fit.std_errors[2], fit.dof);
+    Ok(Some(CubicLaw {
+        ft: est(0),
+        k: est(1),
+        k3: est(2),
+        residual_sd_n: fit.residual_sd,
+        significant: p < opts.significance,
+    }))
 }
 
 /// Quadratic term k2 of F = Ft + k x + k2 x^2 (unconstrained, same weights).
@@ -932,6 +989,15 @@ pub fn render_text(fit: &PullFit) -> String {
     }
     if let Some(l) = &fit.linearity {
         o.push_str(&format!("  linearity: {}\n", l.verdict));
+    }
+    if let Some(c) = &fit.cubic {
+        o.push_str(&format!(
+            "  cubic law F = Ft + k x + k3 x^3: k {:.4} +- {:.2e} [{:.4}, {:.4}] N/m, Ft {:.4} +- {:.2e} [{:.4}, {:.4}] N, k3 {:.1} +- {:.1} N/m^3{}\n",
+            c.k.value, c.k.std_error, c.k.ci_low, c.k.ci_high,
+            c.ft.value, c.ft.std_error, c.ft.ci_low, c.ft.ci_high,
+            c.k3.value, c.k3.std_error,
+            if c.significant { " (k3 significant)" } else { " (k3 not significant)" }
+        ));
     }
     if let Some(r) = &fit.robust {
         o.push_str(&format!(

@@ -517,6 +517,17 @@ pub fn render(inv: &Investigation) -> Result<RenderedReport, ReportError> {
             if let Some(l) = &p.linearity {
                 notes.push(format!("Linearity: {}", l.verdict));
             }
+            if let Some(c) = &p.cubic {
+                notes.push(format!(
+                    "Cubic law F = Ft + k x + k3 x^3 (the spring-cubic switch): k {} {}, Ft {} {}, k3 {}{}",
+                    fmt_value_unc(c.k.value, c.k.std_error, "N/m"),
+                    fmt_ci(c.k.ci_low, c.k.ci_high, "N/m"),
+                    fmt_value_unc(c.ft.value, c.ft.std_error, "N"),
+                    fmt_ci(c.ft.ci_low, c.ft.ci_high, "N"),
+                    fmt_value_unc(c.k3.value, c.k3.std_error, "N/m^3"),
+                    if c.significant { " (k3 significant)" } else { " (k3 not significant)" }
+                ));
+            }
             if let Some(b) = &p.branches {
                 notes.push(format!(
                     "Load and unload branches: k {} (load) and {} (unload); hysteresis loop area {} J; F = {:.2}, p = {}: {}",
@@ -541,7 +552,7 @@ pub fn render(inv: &Investigation) -> Result<RenderedReport, ReportError> {
                 ));
             }
             doc.list(&notes);
-            doc.paragraph("A linear fit to a stiffening spring returns a secant slope over the tested range; the dynamic fits see the stiffness around the operating point. The two agree once the spring law has its cubic term.");
+            doc.paragraph("A linear fit to a stiffening spring returns a secant slope over the tested range, and the dynamic fits see the stiffness around the operating point; with the cubic term the static and dynamic k, Ft and k3 describe the same spring.");
             let fig = super::views::pull_test_figure(p, &inv.dataset);
             doc.figure(&fig, "pull-test", "Pull test: force against extension with the fitted line (points at zero extension bound Ft from above) and the residuals.")?;
         }
