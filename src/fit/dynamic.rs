@@ -334,7 +334,12 @@ impl<'a> DynamicProblem<'a> {
 /// One run's residuals and Jacobian block (rows of this run only).
 struct RunBlockEval {
     residuals: Vec<f64>,
-    jacobian: Vec<(usize, usize, f64)>,
+    /// Jacobian columns of this run's rows (empty for columns it does not touch).
+    /// Column vectors, filled row by row: every column is a sequential write
+    /// stream and lands in the column-major Jacobian with one copy. (Scattering
+    /// (row, column, value) triplets into a tall column-major matrix instead
+    /// misses the cache on nearly every write.)
+    jacobian: Vec<Vec<f64>>,
 }
 
 impl LeastSquaresProblem for DynamicProblem<'_> {
@@ -375,7 +380,16 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
                 .map_err(|e| EvalFailure::new(format!("run {}: {e}", run.name)))?;
                 let block = &self.layout.runs[ri];
                 let mut residuals = Vec::with_capacity(times.len() * run.channels.len());
-                let mut jacobian = vec![];
+                let n_rows = times.len() * run.channels.len();
+                let n_cols = self.layout.n;
+                let mut jacobian: Vec<Vec<f64>> = vec![Vec::new(); n_cols];
+                let mut put = |row: usize, c: usize, v: f64| {
+                    let col = &mut jacobian[c];
+                    if col.is_empty() {
+                        col.resize(n_rows, 0.0);
+                    }
+                    col[row] = v;
+                };
                 let mut row = 0;
                 let mut x = vec![0.0; n_states];
                 let mut f = vec![0.0; n_states];
@@ -427,16 +441,16 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
                                 v
                             };
                             for c in 0..n_free {
-                                jacobian.push((row, c, -w * sens(c)));
+                                put(row, c, -w * sens(c));
                             }
                             for &(i, c) in &block.initial {
-                                jacobian.push((row, c, -w * sens(n_free + i)));
+                                put(row, c, -w * sens(n_free + i));
                             }
                             if let Some(c) = block.offsets[ci] {
-                                jacobian.push((row, c, -w));
+                                put(row, c, -w);
                             }
                             if let Some(c) = d_col {
-                                jacobian.push((row, c, -w * dy_dd));
+                                put(row, c, -w * dy_dd);
                             }
                         }
                         row += 1;
@@ -462,8 +476,10 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
                 .rows_mut(start, block.residuals.len())
                 .copy_from_slice(&block.residuals);
             if let Some(j) = jac.as_mut() {
-                for (r, c, val) in block.jacobian {
-                    j[(start + r, c)] = val;
+                for (c, col) in block.jacobian.iter().enumerate() {
+                    if !col.is_empty() {
+                        j.view_mut((start, c), (col.len(), 1)).copy_from_slice(col);
+                    }
                 }
             }
         }
