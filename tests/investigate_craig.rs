@@ -114,7 +114,7 @@ fn investigation_of_craig_2017_reaches_an_adequate_model_and_reproduces_the_comm
             );
         }
     }
-    for file in ["index.html", "summary.md"] {
+    for file in ["index.html", "summary.md", "decay-classic-swing-decay.png"] {
         assert!(
             Path::new("reports/craig-2017").join(file).exists(),
             "{file} is not committed"

@@ -170,7 +170,7 @@ impl DatasetSummary {
             s.push_str(&format!("  sensor table: {t}\n"));
         }
         s.push_str(&format!(
-            "  {:<16} {:<13} {:<20} {:>7} {:>8} {:>8} {:>10} {:>5}\n",
+            "  {:<16} {:<13} {:<24} {:>7} {:>8} {:>8} {:>10} {:>5}\n",
             "run", "kind", "channels", "samples", "dur [s]", "rate[Hz]", "jitter[s]", "gaps"
         ));
         for r in &self.runs {
@@ -179,7 +179,7 @@ impl DatasetSummary {
                 ch.push_str(" (V)");
             }
             s.push_str(&format!(
-                "  {:<16} {:<13} {:<20} {:>7} {:>8.2} {:>8.1} {:>10.2e} {:>5}\n",
+                "  {:<16} {:<13} {:<24} {:>7} {:>8.2} {:>8.1} {:>10.2e} {:>5}\n",
                 r.name,
                 r.kind.as_deref().unwrap_or("-"),
                 ch,

@@ -614,7 +614,7 @@ pub fn render(inv: &Investigation) -> Result<RenderedReport, ReportError> {
                 super::decay_views::decay_figure(d, &sig.time_s, &sig.values, &inv.dataset, None);
             doc.figure(
                 &fig,
-                &format!("decay-{}", d.run),
+                &format!("decay-classic-{}", d.run),
                 &format!(
                     "Decay run {}: turning points on the signal with the envelope fits of each damping law, and the peak map A(n+1) against A(n).",
                     d.run
