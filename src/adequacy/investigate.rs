@@ -160,7 +160,7 @@ pub struct ChannelReport {
     pub channel: String,
     /// Statistics and verdict (drop-outs excluded).
     pub assessment: ChannelAssessment,
-    /// Samples beyond `dropout_sigmas`: treated as sensor drop-outs.
+    /// Times [s] of the samples [`crate::signal::spikes`] flags as sensor drop-outs.
     pub dropouts: Vec<f64>,
     /// Residual spectral peaks near the model's frequencies, in words.
     pub spectral_flags: Vec<String>,
