@@ -544,7 +544,7 @@ fn latency_from_residual(t: &[f64], y: &[f64], y_hat: &[f64], sigma: f64) -> Opt
         return None;
     }
     let d = rv / vv;
-    let correlation = rv / (rv.abs().max(1e-300)) * (rv * rv / (vv * rr)).sqrt();
+    let correlation = rv / (vv * rr).sqrt();
     Some((-d, -correlation))
 }
 

@@ -286,7 +286,7 @@ fn residual_figures(
             let Some(p) = sc.predicted.get(&label) else {
                 continue;
             };
-            let (short, ylab) = unit_of(name);
+            let (short, _) = unit_of(name);
             let residual: Vec<f64> = y.iter().zip(p).map(|(a, b)| a - b).collect();
             let unit = if name == "stretch_m" { "[m]" } else { "[rad]" };
             let mut row = vec![residual_panel(
@@ -295,7 +295,6 @@ fn residual_figures(
                 &s.time_s,
                 &residual,
             )];
-            let _ = ylab;
             let report = step
                 .runs
                 .iter()
