@@ -285,7 +285,8 @@ pub struct FitBench {
     pub reference: String,
     /// The reference time [ms].
     pub reference_ms: f64,
-    /// `median_ms / reference_ms`.
+    /// Median over the repeats of the fit's time over its reference's, both
+    /// timed within the same repeat.
     pub ratio: f64,
     /// The bar of issue 5 on `ratio` (or on seconds, see `bar_on`).
     pub bar: f64,
@@ -529,15 +530,15 @@ fn pool(threads: usize) -> rayon::ThreadPool {
         .expect("a rayon pool")
 }
 
-/// A fit timing: `(case, threads, repeats)`, `(median seconds, reference
-/// seconds, reference description)`, the bar and what it is on.
+/// A fit timing: `(case, threads, repeats)`, `((median seconds, median
+/// reference seconds, median paired ratio), reference description)`, the bar
+/// and what it is on.
 fn fit_row(
     (case, threads, repeats): (String, usize, usize),
-    (seconds, reference_s, reference): (f64, f64, String),
+    ((seconds, reference_s, ratio), reference): ((f64, f64, f64), String),
     bar: (f64, &str),
     f: &DynamicFit,
 ) -> FitBench {
-    let ratio = seconds / reference_s;
     let value = if bar.1 == "seconds" { seconds } else { ratio };
     FitBench {
         case,
@@ -569,31 +570,53 @@ pub fn run_benchmarks(options: &BenchOptions) -> Result<BenchReport, Integration
     let runs = bench_runs(4, options.seed)?;
     let one = vec![runs[0].clone()];
     let single_setup = truth_setup(&physics_start(&one), one.clone());
-    let (single_s, single_fit, plain_s) = pool(1).install(|| {
-        let x0 = [BENCH_RELEASES[0].1, BENCH_RELEASES[0].0, 0.0, 0.0];
-        let (plain_s, _) = median_time(options.repeats, || {
-            simulate(
-                &model,
-                &BENCH_TRUTH,
-                &x0,
-                0.0,
-                &one[0].time_s,
-                &dyn_options.tol,
-                None,
-            )
-            .expect("benchmark run")
-        });
-        let (s, f) = median_time(options.fit_repeats, || {
-            fit_dynamic(&model, &single_setup, &dyn_options).expect("the fit starts")
-        });
-        (s, f, plain_s)
-    });
     let joint_setup = truth_setup(&physics_start(&runs), runs.clone());
-    let (joint_s, joint_fit) = pool(2).install(|| {
-        median_time(options.fit_repeats, || {
-            fit_dynamic(&model, &joint_setup, &dyn_options).expect("the fit starts")
-        })
-    });
+    let x0 = [BENCH_RELEASES[0].1, BENCH_RELEASES[0].0, 0.0, 0.0];
+    let (one_thread, two_threads) = (pool(1), pool(2));
+    // Each repeat times the plain simulation, the single-run fit and the joint
+    // fit back to back, and the ratios are taken within a repeat: a slow spell of
+    // the shared machine then slows a fit and its reference alike.
+    let (mut plain_t, mut single_t, mut joint_t) = (vec![], vec![], vec![]);
+    let (mut single_fit, mut joint_fit) = (None, None);
+    for _ in 0..options.fit_repeats.max(1) {
+        let (plain_s, _) = one_thread.install(|| {
+            median_time(options.repeats, || {
+                simulate(
+                    &model,
+                    &BENCH_TRUTH,
+                    &x0,
+                    0.0,
+                    &one[0].time_s,
+                    &dyn_options.tol,
+                    None,
+                )
+                .expect("benchmark run")
+            })
+        });
+        let (s, f) = one_thread.install(|| {
+            median_time(1, || {
+                fit_dynamic(&model, &single_setup, &dyn_options).expect("the fit starts")
+            })
+        });
+        let (j, g) = two_threads.install(|| {
+            median_time(1, || {
+                fit_dynamic(&model, &joint_setup, &dyn_options).expect("the fit starts")
+            })
+        });
+        plain_t.push(plain_s);
+        single_t.push(s);
+        joint_t.push(j);
+        single_fit = Some(f);
+        joint_fit = Some(g);
+    }
+    let (single_fit, joint_fit) = (
+        single_fit.expect("at least one repeat"),
+        joint_fit.expect("at least one repeat"),
+    );
+    let paired = |a: &[f64], b: &[f64]| -> f64 {
+        median(&a.iter().zip(b).map(|(x, y)| x / y).collect::<Vec<_>>())
+    };
+    let single_s = median(&single_t);
     let fit = vec![
         fit_row(
             (
@@ -602,8 +625,7 @@ pub fn run_benchmarks(options: &BenchOptions) -> Result<BenchReport, Integration
             options.fit_repeats,
         ),
         (
-            single_s,
-            plain_s,
+            (single_s, median(&plain_t), paired(&single_t, &plain_t)),
             "one plain simulation of the same run at the same tolerance (1 thread)".into(),
         ),
             (100.0, "ratio"),
@@ -615,7 +637,10 @@ pub fn run_benchmarks(options: &BenchOptions) -> Result<BenchReport, Integration
             2,
             options.fit_repeats,
         ),
-        (joint_s, single_s, "the single-run fit on 1 thread".into()),
+        (
+            (median(&joint_t), single_s, paired(&joint_t, &single_t)),
+            "the single-run fit on 1 thread".into(),
+        ),
             (2.5, "ratio"),
             &joint_fit,
         ),

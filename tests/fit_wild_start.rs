@@ -1,8 +1,10 @@
 //! A wild start that makes the integrator fail: the failure is a rejected step
 //! with its reason (or, at the start point itself, a typed error), never a panic
-//! or a non-finite number in the output. The step limit is lowered to 2e4 (a 5 s run of the truth needs about 250) so a
-//! stiff trial (huge radial damping, or Coulomb friction so strong that its
-//! 2.5e-4 rad/s smoothing band makes the swing equation stiff) fails quickly.
+//! or a non-finite number in the output. The step limit is lowered to 2e4 (a 5 s
+//! run of the truth needs about 250) so a stiff trial fails quickly: radial
+//! damping 7000 times the truth (a 2 ms time constant for the bounce), alone and
+//! with Coulomb friction 100 times the truth, whose 2.5e-4 rad/s smoothing band
+//! then makes the swing equation stiff too.
 
 use springid::bench::{synthetic_run, truth_setup, BENCH_RELEASES, BENCH_TRUTH};
 use springid::fit::dynamic::{fit_dynamic, DynamicOptions};
@@ -27,7 +29,7 @@ fn wild(
 
 #[test]
 fn failed_trials_are_rejected_steps_with_reasons_and_the_output_stays_finite() {
-    for (c_r, tau_c) in [(30.0, 0.003), (0.138, 0.3)] {
+    for (c_r, tau_c) in [(1000.0, 0.003), (1000.0, 0.3)] {
         let f = wild(c_r, tau_c, None).expect("the start itself evaluates");
         assert!(
             !f.result.failed_evaluations.is_empty(),

@@ -75,10 +75,9 @@ pub fn analyze(
         if bound.is_some() {
             continue;
         }
-        let norm = jacobian
-            .column(j)
+        let norm = jacobian.as_slice()[j * m..(j + 1) * m]
             .iter()
-            .zip(w.iter())
+            .zip(w.as_slice())
             .map(|(a, b)| (a * b) * (a * b))
             .sum::<f64>()
             .sqrt();
@@ -115,11 +114,18 @@ pub fn analyze(
     if nf > 0 {
         let mut a = DMatrix::zeros(m, nf);
         for (k, &j) in free.iter().enumerate() {
-            for i in 0..m {
-                a[(i, k)] = jacobian[(i, j)] * w[i] / scale[k];
+            let column = &jacobian.as_slice()[j * m..(j + 1) * m];
+            let target = &mut a.as_mut_slice()[k * m..(k + 1) * m];
+            for ((ai, &jv), &wi) in target.iter_mut().zip(column).zip(w.as_slice()) {
+                *ai = jv * wi / scale[k];
             }
         }
         let mut dummy = DVector::zeros(m);
+        // Only R matters here (its SVD); a tall Jacobian is compressed to it in
+        // parallel first, as in the solver.
+        if m > 8 * nf + super::lm::COMPRESS_MIN_ROWS {
+            (a, dummy) = super::linalg::compress_rows(&a, &dummy);
+        }
         let qr = qr_pivot(a, &mut dummy);
         let rmat = qr.r.upper_triangle();
         let svd = rmat.svd(false, true);

@@ -120,6 +120,11 @@ impl Default for DynamicOptions {
                 xtol: 1e-10,
                 gtol: 1e-10,
                 max_iterations: 200,
+                // The cost comes from an ODE solved to rtol 1e-9, whose last
+                // digits jitter by 1e-5 to 2e-4 in chi-square (measured on the
+                // bench runs), so ftol alone cannot end the fit; stop within 1% of
+                // the confidence radius instead.
+                relative_offset_tol: Some(0.01),
                 ..LmOptions::default()
             },
             // The default step cap (2e6) on purpose: a lower cap makes some wild
@@ -319,27 +324,15 @@ impl<'a> DynamicProblem<'a> {
         (p, x0s, offs)
     }
 
-    /// Row offset of each run's residual block.
-    fn row_starts(&self) -> Vec<usize> {
-        let mut starts = vec![];
-        let mut row = 0;
-        for (r, &u) in self.setup.runs.iter().zip(&self.used) {
-            starts.push(row);
-            row += u * r.channels.len();
-        }
-        starts
+    /// Residual rows of each run (its samples in the window times its channels).
+    fn run_rows(&self) -> Vec<usize> {
+        self.setup
+            .runs
+            .iter()
+            .zip(&self.used)
+            .map(|(r, &u)| u * r.channels.len())
+            .collect()
     }
-}
-
-/// One run's residuals and Jacobian block (rows of this run only).
-struct RunBlockEval {
-    residuals: Vec<f64>,
-    /// Jacobian columns of this run's rows (empty for columns it does not touch).
-    /// Column vectors, filled row by row: every column is a sequential write
-    /// stream and lands in the column-major Jacobian with one copy. (Scattering
-    /// (row, column, value) triplets into a tall column-major matrix instead
-    /// misses the cache on nearly every write.)
-    jacobian: Vec<Vec<f64>>,
 }
 
 impl LeastSquaresProblem for DynamicProblem<'_> {
@@ -354,136 +347,44 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
     fn evaluate(&self, v: &DVector<f64>, want_jacobian: bool) -> Result<Evaluation, EvalFailure> {
         let (p, x0s, offs) = self.unpack(v);
         let delays = self.latencies(v);
-        let n_states = self.model.n_states();
-        let n_p = p.len();
-        let spec = SensitivitySpec {
-            params: self.layout.free.clone(),
-            initial_state: true,
-        };
-        let n_free = self.layout.free.len();
-        let blocks: Vec<Result<RunBlockEval, EvalFailure>> = self
-            .setup
-            .runs
-            .par_iter()
-            .enumerate()
-            .map(|(ri, run)| {
-                let times = &run.time_s[..self.used[ri]];
-                let traj = simulate(
-                    self.model,
-                    &p,
-                    &x0s[ri],
-                    times[0],
-                    times,
-                    &self.tol,
-                    want_jacobian.then_some(&spec),
-                )
-                .map_err(|e| EvalFailure::new(format!("run {}: {e}", run.name)))?;
-                let block = &self.layout.runs[ri];
-                let mut residuals = Vec::with_capacity(times.len() * run.channels.len());
-                let n_rows = times.len() * run.channels.len();
-                let n_cols = self.layout.n;
-                let mut jacobian: Vec<Vec<f64>> = vec![Vec::new(); n_cols];
-                let mut put = |row: usize, c: usize, v: f64| {
-                    let col = &mut jacobian[c];
-                    if col.is_empty() {
-                        col.resize(n_rows, 0.0);
-                    }
-                    col[row] = v;
-                };
-                let mut row = 0;
-                let mut x = vec![0.0; n_states];
-                let mut f = vec![0.0; n_states];
-                let mut fx = vec![0.0; n_states * n_states];
-                let mut fp = vec![0.0; n_states * n_p];
-                for (ci, ch) in run.channels.iter().enumerate() {
-                    let w = 1.0 / ch.sigma;
-                    let s = ch.state;
-                    let lat = self.setup.latency.iter().position(|l| l.channel == ch.name);
-                    let d = lat.map_or(0.0, |i| delays[i]);
-                    let d_col = lat.and_then(|i| {
-                        self.layout
-                            .latency
-                            .iter()
-                            .find(|(j, _)| *j == i)
-                            .map(|(_, c)| *c)
-                    });
-                    for k in 0..times.len() {
-                        // A late sensor shows x_s(t - d) = x_s - d f_s + d^2/2 (f_x f)_s + O(d^3).
-                        let (mut predicted, mut dy_dd) = (traj.state(k, s), 0.0);
-                        if lat.is_some() {
-                            for i in 0..n_states {
-                                x[i] = traj.state(k, i);
-                            }
-                            self.model.rhs(&x, &p, &mut f);
-                            self.model.jacobians(&x, &p, &mut fx, &mut fp);
-                            let second: f64 =
-                                (0..n_states).map(|i| fx[s * n_states + i] * f[i]).sum();
-                            predicted += -d * f[s] + 0.5 * d * d * second;
-                            dy_dd = -f[s] + d * second;
-                        }
-                        predicted += offs[ri][ci];
-                        residuals.push((ch.values[k] - predicted) * w);
-                        if want_jacobian {
-                            // d/dtheta of x_s - d f_s(x(theta), p) is S_s - d (f_x S + f_p)_s;
-                            // the d^2 term's derivative (relative size d^2 omega^2 / 2 < 1e-3
-                            // at 5 ms) is left out of the Jacobian, not of the prediction.
-                            let sens = |col: usize| -> f64 {
-                                let mut v = traj.sensitivity(k, s, col);
-                                if d != 0.0 {
-                                    let mut fs: f64 = (0..n_states)
-                                        .map(|i| fx[s * n_states + i] * traj.sensitivity(k, i, col))
-                                        .sum();
-                                    if col < n_free {
-                                        fs += fp[s * n_p + self.layout.free[col]];
-                                    }
-                                    v -= d * fs;
-                                }
-                                v
-                            };
-                            for c in 0..n_free {
-                                put(row, c, -w * sens(c));
-                            }
-                            for &(i, c) in &block.initial {
-                                put(row, c, -w * sens(n_free + i));
-                            }
-                            if let Some(c) = block.offsets[ci] {
-                                put(row, c, -w);
-                            }
-                            if let Some(c) = d_col {
-                                put(row, c, -w * dy_dd);
-                            }
-                        }
-                        row += 1;
-                    }
-                }
-                if residuals.iter().any(|r| !r.is_finite()) {
-                    return Err(EvalFailure::new(format!(
-                        "run {}: non-finite prediction",
-                        run.name
-                    )));
-                }
-                Ok(RunBlockEval {
-                    residuals,
-                    jacobian,
-                })
-            })
-            .collect();
-        let mut residuals = DVector::zeros(self.n_residuals);
-        let mut jac = want_jacobian.then(|| DMatrix::zeros(self.n_residuals, self.layout.n));
-        for (block, start) in blocks.into_iter().zip(self.row_starts()) {
-            let block = block?;
-            residuals
-                .rows_mut(start, block.residuals.len())
-                .copy_from_slice(&block.residuals);
-            if let Some(j) = jac.as_mut() {
-                for (c, col) in block.jacobian.iter().enumerate() {
-                    if !col.is_empty() {
-                        j.view_mut((start, c), (col.len(), 1)).copy_from_slice(col);
-                    }
+        let m = self.n_residuals;
+        let n_cols = self.layout.n;
+        let mut residuals = DVector::zeros(m);
+        let mut jac = want_jacobian.then(|| DMatrix::zeros(m, n_cols));
+
+        // Every run writes its own rows of the residual vector and of each
+        // Jacobian column in place (disjoint slices, so in parallel and with no
+        // assembly copy); columns a run does not touch stay zero.
+        let run_rows = self.run_rows();
+        let mut res_parts = Vec::with_capacity(run_rows.len());
+        let mut rest = residuals.as_mut_slice();
+        for &len in &run_rows {
+            let (part, tail) = rest.split_at_mut(len);
+            res_parts.push(part);
+            rest = tail;
+        }
+        let mut jac_parts: Vec<Vec<&mut [f64]>> = run_rows.iter().map(|_| vec![]).collect();
+        if let Some(j) = jac.as_mut() {
+            for column in j.as_mut_slice().chunks_mut(m) {
+                let mut rest = column;
+                for (parts, &len) in jac_parts.iter_mut().zip(&run_rows) {
+                    let (part, tail) = rest.split_at_mut(len);
+                    parts.push(part);
+                    rest = tail;
                 }
             }
         }
-        let prior_row0 = self.n_residuals - self.setup.priors.len();
+        let outcomes: Vec<Result<(), EvalFailure>> = res_parts
+            .into_par_iter()
+            .zip(jac_parts.into_par_iter())
+            .enumerate()
+            .map(|(ri, (res, mut cols))| {
+                self.evaluate_run(ri, &p, &x0s[ri], &offs[ri], &delays, res, &mut cols)
+            })
+            .collect();
+        outcomes.into_iter().collect::<Result<(), _>>()?;
+
+        let prior_row0 = m - self.setup.priors.len();
         for (k, prior) in self.setup.priors.iter().enumerate() {
             residuals[prior_row0 + k] = (p[prior.param] - prior.mean) / prior.sd;
             if let (Some(j), Some(c)) = (
@@ -497,6 +398,116 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
             residuals,
             jacobian: jac,
         })
+    }
+}
+
+impl DynamicProblem<'_> {
+    /// Simulate run `ri` and write its weighted residuals into `res` and, when
+    /// `cols` is not empty, its rows of every Jacobian column into `cols[c]`.
+    #[allow(clippy::too_many_arguments)]
+    fn evaluate_run(
+        &self,
+        ri: usize,
+        p: &[f64],
+        x0: &[f64],
+        offsets: &[f64],
+        delays: &[f64],
+        res: &mut [f64],
+        cols: &mut [&mut [f64]],
+    ) -> Result<(), EvalFailure> {
+        let run = &self.setup.runs[ri];
+        let want_jacobian = !cols.is_empty();
+        let n_states = self.model.n_states();
+        let n_p = p.len();
+        let n_free = self.layout.free.len();
+        let spec = SensitivitySpec {
+            params: self.layout.free.clone(),
+            initial_state: true,
+        };
+        let times = &run.time_s[..self.used[ri]];
+        let traj = simulate(
+            self.model,
+            p,
+            x0,
+            times[0],
+            times,
+            &self.tol,
+            want_jacobian.then_some(&spec),
+        )
+        .map_err(|e| EvalFailure::new(format!("run {}: {e}", run.name)))?;
+        let block = &self.layout.runs[ri];
+        let mut row = 0;
+        let mut x = vec![0.0; n_states];
+        let mut f = vec![0.0; n_states];
+        let mut fx = vec![0.0; n_states * n_states];
+        let mut fp = vec![0.0; n_states * n_p];
+        for (ci, ch) in run.channels.iter().enumerate() {
+            let w = 1.0 / ch.sigma;
+            let s = ch.state;
+            let lat = self.setup.latency.iter().position(|l| l.channel == ch.name);
+            let d = lat.map_or(0.0, |i| delays[i]);
+            let d_col = lat.and_then(|i| {
+                self.layout
+                    .latency
+                    .iter()
+                    .find(|(j, _)| *j == i)
+                    .map(|(_, c)| *c)
+            });
+            for k in 0..times.len() {
+                // A late sensor shows x_s(t - d) = x_s - d f_s + d^2/2 (f_x f)_s + O(d^3).
+                let (mut predicted, mut dy_dd) = (traj.state(k, s), 0.0);
+                if lat.is_some() {
+                    for i in 0..n_states {
+                        x[i] = traj.state(k, i);
+                    }
+                    self.model.rhs(&x, p, &mut f);
+                    self.model.jacobians(&x, p, &mut fx, &mut fp);
+                    let second: f64 = (0..n_states).map(|i| fx[s * n_states + i] * f[i]).sum();
+                    predicted += -d * f[s] + 0.5 * d * d * second;
+                    dy_dd = -f[s] + d * second;
+                }
+                predicted += offsets[ci];
+                res[row] = (ch.values[k] - predicted) * w;
+                if want_jacobian {
+                    // d/dtheta of x_s - d f_s(x(theta), p) is S_s - d (f_x S + f_p)_s;
+                    // the d^2 term's derivative (relative size d^2 omega^2 / 2 < 1e-3
+                    // at 5 ms) is left out of the Jacobian, not of the prediction.
+                    let sens = |col: usize| -> f64 {
+                        let mut v = traj.sensitivity(k, s, col);
+                        if d != 0.0 {
+                            let mut fs: f64 = (0..n_states)
+                                .map(|i| fx[s * n_states + i] * traj.sensitivity(k, i, col))
+                                .sum();
+                            if col < n_free {
+                                fs += fp[s * n_p + self.layout.free[col]];
+                            }
+                            v -= d * fs;
+                        }
+                        v
+                    };
+                    for c in 0..n_free {
+                        cols[c][row] = -w * sens(c);
+                    }
+                    for &(i, c) in &block.initial {
+                        cols[c][row] = -w * sens(n_free + i);
+                    }
+                    if let Some(c) = block.offsets[ci] {
+                        cols[c][row] = -w;
+                    }
+                    if let Some(c) = d_col {
+                        cols[c][row] = -w * dy_dd;
+                    }
+                }
+                row += 1;
+            }
+        }
+        if res.iter().any(|r| !r.is_finite()) {
+            return Err(EvalFailure::new(format!(
+                "run {}: non-finite prediction",
+                run.name
+            )));
+        }
+        Ok(())
     }
 }
 
@@ -552,25 +563,19 @@ pub fn fit_dynamic(
         .iter()
         .map(|r| r.time_s[r.time_s.len() - 1] - r.time_s[0])
         .fold(0.0, f64::max);
-    let mut windows = vec![];
-    if let Some(first) = options.first_window_s {
-        let mut w = first;
-        while w < longest {
-            windows.push(w);
-            w *= options.window_growth;
-        }
-    }
-    windows.push(f64::INFINITY);
-
+    let mut window = match options.first_window_s {
+        Some(first) if first < longest => first,
+        _ => f64::INFINITY,
+    };
     let mut current = setup.clone();
     let mut stages = vec![];
     let mut total_iterations = 0;
     let mut total_evaluations = 0;
-    let last = windows.len() - 1;
-    for (si, &window) in windows.iter().enumerate() {
+    loop {
+        let last = window.is_infinite();
         // Early stages only steer the parameters into the right basin: a looser
         // integrator and solver tolerance there costs nothing in the answer.
-        let (tol, lm) = if si == last {
+        let (tol, lm) = if last {
             (options.tol, options.lm.clone())
         } else {
             (
@@ -582,6 +587,10 @@ pub fn fit_dynamic(
                     ftol: 1e-6,
                     xtol: 1e-6,
                     gtol: 1e-6,
+                    // Within a tenth of the window's confidence radius: the next
+                    // stage converges anyway, and at rtol 1e-7 the cost jitters
+                    // by ~1e-2 in chi-square.
+                    relative_offset_tol: Some(0.1),
                     max_iterations: options.stage_max_iterations.min(options.lm.max_iterations),
                     ..options.lm.clone()
                 },
@@ -617,7 +626,7 @@ pub fn fit_dynamic(
             run.initial = x0.clone();
             run.offsets = off.clone();
         }
-        if si == last {
+        if last {
             return Ok(DynamicFit {
                 solved: current.clone(),
                 result,
@@ -631,8 +640,58 @@ pub fn fit_dynamic(
                 total_evaluations,
             });
         }
+        // Grow the window at least geometrically, and straight to where the
+        // current estimate still predicts every run at noise level: inside that
+        // horizon phase errors are small, so the longer window is in the basin.
+        let horizon = prediction_horizon(model, &current, &tol).unwrap_or(0.0);
+        window = (window * options.window_growth).max(horizon);
+        if window >= longest {
+            window = f64::INFINITY;
+        }
     }
-    unreachable!("the last window is always the whole record")
+}
+
+/// Trailing window over which [`prediction_horizon`] judges the fit [s].
+const HORIZON_WINDOW_S: f64 = 1.0;
+
+/// Largest median |weighted residual| of a trailing window that still counts as
+/// "at noise level": 2 x 0.6745, the median |r| of unit Gaussian noise doubled
+/// (a median ignores isolated drop-outs, which a robust loss handles anyway).
+const HORIZON_MEDIAN_ABS: f64 = 2.0 * 0.6745;
+
+/// How far (seconds from each run's start, the least over runs) the setup's
+/// current values predict every channel at noise level: the start of the
+/// first trailing window of [`HORIZON_WINDOW_S`] whose median |weighted
+/// residual| exceeds [`HORIZON_MEDIAN_ABS`]; infinite when no window does.
+/// Costs one plain simulation per run. `None` when the prediction fails.
+pub fn prediction_horizon(model: &dyn Model, setup: &FitSetup, tol: &Tolerances) -> Option<f64> {
+    let problem = DynamicProblem::new(model, setup, f64::INFINITY, *tol);
+    let eval = problem.evaluate(&problem.start(), false).ok()?;
+    let mut horizon = f64::INFINITY;
+    let mut row = 0;
+    for run in &setup.runs {
+        let n = run.time_s.len();
+        let dt = (run.time_s[n - 1] - run.time_s[0]) / (n - 1).max(1) as f64;
+        let width = ((HORIZON_WINDOW_S / dt).round() as usize).clamp(1, n);
+        for _ in &run.channels {
+            let r = &eval.residuals.as_slice()[row..row + n];
+            row += n;
+            let mut buf = vec![0.0; width];
+            // Non-overlapping windows: a tenth of the cost of sliding ones and
+            // a resolution of one window, all the horizon needs.
+            for (w, chunk) in r.chunks_exact(width).enumerate() {
+                for (b, v) in buf.iter_mut().zip(chunk) {
+                    *b = v.abs();
+                }
+                buf.sort_unstable_by(f64::total_cmp);
+                if buf[width / 2] > HORIZON_MEDIAN_ABS {
+                    horizon = horizon.min(run.time_s[w * width] - run.time_s[0]);
+                    break;
+                }
+            }
+        }
+    }
+    Some(horizon)
 }
 
 /// Model predictions of every channel of every run (run, channel, sample) for

@@ -109,31 +109,37 @@ pub(crate) fn compress_rows(a: &DMatrix<f64>, b: &DVector<f64>) -> (DMatrix<f64>
     use rayon::prelude::*;
     let (m, n) = a.shape();
     let starts: Vec<usize> = (0..m).step_by(COMPRESS_BLOCK_ROWS).collect();
-    let factors: Vec<DMatrix<f64>> = starts
+    // Each factor: (R of the block's nonzero columns and b, those columns).
+    let factors: Vec<(DMatrix<f64>, Vec<usize>)> = starts
         .par_iter()
         .map(|&r0| {
             let rows = COMPRESS_BLOCK_ROWS.min(m - r0);
-            let mut block = DMatrix::zeros(rows, n + 1);
-            for j in 0..n {
-                block.column_mut(j).copy_from(&a.view((r0, j), (rows, 1)));
+            // Joint fits are block sparse: a run's rows touch the shared
+            // columns and its own only. Zero columns add nothing to the block's
+            // R, so they are left out of its QR (a fifth of the work for 4 runs).
+            let nonzero: Vec<usize> = (0..n)
+                .filter(|&j| a.view((r0, j), (rows, 1)).iter().any(|&v| v != 0.0))
+                .collect();
+            let k = nonzero.len();
+            let mut block = DMatrix::zeros(rows, k + 1);
+            for (c, &j) in nonzero.iter().enumerate() {
+                block.column_mut(c).copy_from(&a.view((r0, j), (rows, 1)));
             }
-            block.column_mut(n).copy_from(&b.rows(r0, rows));
-            if rows > n + 1 {
-                block.qr().r()
-            } else {
-                block
-            }
+            block.column_mut(k).copy_from(&b.rows(r0, rows));
+            let factor = if rows > k + 1 { block.qr().r() } else { block };
+            (factor, nonzero)
         })
         .collect();
-    let total: usize = factors.iter().map(|f| f.nrows()).sum();
+    let total: usize = factors.iter().map(|(f, _)| f.nrows()).sum();
     let mut sa = DMatrix::zeros(total, n);
     let mut sb = DVector::zeros(total);
     let mut row = 0;
-    for f in &factors {
+    for (f, cols) in &factors {
         let k = f.nrows();
-        sa.view_mut((row, 0), (k, n))
-            .copy_from(&f.view((0, 0), (k, n)));
-        sb.rows_mut(row, k).copy_from(&f.column(n));
+        for (c, &j) in cols.iter().enumerate() {
+            sa.view_mut((row, j), (k, 1)).copy_from(&f.column(c));
+        }
+        sb.rows_mut(row, k).copy_from(&f.column(cols.len()));
         row += k;
     }
     (sa, sb)
@@ -352,28 +358,61 @@ mod tests {
         ((*seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
     }
 
-    #[test]
-    fn compressed_rows_give_the_same_factor_and_projection() {
-        let mut seed = 11u64;
-        let (m, n) = (5000, 7);
-        let a = DMatrix::from_fn(m, n, |_, _| lcg(&mut seed) - 0.5);
-        let b = DVector::from_fn(m, |_, _| lcg(&mut seed) - 0.5);
+    /// Compression must give the same pivoted R, column norms and Q^T b (up to
+    /// the sign of each row) as the QR of the whole system.
+    fn assert_compression_exact(a: &DMatrix<f64>, b: &DVector<f64>) {
+        let (m, n) = a.shape();
         let mut qb_full = b.clone();
         let full = qr_pivot(a.clone(), &mut qb_full);
-        let (ca, cb) = compress_rows(&a, &b);
+        let (ca, cb) = compress_rows(a, b);
         assert!(ca.nrows() < m / 10);
         let mut qb_c = cb;
         let comp = qr_pivot(ca, &mut qb_c);
         assert_eq!(full.perm, comp.perm);
         for j in 0..n {
-            assert!((full.col_norms[j] - comp.col_norms[j]).abs() < 1e-12 * full.col_norms[j]);
-            // Same R and Q^T b up to the sign of each row.
+            assert!((full.col_norms[j] - comp.col_norms[j]).abs() <= 1e-12 * full.col_norms[j]);
+            if full.r[(j, j)] == 0.0 {
+                // A zero column pivots last; Q^T b there depends on reflector
+                // choices, not on A, and R's row is zero in both.
+                assert_eq!(comp.r[(j, j)], 0.0);
+                continue;
+            }
             let sign = (full.r[(j, j)] * comp.r[(j, j)]).signum();
             for k in j..n {
                 assert!((full.r[(j, k)] - sign * comp.r[(j, k)]).abs() < 1e-10);
             }
             assert!((qb_full[j] - sign * qb_c[j]).abs() < 1e-10);
         }
+    }
+
+    #[test]
+    fn compressed_rows_give_the_same_factor_and_projection() {
+        let mut seed = 11u64;
+        let (m, n) = (5000, 7);
+        let a = DMatrix::from_fn(m, n, |_, _| lcg(&mut seed) - 0.5);
+        let b = DVector::from_fn(m, |_, _| lcg(&mut seed) - 0.5);
+        assert_compression_exact(&a, &b);
+    }
+
+    #[test]
+    fn block_sparse_rows_compress_exactly() {
+        // A joint fit's layout: 3 shared columns, then 2 columns per run, runs
+        // of 3001 rows (blocks straddle runs), plus a column that is zero everywhere.
+        let mut seed = 5u64;
+        let (runs, rows_per_run, shared, own) = (4, 3001, 3, 2);
+        let n = shared + runs * own + 1;
+        let m = runs * rows_per_run;
+        let a = DMatrix::from_fn(m, n, |i, j| {
+            let run = i / rows_per_run;
+            let mine = j >= shared + run * own && j < shared + (run + 1) * own;
+            if j < shared || mine {
+                lcg(&mut seed)
+            } else {
+                0.0
+            }
+        });
+        let b = DVector::from_fn(m, |_, _| lcg(&mut seed));
+        assert_compression_exact(&a, &b);
     }
 
     #[test]

@@ -30,7 +30,7 @@ use super::analysis::{analyze, Uncertainty};
 use super::linalg::{compress_rows, lmpar, qr_pivot};
 
 /// Residual count above which the Jacobian is row-compressed before its QR.
-const COMPRESS_MIN_ROWS: usize = 4096;
+pub(crate) const COMPRESS_MIN_ROWS: usize = 4096;
 use super::{
     BoundSide, Bounds, EvalFailure, Evaluation, FailedEvaluation, FitError, LeastSquaresProblem,
     LmOptions, Termination,
@@ -92,7 +92,7 @@ fn check_evaluation(
                     j.ncols()
                 ));
             }
-            if j.iter().any(|v| !v.is_finite()) {
+            if j.as_slice().iter().any(|v| !v.is_finite()) {
                 return Err("Jacobian has a non-finite entry".into());
             }
         }
@@ -222,8 +222,16 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
         }
         let nf = free.len();
         let robust = !matches!(loss, super::RobustLoss::Squared);
-        let a = if !robust && nf == n {
-            jac.clone()
+        // Tall problems (long records: 10^4-10^5 residuals, ~20 columns) are first
+        // compressed block by block in parallel; the LM step only needs R and the
+        // first n entries of Q^T f, which compression preserves.
+        let tall = m > 8 * nf + COMPRESS_MIN_ROWS;
+        let (a, mut qtf) = if !robust && nf == n {
+            if tall {
+                compress_rows(jac, &rt)
+            } else {
+                (jac.clone(), rt.clone())
+            }
         } else {
             let mut a = DMatrix::zeros(m, nf);
             for (k, &j) in free.iter().enumerate() {
@@ -233,15 +241,11 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
                     col.component_mul_assign(&w);
                 }
             }
-            a
-        };
-        // Tall problems (long records: 10^4-10^5 residuals, ~20 columns) are first
-        // compressed block by block in parallel; the LM step only needs R and the
-        // first n entries of Q^T f, which compression preserves.
-        let (a, mut qtf) = if m > 8 * nf + COMPRESS_MIN_ROWS {
-            compress_rows(&a, &rt)
-        } else {
-            (a, rt.clone())
+            if tall {
+                compress_rows(&a, &rt)
+            } else {
+                (a, rt.clone())
+            }
         };
         let qr = qr_pivot(a, &mut qtf);
         let perm = qr.perm;
@@ -251,10 +255,9 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
 
         if self.first {
             for j in 0..n {
-                let norm = jac
-                    .column(j)
+                let norm = jac.as_slice()[j * m..(j + 1) * m]
                     .iter()
-                    .zip(w.iter())
+                    .zip(w.as_slice())
                     .map(|(a, b)| (a * b) * (a * b))
                     .sum::<f64>()
                     .sqrt();
@@ -286,6 +289,19 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
             let st = self.finish(state, Termination::Gtol);
             return Ok((st, Some(self.kv())));
         }
+        // Bates & Watts' relative offset: the Gauss-Newton decrease |Q1^T r|^2
+        // per parameter against the residual variance |Q2^T r|^2 / (m - n),
+        // capped at 1, the variance noise-weighted residuals have at an adequate
+        // fit: far from the optimum s^2 is large and must not loosen the test.
+        if let Some(tol) = self.options.relative_offset_tol {
+            let q1: f64 = qtf_n.iter().map(|v| v * v).sum();
+            let q2 = (rtnorm * rtnorm - q1).max(0.0);
+            let dof = m.saturating_sub(nf).max(1) as f64;
+            if q1 / nf as f64 <= tol * tol * (q2 / dof).min(1.0) {
+                let st = self.finish(state, Termination::RelativeOffset);
+                return Ok((st, Some(self.kv())));
+            }
+        }
         for (k, &j) in free.iter().enumerate() {
             self.diag[j] = self.diag[j].max(acnorm[k]);
         }
@@ -303,30 +319,19 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
             for (k, &j) in free.iter().enumerate() {
                 trial[j] -= step[k];
             }
+            let unprojected = trial.clone();
             self.bounds.project(&mut trial);
-            let mut clipped = false;
+            // Compared before and after projection: `(x - s) - x` differs from
+            // `-s` by round-off, so the step itself cannot tell.
+            let clipped = trial != unprojected;
             for (k, &j) in free.iter().enumerate() {
                 d_free[k] = trial[j] - self.x[j];
-                if d_free[k] != -step[k] {
-                    clipped = true;
-                }
             }
             let pnorm = d_free.component_mul(&diag_free).norm();
             if self.first {
                 self.delta = self.delta.min(pnorm);
             }
 
-            let want_j = self.options.speculative_jacobian;
-            let outcome = self.evaluate(problem, &trial, want_j);
-            let (fnorm1, new_eval) = match outcome {
-                Ok(e) => (self.robust_fnorm(&e.residuals), Some(e)),
-                Err(_) => (f64::INFINITY, None),
-            };
-            let actred = if 0.1 * fnorm1 < self.fnorm {
-                1.0 - (fnorm1 / self.fnorm).powi(2)
-            } else {
-                -1.0
-            };
             // wv = R P^T d: the model's change of the residual in Q coordinates.
             let mut wv = vec![0.0; nf];
             for (i, wvi) in wv.iter_mut().enumerate() {
@@ -346,7 +351,24 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
                 let t2 = self.par.sqrt() * pnorm / self.fnorm;
                 (t1 * t1 + 2.0 * t2 * t2, -(t1 * t1 + t2 * t2))
             };
-            let ratio = if prered != 0.0 { actred / prered } else { 0.0 };
+            // A step the model says cannot decrease the cost (projection onto the
+            // box can turn a descent step into an ascent one) is rejected without
+            // spending an evaluation on it, like a failed one: the radius shrinks.
+            let (fnorm1, new_eval) = if prered > 0.0 {
+                let want_j = self.options.speculative_jacobian;
+                match self.evaluate(problem, &trial, want_j) {
+                    Ok(e) => (self.robust_fnorm(&e.residuals), Some(e)),
+                    Err(_) => (f64::INFINITY, None),
+                }
+            } else {
+                (f64::INFINITY, None)
+            };
+            let actred = if 0.1 * fnorm1 < self.fnorm {
+                1.0 - (fnorm1 / self.fnorm).powi(2)
+            } else {
+                -1.0
+            };
+            let ratio = if prered > 0.0 { actred / prered } else { 0.0 };
 
             if ratio <= 0.25 {
                 let mut temp = if actred >= 0.0 {
@@ -354,7 +376,10 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
                 } else {
                     0.5 * dirder / (dirder + 0.5 * actred)
                 };
-                if 0.1 * fnorm1 >= self.fnorm || !temp.is_finite() || temp < 0.1 {
+                if prered <= 0.0 {
+                    // Not evaluated (above): halve the radius, as for a poor step.
+                    temp = 0.5;
+                } else if 0.1 * fnorm1 >= self.fnorm || !temp.is_finite() || temp < 0.1 {
                     temp = 0.1;
                 }
                 self.delta = temp * self.delta.min(pnorm / 0.1);

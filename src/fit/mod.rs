@@ -246,6 +246,18 @@ pub struct LmOptions {
     /// both; a rejected trial wastes its Jacobian). If false, the Jacobian is
     /// requested in a second evaluation after a step is accepted. Default true.
     pub speculative_jacobian: bool,
+    /// Relative-offset convergence test (Bates & Watts 1981, "A relative offset
+    /// orthogonality convergence criterion for nonlinear least squares",
+    /// Technometrics 23(2)), for residuals weighted by their noise level: stop
+    /// when the Gauss-Newton increment's length per parameter,
+    /// `sqrt(|Q1^T r|^2 / n)`, is at most `tol` times the residual scale
+    /// `sqrt(min(1, |Q2^T r|^2 / (m - n)))`, i.e. the point is within `tol` of the
+    /// radius of the confidence region from the optimum. The scale is capped at
+    /// the noise level (1) so that a poor fit's large residuals cannot end the
+    /// search early. It needs no trial evaluation, so it also works where the
+    /// cost is computed to finite accuracy (an ODE solved to `rtol`) and its last
+    /// digits jitter below `ftol`. Default `None`: MINPACK's tests only.
+    pub relative_offset_tol: Option<f64>,
     /// Robust loss. Default [`RobustLoss::Squared`].
     pub loss: RobustLoss,
     /// Identifiability rule, part 1: a parameter is flagged when its standard
@@ -269,6 +281,7 @@ impl Default for LmOptions {
             max_consecutive_failures: 20,
             initial_step_factor: 100.0,
             speculative_jacobian: true,
+            relative_offset_tol: None,
             loss: RobustLoss::Squared,
             max_relative_se: 1.0,
             singular_threshold: 1e-12,
@@ -297,6 +310,13 @@ impl LmOptions {
                 "initial_step_factor must be finite and > 0, got {}",
                 self.initial_step_factor
             )));
+        }
+        if let Some(t) = self.relative_offset_tol {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(FitError::InvalidOption(format!(
+                    "relative_offset_tol must be finite and > 0, got {t}"
+                )));
+            }
         }
         if self.max_consecutive_failures == 0 {
             return Err(FitError::InvalidOption(
@@ -334,6 +354,8 @@ pub enum Termination {
     /// The trust radius shrank below `xtol` because trial evaluations failed: the
     /// fit is stuck against a region where the problem cannot be evaluated.
     StuckAtFailure,
+    /// Relative offset below `relative_offset_tol` (Bates & Watts).
+    RelativeOffset,
     /// Stopped from outside (argmin interrupt or timeout).
     Interrupted,
 }
@@ -352,6 +374,7 @@ impl Termination {
                 | Termination::FtolMachine
                 | Termination::XtolMachine
                 | Termination::GtolMachine
+                | Termination::RelativeOffset
         )
     }
 
@@ -369,6 +392,7 @@ impl Termination {
             Termination::MaxEvaluations => "maximum evaluations reached",
             Termination::TooManyFailures => "too many consecutive failed evaluations",
             Termination::StuckAtFailure => "stuck: trial evaluations around the point fail",
+            Termination::RelativeOffset => "relative offset below tolerance (Bates-Watts)",
             Termination::Interrupted => "interrupted",
         }
     }

@@ -84,12 +84,11 @@ pub struct Trajectory {
     pub times: Vec<f64>,
     /// Number of states n.
     pub n_states: usize,
-    /// States, row-major `times.len() x n`.
-    pub states: Vec<f64>,
     /// Sensitivity columns per output time (0 without sensitivities).
     pub n_sens: usize,
-    /// Sensitivities, `times.len() x n x n_sens`: `sens[(k*n + i)*n_sens + j] = d x_i(t_k) / d theta_j`.
-    pub sens: Vec<f64>,
+    /// One row per output time, as the integrator wrote it: the `n` states, then
+    /// the `n x n_sens` sensitivities row-major (`d x_i / d theta_j` at `n + i*n_sens + j`).
+    rows: Vec<f64>,
     /// Integrator work.
     pub stats: Stats,
 }
@@ -97,7 +96,11 @@ pub struct Trajectory {
 impl Trajectory {
     /// State `i` at output `k`.
     pub fn state(&self, k: usize, i: usize) -> f64 {
-        self.states[k * self.n_states + i]
+        self.rows[k * self.row_len() + i]
+    }
+    /// Values per output time: the states and their sensitivities.
+    fn row_len(&self) -> usize {
+        self.n_states * (1 + self.n_sens)
     }
     /// Series of state `i`.
     pub fn series(&self, i: usize) -> Vec<f64> {
@@ -105,7 +108,7 @@ impl Trajectory {
     }
     /// Sensitivity of state `i` at output `k` to column `j`.
     pub fn sensitivity(&self, k: usize, i: usize, j: usize) -> f64 {
-        self.sens[(k * self.n_states + i) * self.n_sens + j]
+        self.rows[k * self.row_len() + self.n_states + i * self.n_sens + j]
     }
 }
 
@@ -138,9 +141,8 @@ pub fn simulate(
         return Ok(Trajectory {
             times: times.to_vec(),
             n_states: n,
-            states,
             n_sens: 0,
-            sens: vec![],
+            rows: states,
             stats,
         });
     };
@@ -188,18 +190,11 @@ pub fn simulate(
         tol,
         &mut out,
     )?;
-    let mut states = Vec::with_capacity(n * times.len());
-    let mut sens_out = Vec::with_capacity(n * ns * times.len());
-    for row in out.chunks_exact(dim) {
-        states.extend_from_slice(&row[..n]);
-        sens_out.extend_from_slice(&row[n..]);
-    }
     Ok(Trajectory {
         times: times.to_vec(),
         n_states: n,
-        states,
         n_sens: ns,
-        sens: sens_out,
+        rows: out,
         stats,
     })
 }
