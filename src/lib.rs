@@ -16,4 +16,5 @@ pub mod model;
 pub mod report;
 pub mod signal;
 pub mod sim;
+mod strd;
 pub mod synth;

@@ -12,40 +12,14 @@ use super::envelope::{
 };
 use super::spectrum::{amplitude_spectrum, dominant_peak, SpectrumOptions};
 use super::{check_positive, check_same_len, fmt_num, AdequacyError};
+pub use crate::data::Channel;
 use serde::{Deserialize, Serialize};
 
-/// The measured channel of the spring pendulum.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Channel {
-    /// Spring stretch r [m] (the bounce mode).
-    Stretch,
-    /// Angle theta [rad] (the swing mode).
-    Angle,
-}
-
-impl Channel {
-    /// Unit of the channel ("m" or "rad").
-    pub fn unit(self) -> &'static str {
-        match self {
-            Channel::Stretch => "m",
-            Channel::Angle => "rad",
-        }
-    }
-
-    /// Name of the channel's mode ("bounce" or "swing").
-    pub fn mode(self) -> &'static str {
-        match self {
-            Channel::Stretch => "bounce",
-            Channel::Angle => "swing",
-        }
-    }
-
-    fn damping(self) -> &'static str {
-        match self {
-            Channel::Stretch => "radial damping (c_r)",
-            Channel::Angle => "pivot damping (c_theta)",
-        }
+/// The model parameter that damps the channel's mode, as named in sentences.
+fn damping_term(channel: Channel) -> &'static str {
+    match channel {
+        Channel::Stretch => "radial damping (c_r)",
+        Channel::Angle => "pivot damping (c_theta)",
     }
 }
 
@@ -180,7 +154,7 @@ pub fn diagnose_energy_trend(
                 "the measured {mode} amplitudes decay (time constant {} s) and the model \
                  conserves energy: add {}",
                 fmt_num(measured_tau_s),
-                channel.damping()
+                damping_term(channel)
             )
         } else {
             format!(
@@ -188,7 +162,7 @@ pub fn diagnose_energy_trend(
                  against {}): increase {}",
                 fmt_num(measured_tau_s),
                 tau(fp.tau_s),
-                channel.damping()
+                damping_term(channel)
             )
         };
         Ok(Some(Diagnosis {
@@ -209,7 +183,7 @@ pub fn diagnose_energy_trend(
                 "the predicted {mode} amplitudes decay (time constant {} s) while the measured \
                  ones hold: reduce {}",
                 fmt_num(predicted_tau_s),
-                channel.damping()
+                damping_term(channel)
             )
         } else {
             format!(
@@ -217,7 +191,7 @@ pub fn diagnose_energy_trend(
                  against {}): reduce {}",
                 fmt_num(predicted_tau_s),
                 tau(fm.tau_s),
-                channel.damping()
+                damping_term(channel)
             )
         };
         Ok(Some(Diagnosis {

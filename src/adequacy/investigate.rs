@@ -13,8 +13,8 @@
 //! climb. Nothing here formats a report: the result is data for `report`.
 
 use super::diagnose::{
-    diagnose_constant_step, diagnose_energy_trend, diagnose_frequency_offset, Channel,
-    ConstantStepOptions, EnergyTrendOptions, FrequencyOffsetOptions,
+    diagnose_constant_step, diagnose_energy_trend, diagnose_frequency_offset, ConstantStepOptions,
+    EnergyTrendOptions, FrequencyOffsetOptions,
 };
 use super::spectrum::{
     residual_spectrum, spring_pendulum_frequencies, FrequencyTolerance, PeakOptions,
@@ -23,7 +23,7 @@ use super::spectrum::{
 use super::verdict::{assess_channel, AdequacyThresholds, ChannelAssessment};
 use crate::calib::pull::{fit_pull_test, PullFit, PullOptions};
 use crate::calib::sensor::{fit_sensor, SensorOptions};
-use crate::data::{Dataset, RunKind};
+use crate::data::{Channel, Dataset, RunKind};
 use crate::decay::{analyse_run, DecayOptions, DecayResult, DecayRig};
 use crate::fit::dynamic::{predictions, DynamicOptions, Latency};
 use crate::fit::identify::{prepare, solve, summarise, FitSummary, IdentifyRequest};
@@ -709,8 +709,8 @@ pub fn investigate(
             match analyse_run(run, None, &decay_opts) {
                 Ok(d) => {
                     let values = match d.channel {
-                        crate::decay::Channel::Stretch => run.stretch_m.clone(),
-                        crate::decay::Channel::Angle => run.angle_rad.clone(),
+                        Channel::Stretch => run.stretch_m.clone(),
+                        Channel::Angle => run.angle_rad.clone(),
                     };
                     if let Some(values) = values {
                         decay_signals.push(DecaySignal {
@@ -1171,7 +1171,7 @@ fn audit(
     ));
     let swing = decays
         .iter()
-        .find(|d| d.channel == crate::decay::Channel::Angle)
+        .find(|d| d.channel == Channel::Angle)
         .map(|d| format!("swing-decay run {}: {}", d.run, d.choice.verdict));
     rows.push(relaxation_row(
         "frictionless pivot",
@@ -1180,7 +1180,7 @@ fn audit(
     ));
     let bounce = decays
         .iter()
-        .find(|d| d.channel == crate::decay::Channel::Stretch)
+        .find(|d| d.channel == Channel::Stretch)
         .map(|d| format!("bounce-decay run {}: {}", d.run, d.choice.verdict));
     rows.push(relaxation_row(
         "neglect all material and air damping",

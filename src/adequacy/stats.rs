@@ -198,6 +198,12 @@ pub struct NoiseFloorEstimate {
 /// difference-based variance estimators of Rice (1984) and Gasser, Sroka &
 /// Jennen-Steinmetz (1986); the MAD form is the one of Donoho & Johnstone's
 /// wavelet noise estimate.
+///
+/// The fitter weights its residuals by [`crate::signal::noise_floor`]
+/// instead, a different statistic: the median of |D| about zero (third
+/// differences, no options), where this one centres on the median of `D`.
+/// Both are kept: the adequacy verdicts need the order, the RMS form and the
+/// standard error here, and the fits are weighted by the other's exact values.
 pub fn estimate_noise_floor(
     t: &[f64],
     y: &[f64],

@@ -9,6 +9,7 @@ use std::path::Path;
 use serde::Serialize;
 
 use super::linear::{fit_linear, fit_polynomial, LinearError, LinearFit, LinearOptions};
+use crate::strd::{read_dat, section_lines};
 
 /// Errors reading a NIST StRD file.
 #[derive(Debug, thiserror::Error)]
@@ -109,35 +110,13 @@ fn format_err(path: &str, line: usize, problem: impl Into<String>) -> NistError 
     }
 }
 
-/// Parse "(lines X to Y)" on a header line.
-fn line_range(text: &str) -> Option<(usize, usize)> {
-    let start = text.find("lines")?;
-    let rest = &text[start + 5..];
-    let rest = rest.trim_start().trim_end_matches([')', ' ', '\r']);
-    let mut it = rest.split_whitespace();
-    let a: usize = it.next()?.parse().ok()?;
-    if it.next()? != "to" {
-        return None;
-    }
-    let b: usize = it.next()?.trim_end_matches(')').parse().ok()?;
-    Some((a, b))
-}
-
 /// Parse an StRD linear `.dat` file from text; `path` is used in messages.
 pub fn parse_nist_linear(name: &str, path: &str, text: &str) -> Result<NistLinear, NistError> {
     let lines: Vec<&str> = text.lines().map(|l| l.trim_end()).collect();
-    let mut cert = None;
-    let mut data = None;
-    for l in lines.iter().take(20) {
-        if l.contains("Certified Values") {
-            cert = line_range(l);
-        } else if l.trim_start().starts_with("Data") && l.contains("lines") {
-            data = line_range(l);
-        }
-    }
-    let (c0, c1) =
-        cert.ok_or_else(|| format_err(path, 0, "no 'Certified Values (lines X to Y)'"))?;
-    let (d0, d1) = data.ok_or_else(|| format_err(path, 0, "no 'Data (lines X to Y)'"))?;
+    let (c0, c1) = section_lines(text, "Certified Values")
+        .ok_or_else(|| format_err(path, 0, "no 'Certified Values (lines X to Y)'"))?;
+    let (d0, d1) = section_lines(text, "Data")
+        .ok_or_else(|| format_err(path, 0, "no 'Data (lines X to Y)'"))?;
     if c1 > lines.len() || d1 > lines.len() || c0 == 0 || d0 == 0 {
         return Err(format_err(path, 0, "line ranges exceed the file"));
     }
@@ -205,15 +184,11 @@ pub fn parse_nist_linear(name: &str, path: &str, text: &str) -> Result<NistLinea
 /// Read and parse an StRD linear `.dat` file.
 pub fn read_nist_linear(path: &Path) -> Result<NistLinear, NistError> {
     let p = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|source| NistError::Io {
+    let dat = read_dat(path).map_err(|source| NistError::Io {
         path: p.clone(),
         source,
     })?;
-    let name = path
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    parse_nist_linear(&name, &p, &text)
+    parse_nist_linear(&dat.name, &p, &dat.text)
 }
 
 /// Log relative error of `value` against `certified`, capped at 15 digits.

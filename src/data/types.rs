@@ -1,5 +1,6 @@
 //! In-memory form of a dataset (see README "Dataset format").
 
+use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
 /// Rig constants measured directly. Each is optional on disk: an analysis that
@@ -176,6 +177,43 @@ pub struct RunMeta {
     pub role: Option<String>,
     /// Known initial state.
     pub initial: InitialState,
+}
+
+/// One of the two coordinates a run records. The decay analysis and the
+/// adequacy diagnoses both take it, so it lives with the run it indexes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Channel {
+    /// Spring stretch r [m] (the bounce mode).
+    Stretch,
+    /// Angle theta [rad] (the swing mode).
+    Angle,
+}
+
+impl Channel {
+    /// SI unit of the channel ("m" or "rad").
+    pub fn unit(self) -> &'static str {
+        match self {
+            Channel::Stretch => "m",
+            Channel::Angle => "rad",
+        }
+    }
+
+    /// Name as written in reports ("stretch" or "angle").
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Channel::Stretch => "stretch",
+            Channel::Angle => "angle",
+        }
+    }
+
+    /// Name of the channel's mode ("bounce" or "swing").
+    pub fn mode(self) -> &'static str {
+        match self {
+            Channel::Stretch => "bounce",
+            Channel::Angle => "swing",
+        }
+    }
 }
 
 /// A recorded run in SI units.

@@ -26,6 +26,7 @@ pub use peaks::{Peak, PeakKind};
 pub use render::render_text;
 use serde::Serialize;
 
+pub use crate::data::Channel;
 use crate::data::{Nominal, RigConstants, Run, RunKind};
 
 /// Errors of the decay analysis.
@@ -72,33 +73,6 @@ pub enum DecayError {
     /// A least-squares step failed (rank-deficient design).
     #[error("{0}: the least-squares problem is rank deficient")]
     Degenerate(&'static str),
-}
-
-/// Which coordinate a signal is.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Channel {
-    /// spring stretch r [m] (bounce)
-    Stretch,
-    /// angle theta [rad] (swing)
-    Angle,
-}
-
-impl Channel {
-    /// SI unit of the channel ("m" or "rad").
-    pub fn unit(self) -> &'static str {
-        match self {
-            Channel::Stretch => "m",
-            Channel::Angle => "rad",
-        }
-    }
-    /// Name as written in reports.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Channel::Stretch => "stretch",
-            Channel::Angle => "angle",
-        }
-    }
 }
 
 /// Input signal(s) of one run.

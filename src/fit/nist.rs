@@ -15,6 +15,7 @@ use serde::Serialize;
 
 use super::dd::Dd;
 use super::{fit, Bounds, EvalFailure, Evaluation, LeastSquaresProblem, LmOptions};
+use crate::strd::{read_dat, section_lines};
 
 /// The 27 problems, in NIST's order of difficulty (lower, average, higher).
 pub const PROBLEMS: [&str; 27] = [
@@ -359,30 +360,14 @@ fn numbers(line: &str) -> Vec<f64> {
         .collect()
 }
 
-fn line_range(text: &str, key: &str) -> Option<(usize, usize)> {
-    let line = text
-        .lines()
-        .find(|l| l.contains(key) && l.contains("(lines"))?;
-    let inner = line.split("(lines").nth(1)?;
-    let nums: Vec<usize> = inner
-        .split(|c: char| !c.is_ascii_digit())
-        .filter_map(|t| t.parse().ok())
-        .collect();
-    (nums.len() >= 2).then(|| (nums[0], nums[1]))
-}
-
 impl NistProblem {
     /// Parse a NIST `.dat` file (by the line ranges in its header).
     pub fn from_file(path: &Path) -> Result<Self, NistError> {
-        let text = std::fs::read_to_string(path).map_err(|source| NistError::Io {
+        let dat = read_dat(path).map_err(|source| NistError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        let name = path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        Self::parse(&name, &text).map_err(|message| NistError::Format {
+        Self::parse(&dat.name, &dat.text).map_err(|message| NistError::Format {
             path: path.to_path_buf(),
             message,
         })
@@ -393,8 +378,8 @@ impl NistProblem {
         let model =
             NistModel::for_problem(name).ok_or_else(|| format!("unknown problem {name}"))?;
         let lines: Vec<&str> = text.lines().collect();
-        let (s0, s1) = line_range(text, "Starting Values").ok_or("no Starting Values range")?;
-        let (d0, d1) = line_range(text, "Data").ok_or("no Data range")?;
+        let (s0, s1) = section_lines(text, "Starting Values").ok_or("no Starting Values range")?;
+        let (d0, d1) = section_lines(text, "Data").ok_or("no Data range")?;
         let mut starts = [Vec::new(), Vec::new()];
         let mut certified = Vec::new();
         let mut certified_sd = Vec::new();

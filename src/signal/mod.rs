@@ -8,6 +8,15 @@
 /// signal is smooth over four samples (here: bounce at 1.5 Hz sampled at 100 Hz
 /// changes its third difference by ~(2 pi 1.5 / 100)^3 A = 8e-4 A). Drop-outs
 /// do not inflate it (median based). `None` for fewer than 10 samples.
+///
+/// It sets the fitter's weights. [`crate::adequacy::estimate_noise_floor`] is
+/// a different statistic, kept apart for that reason: it takes the median of
+/// |D - median D| (centred MAD; averaged middle pair for even counts) of
+/// differences of a chosen order, or their RMS, and reports a standard error.
+/// This one takes the median of |D| about zero (upper middle), with its own
+/// rounding of the Gaussian constant. The two agree for white noise on a
+/// smooth signal but not to the bit, so swapping one for the other would move
+/// every fit.
 pub fn noise_floor(_time_s: &[f64], values: &[f64]) -> Option<f64> {
     if values.len() < 10 {
         return None;
