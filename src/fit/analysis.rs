@@ -124,7 +124,7 @@ pub fn analyze(
         // Only R matters here (its SVD); a tall Jacobian is compressed to it in
         // parallel first, as in the solver.
         if m > 8 * nf + super::lm::COMPRESS_MIN_ROWS {
-            (a, dummy) = super::linalg::compress_rows(&a, &dummy);
+            (a, dummy) = super::linalg::compress_rows(&a, &dummy, None);
         }
         let qr = qr_pivot(a, &mut dummy);
         let rmat = qr.r.upper_triangle();

@@ -6,10 +6,13 @@
 //! a parameter error shifts the phase by an amount that grows with time, and
 //! once it passes half a cycle the cost surface folds. The fitter therefore uses
 //! horizon continuation: it fits a short window (where phase errors stay small
-//! for any start within the basin the issue asks for), then doubles the window,
-//! each stage starting from the last, until the whole record is in. Runs are
-//! simulated in parallel (rayon); results do not depend on the thread count
-//! because every run's block lands in a fixed place.
+//! for any start within the basin the issue asks for), then lengthens it, each
+//! stage starting from the last, until the whole record is in. A stage's window
+//! is at least twice the last, and reaches as far as the current estimate
+//! already predicts every run at noise level (one plain simulation tells), so a
+//! good estimate jumps straight to the whole record. Runs are simulated in
+//! parallel (rayon); results do not depend on the thread count because every
+//! run writes its own rows in place.
 
 use super::{
     fit, Bounds, EvalFailure, Evaluation, FitError, FitResult, LeastSquaresProblem, LmOptions,
@@ -17,8 +20,9 @@ use super::{
 use crate::model::Model;
 use crate::sim::{simulate, SensitivitySpec, Tolerances};
 use nalgebra::{DMatrix, DVector};
-use rayon::prelude::*;
 use serde::Serialize;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
 /// One recorded channel of a run, with its noise level.
 #[derive(Debug, Clone, PartialEq)]
@@ -105,7 +109,8 @@ pub struct DynamicOptions {
     pub tol: Tolerances,
     /// First continuation window [s]; `None` fits the whole record at once.
     pub first_window_s: Option<f64>,
-    /// Window growth factor per stage.
+    /// Least window growth factor per stage (the window also reaches as far as
+    /// the estimate predicts at noise level, see [`prediction_horizon`]).
     pub window_growth: f64,
     /// Iteration cap of the early (partial-window) stages: they only steer into
     /// the right basin, the final stage converges.
@@ -122,9 +127,10 @@ impl Default for DynamicOptions {
                 max_iterations: 200,
                 // The cost comes from an ODE solved to rtol 1e-9, whose last
                 // digits jitter by 1e-5 to 2e-4 in chi-square (measured on the
-                // bench runs), so ftol alone cannot end the fit; stop within 1% of
-                // the confidence radius instead.
-                relative_offset_tol: Some(0.01),
+                // bench runs), so ftol alone cannot end the fit. Stop within 0.003
+                // of the confidence radius instead: for 9 free values, each is
+                // then within sqrt(9) x 0.003 < 0.01 standard errors of the optimum.
+                relative_offset_tol: Some(0.003),
                 ..LmOptions::default()
             },
             // The default step cap (2e6) on purpose: a lower cap makes some wild
@@ -213,6 +219,10 @@ pub struct DynamicProblem<'a> {
     used: Vec<usize>,
     tol: Tolerances,
     n_residuals: usize,
+    /// Integrator work of each run's last simulation (right-hand-side
+    /// evaluations; the sample count before the first), to schedule the
+    /// costliest run first.
+    work: Vec<AtomicUsize>,
 }
 
 impl<'a> DynamicProblem<'a> {
@@ -236,6 +246,7 @@ impl<'a> DynamicProblem<'a> {
             .map(|(r, &u)| u * r.channels.len())
             .sum::<usize>()
             + setup.priors.len();
+        let work = used.iter().map(|&u| AtomicUsize::new(u)).collect();
         Self {
             model,
             setup,
@@ -243,6 +254,7 @@ impl<'a> DynamicProblem<'a> {
             used,
             tol,
             n_residuals,
+            work,
         }
     }
 
@@ -374,15 +386,41 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
                 }
             }
         }
-        let outcomes: Vec<Result<(), EvalFailure>> = res_parts
-            .into_par_iter()
-            .zip(jac_parts.into_par_iter())
-            .enumerate()
-            .map(|(ri, (res, mut cols))| {
-                self.evaluate_run(ri, &p, &x0s[ri], &offs[ri], &delays, res, &mut cols)
-            })
+        // Runs differ in cost (by 1.5x on the bench runs: their Coulomb switches
+        // differ), and rayon's halving split would pair the two costliest. So
+        // each worker takes the next run when it is free, costliest first by the
+        // last evaluation's work (the LPT rule; Graham 1969). The order changes
+        // the timing only: every run writes its own rows.
+        let n_runs = run_rows.len();
+        let mut order: Vec<usize> = (0..n_runs).collect();
+        order.sort_by_key(|&ri| std::cmp::Reverse(self.work[ri].load(Ordering::Relaxed)));
+        let parts: Vec<Mutex<Option<RunRows>>> = res_parts
+            .into_iter()
+            .zip(jac_parts)
+            .map(|part| Mutex::new(Some(part)))
             .collect();
-        outcomes.into_iter().collect::<Result<(), _>>()?;
+        let outcomes: Vec<Mutex<Option<Result<(), EvalFailure>>>> =
+            (0..n_runs).map(|_| Mutex::new(None)).collect();
+        let next = AtomicUsize::new(0);
+        rayon::scope(|scope| {
+            for _ in 0..rayon::current_num_threads().min(n_runs) {
+                scope.spawn(|_| loop {
+                    let k = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(&ri) = order.get(k) else { break };
+                    let (res, mut cols) = lock(&parts[ri]).take().expect("each run is taken once");
+                    let outcome = self
+                        .evaluate_run(ri, &p, &x0s[ri], &offs[ri], &delays, res, &mut cols)
+                        .map(|rhs_evals| self.work[ri].store(rhs_evals, Ordering::Relaxed));
+                    *lock(&outcomes[ri]) = Some(outcome);
+                });
+            }
+        });
+        let outcomes = outcomes.into_iter().map(|o| {
+            o.into_inner()
+                .unwrap_or_else(|e| e.into_inner())
+                .expect("every run ran")
+        });
+        outcomes.collect::<Result<(), _>>()?;
 
         let prior_row0 = m - self.setup.priors.len();
         for (k, prior) in self.setup.priors.iter().enumerate() {
@@ -404,6 +442,7 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
 impl DynamicProblem<'_> {
     /// Simulate run `ri` and write its weighted residuals into `res` and, when
     /// `cols` is not empty, its rows of every Jacobian column into `cols[c]`.
+    /// Returns the simulation's right-hand-side evaluations (its cost).
     #[allow(clippy::too_many_arguments)]
     fn evaluate_run(
         &self,
@@ -414,7 +453,7 @@ impl DynamicProblem<'_> {
         delays: &[f64],
         res: &mut [f64],
         cols: &mut [&mut [f64]],
-    ) -> Result<(), EvalFailure> {
+    ) -> Result<usize, EvalFailure> {
         let run = &self.setup.runs[ri];
         let want_jacobian = !cols.is_empty();
         let n_states = self.model.n_states();
@@ -507,8 +546,17 @@ impl DynamicProblem<'_> {
                 run.name
             )));
         }
-        Ok(())
+        Ok(traj.stats.rhs_evals)
     }
+}
+
+/// A run's rows of the residual vector and of every Jacobian column.
+type RunRows<'r> = (&'r mut [f64], Vec<&'r mut [f64]>);
+
+/// Lock a mutex whose holder cannot have left it inconsistent (it only moves
+/// a value in or out), even if another worker panicked.
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 /// One stage of the horizon continuation.
@@ -520,6 +568,8 @@ pub struct StageReport {
     pub n_residuals: usize,
     /// Solver iterations.
     pub iterations: u64,
+    /// Simulations (residual evaluations, with or without sensitivities).
+    pub evaluations: usize,
     /// Reduced chi-square at the end of the stage.
     pub reduced_chi_square: f64,
     /// Termination reason.
@@ -591,6 +641,7 @@ pub fn fit_dynamic(
                     // stage converges anyway, and at rtol 1e-7 the cost jitters
                     // by ~1e-2 in chi-square.
                     relative_offset_tol: Some(0.1),
+                    analyze: false,
                     max_iterations: options.stage_max_iterations.min(options.lm.max_iterations),
                     ..options.lm.clone()
                 },
@@ -610,6 +661,7 @@ pub fn fit_dynamic(
             window_s: window,
             n_residuals: problem.n_residuals(),
             iterations: result.iterations,
+            evaluations: result.evaluations,
             reduced_chi_square: result.chi_square / dof as f64,
             termination: result.termination.text().to_string(),
         });

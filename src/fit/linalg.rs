@@ -105,7 +105,13 @@ const COMPRESS_BLOCK_ROWS: usize = 2048;
 /// like one QR of the whole, so [`qr_pivot`] of the stacked system gives the
 /// same `R` (up to signs) and the same first n entries of `Q^T b`. Blocks are
 /// fixed by row count, so the result does not depend on the thread count.
-pub(crate) fn compress_rows(a: &DMatrix<f64>, b: &DVector<f64>) -> (DMatrix<f64>, DVector<f64>) {
+/// With `row_weights` the system reduced is `[W A | b]`, `W` their diagonal (the
+/// robust loss's IRLS weights, applied while the blocks are copied anyway).
+pub(crate) fn compress_rows(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    row_weights: Option<&[f64]>,
+) -> (DMatrix<f64>, DVector<f64>) {
     use rayon::prelude::*;
     let (m, n) = a.shape();
     let starts: Vec<usize> = (0..m).step_by(COMPRESS_BLOCK_ROWS).collect();
@@ -123,7 +129,13 @@ pub(crate) fn compress_rows(a: &DMatrix<f64>, b: &DVector<f64>) -> (DMatrix<f64>
             let k = nonzero.len();
             let mut block = DMatrix::zeros(rows, k + 1);
             for (c, &j) in nonzero.iter().enumerate() {
-                block.column_mut(c).copy_from(&a.view((r0, j), (rows, 1)));
+                let mut col = block.column_mut(c);
+                col.copy_from(&a.view((r0, j), (rows, 1)));
+                if let Some(w) = row_weights {
+                    for (v, wi) in col.iter_mut().zip(&w[r0..r0 + rows]) {
+                        *v *= wi;
+                    }
+                }
             }
             block.column_mut(k).copy_from(&b.rows(r0, rows));
             let factor = if rows > k + 1 { block.qr().r() } else { block };
@@ -364,7 +376,7 @@ mod tests {
         let (m, n) = a.shape();
         let mut qb_full = b.clone();
         let full = qr_pivot(a.clone(), &mut qb_full);
-        let (ca, cb) = compress_rows(a, b);
+        let (ca, cb) = compress_rows(a, b, None);
         assert!(ca.nrows() < m / 10);
         let mut qb_c = cb;
         let comp = qr_pivot(ca, &mut qb_c);
@@ -392,6 +404,24 @@ mod tests {
         let a = DMatrix::from_fn(m, n, |_, _| lcg(&mut seed) - 0.5);
         let b = DVector::from_fn(m, |_, _| lcg(&mut seed) - 0.5);
         assert_compression_exact(&a, &b);
+    }
+
+    #[test]
+    fn row_weights_are_applied_to_the_matrix_only() {
+        let mut seed = 3u64;
+        let (m, n) = (6000, 4);
+        let a = DMatrix::from_fn(m, n, |_, _| lcg(&mut seed));
+        let b = DVector::from_fn(m, |_, _| lcg(&mut seed));
+        let w: Vec<f64> = (0..m).map(|_| 1.0 + lcg(&mut seed)).collect();
+        let mut wa = a.clone();
+        for (i, wi) in w.iter().enumerate() {
+            wa.row_mut(i).scale_mut(*wi);
+        }
+        let (ca, cb) = compress_rows(&a, &b, Some(&w));
+        let (da, db) = compress_rows(&wa, &b, None);
+        assert!((ca - da).abs().max() < 1e-12);
+        assert!((cb - db).abs().max() < 1e-12);
+        assert_compression_exact(&wa, &b);
     }
 
     #[test]

@@ -28,6 +28,7 @@ use serde::Serialize;
 
 use super::analysis::{analyze, Uncertainty};
 use super::linalg::{compress_rows, lmpar, qr_pivot};
+use rayon::prelude::*;
 
 /// Residual count above which the Jacobian is row-compressed before its QR.
 pub(crate) const COMPRESS_MIN_ROWS: usize = 4096;
@@ -92,7 +93,11 @@ fn check_evaluation(
                     j.ncols()
                 ));
             }
-            if j.as_slice().iter().any(|v| !v.is_finite()) {
+            // In parallel: a long record's Jacobian has 10^5-10^6 entries.
+            if j.as_slice()
+                .par_chunks(1 << 16)
+                .any(|c| c.iter().any(|v| !v.is_finite()))
+            {
                 return Err("Jacobian has a non-finite entry".into());
             }
         }
@@ -203,10 +208,29 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
         // Cauchy rho'' <= 0, so the correction reduces to scaling residual i and
         // its Jacobian row by sqrt(rho'(r_i^2)) (IRLS).
         let loss = self.options.loss;
+        let robust = !matches!(loss, super::RobustLoss::Squared);
         let w: DVector<f64> = self.residuals.map(|r| loss.rho(r * r).1.sqrt());
         let rt = self.residuals.component_mul(&w);
-        let wrt = rt.component_mul(&w);
-        let grad = jac.tr_mul(&wrt);
+
+        // The weighted system [W J | W r] is reduced once to a small one with the
+        // same Gram matrix: tall problems (long records: 10^4-10^5 residuals, ~20
+        // columns) are compressed block by block in parallel. Everything below
+        // needs only Gram-matrix quantities of column subsets (the gradient,
+        // column norms, R and the first entries of Q^T r of the free columns), so
+        // the reduced system serves for all of them.
+        let tall = m > 8 * n + COMPRESS_MIN_ROWS;
+        let (wj, wr) = if tall {
+            compress_rows(jac, &rt, robust.then_some(w.as_slice()))
+        } else if robust {
+            let mut a = jac.clone();
+            for mut col in a.column_iter_mut() {
+                col.component_mul_assign(&w);
+            }
+            (a, rt.clone())
+        } else {
+            (jac.clone(), rt.clone())
+        };
+        let grad = wj.tr_mul(&wr);
 
         // Free set: drop variables pinned at a bound with the gradient pointing out.
         let free: Vec<usize> = (0..n)
@@ -221,32 +245,12 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
             return Ok((st, Some(self.kv())));
         }
         let nf = free.len();
-        let robust = !matches!(loss, super::RobustLoss::Squared);
-        // Tall problems (long records: 10^4-10^5 residuals, ~20 columns) are first
-        // compressed block by block in parallel; the LM step only needs R and the
-        // first n entries of Q^T f, which compression preserves.
-        let tall = m > 8 * nf + COMPRESS_MIN_ROWS;
-        let (a, mut qtf) = if !robust && nf == n {
-            if tall {
-                compress_rows(jac, &rt)
-            } else {
-                (jac.clone(), rt.clone())
-            }
+        let a = if nf == n {
+            wj.clone()
         } else {
-            let mut a = DMatrix::zeros(m, nf);
-            for (k, &j) in free.iter().enumerate() {
-                let mut col = a.column_mut(k);
-                col.copy_from(&jac.column(j));
-                if robust {
-                    col.component_mul_assign(&w);
-                }
-            }
-            if tall {
-                compress_rows(&a, &rt)
-            } else {
-                (a, rt.clone())
-            }
+            wj.select_columns(&free)
         };
+        let mut qtf = wr;
         let qr = qr_pivot(a, &mut qtf);
         let perm = qr.perm;
         let acnorm = qr.col_norms;
@@ -255,12 +259,7 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
 
         if self.first {
             for j in 0..n {
-                let norm = jac.as_slice()[j * m..(j + 1) * m]
-                    .iter()
-                    .zip(w.as_slice())
-                    .map(|(a, b)| (a * b) * (a * b))
-                    .sum::<f64>()
-                    .sqrt();
+                let norm = wj.column(j).norm();
                 self.diag[j] = if norm == 0.0 { 1.0 } else { norm };
             }
             self.xnorm = self.x.component_mul(&self.diag).norm();
@@ -591,7 +590,11 @@ pub fn fit_with_observers<P: LeastSquaresProblem>(
         .iter()
         .filter(|r| options.loss.is_downweighted(**r))
         .count();
-    let uncertainty = analyze(&jacobian, &solver.residuals, &solver.x, &at_bound, options);
+    let uncertainty = if options.analyze {
+        analyze(&jacobian, &solver.residuals, &solver.x, &at_bound, options)
+    } else {
+        None
+    };
     Ok(FitResult {
         parameters: solver.x.iter().copied().collect(),
         cost: 0.5 * chi_square,

@@ -260,6 +260,10 @@ pub struct LmOptions {
     pub relative_offset_tol: Option<f64>,
     /// Robust loss. Default [`RobustLoss::Squared`].
     pub loss: RobustLoss,
+    /// Compute the uncertainty analysis at the solution (covariance, standard
+    /// errors, identifiability). Default true; continuation stages that only
+    /// steer the next stage skip it.
+    pub analyze: bool,
     /// Identifiability rule, part 1: a parameter is flagged when its standard
     /// error exceeds `max_relative_se * |value|`. Default 1 (100 %).
     pub max_relative_se: f64,
@@ -283,6 +287,7 @@ impl Default for LmOptions {
             speculative_jacobian: true,
             relative_offset_tol: None,
             loss: RobustLoss::Squared,
+            analyze: true,
             max_relative_se: 1.0,
             singular_threshold: 1e-12,
         }
