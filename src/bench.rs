@@ -270,6 +270,21 @@ impl Default for BenchOptions {
     }
 }
 
+/// The joint fit's ratio to the single-run fit, split into the code's part and
+/// the machine's: `ratio on 2 threads = work_ratio / parallel_speedup`.
+#[derive(Debug, Clone, Serialize)]
+pub struct JointScaling {
+    /// Median of the joint fit's time on 1 thread [ms].
+    pub joint_one_thread_ms: f64,
+    /// Joint fit on 1 thread over the single-run fit on 1 thread (paired median):
+    /// the work of fitting 4 runs together, in single fits (4 would be no saving
+    /// or loss from fitting them jointly).
+    pub work_ratio: f64,
+    /// Joint fit on 1 thread over the joint fit on 2 threads (paired median):
+    /// what the second thread gives (2 at best).
+    pub parallel_speedup: f64,
+}
+
 /// A timed fit.
 #[derive(Debug, Clone, Serialize)]
 pub struct FitBench {
@@ -517,6 +532,9 @@ pub struct BenchReport {
     pub simulation: Vec<SimBench>,
     /// Fit timings: one run on one thread, four runs jointly on two.
     pub fit: Vec<FitBench>,
+    /// What the joint fit's ratio is made of: its work, and what the second
+    /// thread gives on this machine.
+    pub joint_scaling: JointScaling,
     /// Bootstrap timing (when asked for).
     pub bootstrap: Option<BootstrapBench>,
     /// Multi-start study (when asked for).
@@ -577,6 +595,7 @@ pub fn run_benchmarks(options: &BenchOptions) -> Result<BenchReport, Integration
     // fit back to back, and the ratios are taken within a repeat: a slow spell of
     // the shared machine then slows a fit and its reference alike.
     let (mut plain_t, mut single_t, mut joint_t) = (vec![], vec![], vec![]);
+    let mut joint_one_t = vec![];
     let (mut single_fit, mut joint_fit) = (None, None);
     for _ in 0..options.fit_repeats.max(1) {
         let (plain_s, _) = one_thread.install(|| {
@@ -603,9 +622,15 @@ pub fn run_benchmarks(options: &BenchOptions) -> Result<BenchReport, Integration
                 fit_dynamic(&model, &joint_setup, &dyn_options).expect("the fit starts")
             })
         });
+        let (j1, _) = one_thread.install(|| {
+            median_time(1, || {
+                fit_dynamic(&model, &joint_setup, &dyn_options).expect("the fit starts")
+            })
+        });
         plain_t.push(plain_s);
         single_t.push(s);
         joint_t.push(j);
+        joint_one_t.push(j1);
         single_fit = Some(f);
         joint_fit = Some(g);
     }
@@ -645,6 +670,11 @@ pub fn run_benchmarks(options: &BenchOptions) -> Result<BenchReport, Integration
             &joint_fit,
         ),
     ];
+    let joint_scaling = JointScaling {
+        joint_one_thread_ms: median(&joint_one_t) * 1e3,
+        work_ratio: paired(&joint_one_t, &single_t),
+        parallel_speedup: paired(&joint_one_t, &joint_t),
+    };
     let bootstrap_bench = (options.bootstrap > 0).then(|| {
         pool(2).install(|| {
             let t0 = Instant::now();
@@ -689,6 +719,7 @@ pub fn run_benchmarks(options: &BenchOptions) -> Result<BenchReport, Integration
         load_average_1min: load,
         simulation,
         fit,
+        joint_scaling,
         bootstrap: bootstrap_bench,
         multistart,
     })
