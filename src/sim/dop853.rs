@@ -3,7 +3,9 @@
 //! Differential Equations I", 2nd ed., Springer 1993, section II.10.
 //!
 //! Dense output at the data's sample times, error control on the leading
-//! components only (sensitivities ride along); at the
+//! components only (sensitivities ride along, computed only on steps that pass
+//! the error test: a fifth of the truth model's steps are rejected at its
+//! Coulomb switches); at the
 //! tolerances the fitter uses (rtol ~1e-9) its 8th order takes far fewer
 //! right-hand-side evaluations than DOPRI5 for a smaller error.
 //!
@@ -252,47 +254,65 @@ const FAC_MIN: f64 = 1.0 / 6.0; // 1 / fac2
 const FAC_MAX: f64 = 1.0 / 0.333; // 1 / fac1
 const EXPO: f64 = 1.0 / 8.0;
 
-/// `out = y + h * sum_j a_j k_j` over the `(j, a_j)` pairs of `row`.
+/// `out[i] = y[i] + h * sum_j a_j k_j[i]` for `i` in `range`, over the `(j, a_j)`
+/// pairs of `row` (`k` holds the stages, `n` values each).
 #[inline(always)]
-fn combine(out: &mut [f64], y: &[f64], h: f64, k: &[f64], n: usize, row: &[(usize, f64)]) {
-    for (i, (o, &yi)) in out.iter_mut().zip(y).enumerate() {
+fn combine(
+    out: &mut [f64],
+    y: &[f64],
+    h: f64,
+    k: &[f64],
+    n: usize,
+    row: &[(usize, f64)],
+    range: std::ops::Range<usize>,
+) {
+    for i in range {
         let mut s = 0.0;
         for &(j, a) in row {
             s += a * k[j * n + i];
         }
-        *o = yi + h * s;
+        out[i] = y[i] + h * s;
     }
 }
 
-/// Evaluate stage `s` (its input from `y` and stages `< s`) into `k`.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn stage<F>(
-    f: &mut F,
-    s: usize,
-    t: f64,
-    h: f64,
-    y: &[f64],
-    ytmp: &mut [f64],
-    k: &mut [f64],
-    n: usize,
-) where
-    F: FnMut(f64, &[f64], &mut [f64]),
-{
-    combine(ytmp, y, h, k, n, A[s]);
-    f(t + C[s] * h, ytmp, &mut k[s * n..(s + 1) * n]);
+/// The right-hand side split in two: the leading components (the state, which
+/// alone sets the step size) and the rest (sensitivities), whose derivative
+/// depends on the leading components but never the other way round. Only the
+/// leading part is evaluated on steps the error test rejects.
+pub struct System<L, R> {
+    /// `lead(t, y_lead, dy_lead)`.
+    pub lead: L,
+    /// `rest(t, y, dy_rest)`: `y` is the whole vector, leading part first.
+    pub rest: Option<R>,
+}
+
+/// The type of an absent rest.
+pub type NoRest = fn(f64, &[f64], &mut [f64]);
+
+impl<L: FnMut(f64, &[f64], &mut [f64])> System<L, NoRest> {
+    /// A system that is all leading part: `y' = f(t, y)`.
+    pub fn whole(f: L) -> Self {
+        Self {
+            lead: f,
+            rest: None,
+        }
+    }
 }
 
 /// Integrate `y' = f(t, y)` from `(t0, y0)` and write `y` at every time of
 /// `t_out` (non-decreasing, `>= t0`) into `out` (row-major, `t_out.len() x n`).
 ///
-/// Only the first `err_dim` components enter the error estimate (the rest, e.g.
-/// sensitivities, ride along). A step whose result is not finite is rejected
-/// and retried smaller; persistent failure ends in an error, never in NaN output.
-/// `Stats::rhs_evals` counts every evaluation of `f`, the three extra
-/// dense-output stages (spent only on steps that contain an output time) included.
-pub fn integrate<F>(
-    mut f: F,
+/// Only the first `err_dim` components (the system's leading part) enter the
+/// error estimate; the rest, e.g. sensitivities, ride along: they are computed
+/// only once a step has passed the error test, from the stage values of the
+/// leading part stored for it (the same numbers as integrating everything at
+/// once, without spending the rest on rejected steps). A step whose result is
+/// not finite is rejected and retried smaller; persistent failure ends in an
+/// error, never in NaN output. `Stats::rhs_evals` counts every evaluation of
+/// the leading part, the three extra dense-output stages (spent only on steps
+/// that contain an output time) included.
+pub fn integrate<L, R>(
+    mut system: System<L, R>,
     t0: f64,
     y0: &[f64],
     t_out: &[f64],
@@ -301,9 +321,16 @@ pub fn integrate<F>(
     out: &mut [f64],
 ) -> Result<Stats, IntegrationError>
 where
-    F: FnMut(f64, &[f64], &mut [f64]),
+    L: FnMut(f64, &[f64], &mut [f64]),
+    R: FnMut(f64, &[f64], &mut [f64]),
 {
     let n = y0.len();
+    let e = err_dim;
+    assert!(e <= n, "error dimension within the system");
+    assert!(
+        system.rest.is_some() || e == n,
+        "a system without rest is all lead"
+    );
     assert_eq!(out.len(), n * t_out.len(), "output buffer size");
     if t_out.first().is_some_and(|&t| t < t0) || t_out.windows(2).any(|w| w[1] < w[0]) {
         return Err(IntegrationError::BadOutputTimes);
@@ -326,24 +353,49 @@ where
     let mut y1 = vec![0.0; n];
     let mut ytmp = vec![0.0; n];
     let mut k = vec![0.0; STAGES * n];
+    // The leading part of every stage's input, kept for the rest's stages.
+    let mut stage_in = vec![0.0; STAGES * e];
     // Interpolant: y + s (ydiff + s1 (bspl + s (r3 + s1 (r4 + s (r5 + s1 (r6 + s r7)))))).
     let mut dense = vec![0.0; 8 * n];
 
+    // Stage `s` of the step (t, h) from `y`: its leading part, input kept.
+    macro_rules! lead_stage {
+        ($s:expr, $t:expr, $h:expr) => {{
+            let s = $s;
+            combine(&mut ytmp, &y, $h, &k, n, A[s], 0..e);
+            stage_in[s * e..(s + 1) * e].copy_from_slice(&ytmp[..e]);
+            (system.lead)($t + C[s] * $h, &ytmp[..e], &mut k[s * n..s * n + e]);
+        }};
+    }
+    // The rest of stage `s`, from the kept leading input.
+    macro_rules! rest_stage {
+        ($s:expr, $t:expr, $h:expr) => {{
+            let s = $s;
+            if let Some(rest) = system.rest.as_mut() {
+                ytmp[..e].copy_from_slice(&stage_in[s * e..(s + 1) * e]);
+                combine(&mut ytmp, &y, $h, &k, n, A[s], e..n);
+                rest($t + C[s] * $h, &ytmp, &mut k[s * n + e..(s + 1) * n]);
+            }
+        }};
+    }
+
     let scale = |yi: f64, yj: f64| tol.atol + tol.rtol * yi.abs().max(yj.abs());
-    f(t0, &y, &mut k[..n]);
+    (system.lead)(t0, &y[..e], &mut k[..e]);
+    if let Some(rest) = system.rest.as_mut() {
+        rest(t0, &y, &mut k[e..n]);
+    }
     stats.rhs_evals += 1;
     let mut h = {
-        let (k0, rest) = k.split_at_mut(n);
+        let (k0, tail) = k.split_at_mut(n);
         initial_step(
-            &mut f,
+            &mut system.lead,
             t0,
-            &y,
-            k0,
-            err_dim,
+            &y[..e],
+            &k0[..e],
             tol,
             t_end - t0,
-            &mut ytmp,
-            &mut rest[..n],
+            &mut ytmp[..e],
+            &mut tail[..e],
         )
     };
     stats.rhs_evals += 1;
@@ -365,34 +417,47 @@ where
             h = t_end - t;
         }
         for s in 1..12 {
-            stage(&mut f, s, t, h, &y, &mut ytmp, &mut k, n);
+            lead_stage!(s, t, h);
         }
         stats.rhs_evals += 11;
-        combine(&mut y1, &y, h, &k, n, B);
+        combine(&mut y1, &y, h, &k, n, B, 0..e);
 
         // Hairer's combined estimate: the 5th-order error, damped where the
         // 3rd-order one shows it to be a fluke of a small leading coefficient.
         let (mut err5, mut err3) = (0.0, 0.0);
-        for i in 0..err_dim {
+        for i in 0..e {
             let sk = scale(y[i], y1[i]);
             let bk: f64 = B.iter().map(|&(j, b)| b * k[j * n + i]).sum();
             let e3 = bk - BHH.iter().map(|&(j, b)| b * k[j * n + i]).sum::<f64>();
-            let e5: f64 = ER.iter().map(|&(j, e)| e * k[j * n + i]).sum();
+            let e5: f64 = ER.iter().map(|&(j, c)| c * k[j * n + i]).sum();
             err3 += (e3 / sk) * (e3 / sk);
             err5 += (e5 / sk) * (e5 / sk);
         }
         let deno = err5 + 0.01 * err3;
         let deno = if deno > 0.0 { deno } else { 1.0 };
-        let mut err = h.abs() * err5 * (1.0 / (err_dim as f64 * deno)).sqrt();
-        if !err.is_finite() || y1.iter().any(|v| !v.is_finite()) {
+        let mut err = h.abs() * err5 * (1.0 / (e as f64 * deno)).sqrt();
+        if !err.is_finite() || y1[..e].iter().any(|v| !v.is_finite()) {
             err = f64::INFINITY;
+        }
+        if err <= 1.0 && e < n {
+            // Accepted by the error test: now the rest of the step.
+            for s in 1..12 {
+                rest_stage!(s, t, h);
+            }
+            combine(&mut y1, &y, h, &k, n, B, e..n);
+            if y1[e..].iter().any(|v| !v.is_finite()) {
+                err = f64::INFINITY;
+            }
         }
 
         let t_new = if t + h >= t_end { t_end } else { t + h };
         let mut ok = err <= 1.0;
         if ok {
             // First-same-as-last: f at the new point starts the next step.
-            f(t_new, &y1, &mut k[12 * n..13 * n]);
+            (system.lead)(t_new, &y1[..e], &mut k[12 * n..12 * n + e]);
+            if let Some(rest) = system.rest.as_mut() {
+                rest(t_new, &y1, &mut k[12 * n + e..13 * n]);
+            }
             stats.rhs_evals += 1;
             ok = k[12 * n..13 * n].iter().all(|v| v.is_finite());
         }
@@ -401,13 +466,14 @@ where
         let interpolate = ok && next_out < t_out.len() && t_out[next_out] < t_new;
         if interpolate {
             for s in 13..16 {
-                stage(&mut f, s, t, h, &y, &mut ytmp, &mut k, n);
+                lead_stage!(s, t, h);
+                rest_stage!(s, t, h);
             }
             stats.rhs_evals += 3;
-            let (d0, rest) = dense.split_at_mut(n);
-            let (d1, rest) = rest.split_at_mut(n);
-            let (d2, rest) = rest.split_at_mut(n);
-            let (d3, rest) = rest.split_at_mut(n);
+            let (d0, tail) = dense.split_at_mut(n);
+            let (d1, tail) = tail.split_at_mut(n);
+            let (d2, tail) = tail.split_at_mut(n);
+            let (d3, tail) = tail.split_at_mut(n);
             for i in 0..n {
                 let ydiff = y1[i] - y[i];
                 let bspl = h * k[i] - ydiff;
@@ -420,7 +486,7 @@ where
                     for (&j, &d) in D_STAGES.iter().zip(drow) {
                         s += d * k[j * n + i];
                     }
-                    rest[r * n + i] = h * s;
+                    tail[r * n + i] = h * s;
                 }
             }
             ok = dense.iter().all(|v| v.is_finite());
@@ -471,14 +537,14 @@ where
     }
 }
 
-/// Starting step of Hairer et al. (II.4, "Starting step size") for order 8, in time units.
+/// Starting step of Hairer et al. (II.4, "Starting step size") for order 8, in
+/// time units, from the leading part (`y0`, `f0` and the work vectors are its length).
 #[allow(clippy::too_many_arguments)]
 fn initial_step<F>(
     f: &mut F,
     t0: f64,
     y0: &[f64],
     f0: &[f64],
-    err_dim: usize,
     tol: &Tolerances,
     span: f64,
     ytmp: &mut [f64],
@@ -488,12 +554,12 @@ where
     F: FnMut(f64, &[f64], &mut [f64]),
 {
     let norm = |v: &dyn Fn(usize) -> f64| {
-        let s: f64 = y0[..err_dim]
+        let s: f64 = y0
             .iter()
             .enumerate()
             .map(|(i, yi)| (v(i) / (tol.atol + tol.rtol * yi.abs())).powi(2))
             .sum();
-        (s / err_dim as f64).sqrt()
+        (s / y0.len() as f64).sqrt()
     };
     let d0 = norm(&|i| y0[i]);
     let d1 = norm(&|i| f0[i]);
@@ -538,7 +604,16 @@ mod tests {
             atol: 1e-16,
             ..Tolerances::default()
         };
-        let stats = integrate(oscillator(w), 0.0, &[1.0, 0.0], times, 2, &tol, &mut out).unwrap();
+        let stats = integrate(
+            System::whole(oscillator(w)),
+            0.0,
+            &[1.0, 0.0],
+            times,
+            2,
+            &tol,
+            &mut out,
+        )
+        .unwrap();
         let worst = times
             .iter()
             .enumerate()
@@ -553,7 +628,7 @@ mod tests {
         let times: Vec<f64> = (0..=6000).map(|i| i as f64 * 0.01).collect();
         let mut out = vec![0.0; 2 * times.len()];
         let stats = integrate(
-            oscillator(w),
+            System::whole(oscillator(w)),
             0.0,
             &[1.0, 0.0],
             &times,
@@ -574,11 +649,60 @@ mod tests {
     }
 
     #[test]
+    fn the_rest_rides_along_without_changing_the_lead() {
+        // Oscillator y'' = -w^2 y with its sensitivity to w as the rest:
+        // s'' = -2 w y - w^2 s, exactly s = d cos(w t) / dw = -t sin(w t).
+        let w = 9.76_f64;
+        let times: Vec<f64> = (0..=1000).map(|i| i as f64 * 0.01).collect();
+        let tol = Tolerances::default();
+        let mut alone = vec![0.0; 2 * times.len()];
+        integrate(
+            System::whole(oscillator(w)),
+            0.0,
+            &[1.0, 0.0],
+            &times,
+            2,
+            &tol,
+            &mut alone,
+        )
+        .unwrap();
+        let system = System {
+            lead: oscillator(w),
+            rest: Some(move |_: f64, z: &[f64], ds: &mut [f64]| {
+                ds[0] = z[3];
+                ds[1] = -2.0 * w * z[0] - w * w * z[2];
+            }),
+        };
+        let mut both = vec![0.0; 4 * times.len()];
+        integrate(
+            system,
+            0.0,
+            &[1.0, 0.0, 0.0, 0.0],
+            &times,
+            2,
+            &tol,
+            &mut both,
+        )
+        .unwrap();
+        for (k, t) in times.iter().enumerate() {
+            // The step sequence is the lead's alone, so its values are the same bits.
+            assert_eq!(both[4 * k], alone[2 * k]);
+            assert_eq!(both[4 * k + 1], alone[2 * k + 1]);
+            let exact = -t * (w * t).sin();
+            assert!(
+                (both[4 * k + 2] - exact).abs() < 1e-6,
+                "t {t}: {}",
+                both[4 * k + 2]
+            );
+        }
+    }
+
+    #[test]
     fn blow_up_is_an_error_not_nan() {
         // y' = y^2 blows up at t = 1.
         let mut out = vec![0.0; 1];
         let r = integrate(
-            |_, y, dy| dy[0] = y[0] * y[0],
+            System::whole(|_: f64, y: &[f64], dy: &mut [f64]| dy[0] = y[0] * y[0]),
             0.0,
             &[1.0],
             &[2.0],
@@ -611,7 +735,7 @@ mod tests {
             ..Tolerances::default()
         };
         let mut dense = vec![0.0; 2 * times.len()];
-        let stats = integrate(lv, 0.0, &y0, &times, 2, &tol, &mut dense).unwrap();
+        let stats = integrate(System::whole(lv), 0.0, &y0, &times, 2, &tol, &mut dense).unwrap();
         // Fewer steps than outputs: most outputs come from the interpolant.
         assert!(stats.steps < times.len(), "{stats:?}");
         let tight = Tolerances {
@@ -623,7 +747,7 @@ mod tests {
         for (k, &t) in times.iter().enumerate().step_by(7) {
             // A single output time: the last step lands on it, no interpolation.
             let mut direct = [0.0; 2];
-            integrate(lv, 0.0, &y0, &[t], 2, &tight, &mut direct).unwrap();
+            integrate(System::whole(lv), 0.0, &y0, &[t], 2, &tight, &mut direct).unwrap();
             for i in 0..2 {
                 worst = worst.max((dense[2 * k + i] - direct[i]).abs() / direct[i].abs());
             }

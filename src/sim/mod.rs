@@ -130,7 +130,7 @@ pub fn simulate(
     let Some(spec) = sens else {
         let mut states = vec![0.0; n * times.len()];
         let stats = dop853::integrate(
-            |_, x, dx| model.rhs(x, p, dx),
+            dop853::System::whole(|_, x: &[f64], dx: &mut [f64]| model.rhs(x, p, dx)),
             t0,
             x0,
             times,
@@ -160,11 +160,10 @@ pub fn simulate(
     let mut fx = vec![0.0; n * n];
     let mut fp = vec![0.0; n * np];
     let mut out = vec![0.0; dim * times.len()];
-    let stats = dop853::integrate(
-        |_, z, dz| {
+    let system = dop853::System {
+        lead: |_, x: &[f64], dx: &mut [f64]| model.rhs(x, p, dx),
+        rest: Some(|_, z: &[f64], ds: &mut [f64]| {
             let (x, s) = z.split_at(n);
-            let (dx, ds) = dz.split_at_mut(n);
-            model.rhs(x, p, dx);
             model.jacobians(x, p, &mut fx, &mut fp);
             for i in 0..n {
                 let row = &mut ds[i * ns..(i + 1) * ns];
@@ -182,14 +181,9 @@ pub fn simulate(
                     }
                 }
             }
-        },
-        t0,
-        &z0,
-        times,
-        n,
-        tol,
-        &mut out,
-    )?;
+        }),
+    };
+    let stats = dop853::integrate(system, t0, &z0, times, n, tol, &mut out)?;
     Ok(Trajectory {
         times: times.to_vec(),
         n_states: n,
