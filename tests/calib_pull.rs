@@ -179,6 +179,45 @@ fn huber_downweights_injected_outlier() {
 }
 
 #[test]
+fn deming_respects_the_pre_tension_bound() {
+    // A line whose intercept is below zero (no physical pre-tension): Ft >= 0
+    // must hold, and with Ft on the bound k must minimise the Deming cost
+    // sum (F - Ft - k x)^2 / (lambda + k^2) over the lines through (0, 0).
+    let (k, ft) = (150.0, -0.4);
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let ex = Normal::new(0.0, 0.002).unwrap();
+    let ef = Normal::new(0.0, 0.05).unwrap();
+    let xf: Vec<(f64, f64)> = (0..60)
+        .map(|i| {
+            let x = 0.01 + 0.05 * (i as f64 / 59.0);
+            (x + ex.sample(&mut rng), ft + k * x + ef.sample(&mut rng))
+        })
+        .collect();
+    let lambda = (0.05f64 / 0.002).powi(2);
+    let fit = fit_pull_test(
+        &pts(&xf),
+        &PullOptions {
+            deming_lambda: Some(lambda),
+            ..PullOptions::default()
+        },
+    )
+    .unwrap();
+    let d = fit.deming.unwrap();
+    assert!(d.ft_at_bound, "{d:?}");
+    assert_eq!(d.ft.value, fit.ft_lower_bound_n);
+    let cost = |b: f64| -> f64 {
+        xf.iter()
+            .map(|(x, f)| (f - d.ft.value - b * x).powi(2))
+            .sum::<f64>()
+            / (lambda + b * b)
+    };
+    for step in [1e-3, 1e-2, 1.0] {
+        assert!(cost(d.k.value) <= cost(d.k.value + step));
+        assert!(cost(d.k.value) <= cost(d.k.value - step));
+    }
+}
+
+#[test]
 fn deming_recovers_slope_with_errors_in_x() {
     // Extension errors sd 5 mm, force errors sd 0.05 N: lambda = (0.05/0.005)^2.
     // OLS slope is attenuated by var(x)/(var(x)+var(u)) = 2.08e-4/2.33e-4 = 0.89

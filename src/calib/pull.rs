@@ -250,6 +250,10 @@ pub struct DemingFit {
     pub k: Estimate,
     /// Intercept Ft [N], SE by jackknife.
     pub ft: Estimate,
+    /// True when the unconstrained intercept fell below Ft's lower bound (the
+    /// pull test's `ft_lower_bound_n`), so Ft sits on the bound and k is the
+    /// Deming slope through it.
+    pub ft_at_bound: bool,
 }
 
 /// Full pull-test result (serialises to `fits/<dataset>/calibration.json`).
@@ -666,7 +670,7 @@ pub fn fit_pull_test(points: &[PullPoint], opts: &PullOptions) -> Result<PullFit
     let cubic = cubic_law(&x, &f, &w, opts)?;
     let branches = branch_analysis(&on, opts)?;
     let deming = match opts.deming_lambda {
-        Some(l) if x.len() >= 3 => Some(deming_fit(&x, &f, l, opts.confidence)),
+        Some(l) if x.len() >= 3 => Some(deming_fit(&x, &f, l, bound, opts.confidence)),
         _ => None,
     };
     Ok(PullFit {
@@ -901,26 +905,43 @@ fn branch_analysis(
     }))
 }
 
-/// Deming line through (x, F): closed form slope and intercept.
-fn deming_line(x: &[f64], f: &[f64], lambda: f64) -> (f64, f64) {
+/// Deming slope of `f - a` against `x` about the centre `(xc, fc)`: the root
+/// with the sign of the cross sum of `sxf b^2 - (sff - lambda sxx) b - lambda sxf
+/// = 0`, which minimises `sum (f - a - b x)^2 / (lambda + b^2)`. Centred at the
+/// means it is the classic Deming line; with `xc = 0, fc = a` it is the line
+/// through the fixed intercept `a`.
+fn deming_slope(x: &[f64], f: &[f64], lambda: f64, xc: f64, fc: f64) -> f64 {
+    let (mut sxx, mut sff, mut sxf) = (0.0, 0.0, 0.0);
+    for (a, b) in x.iter().zip(f) {
+        sxx += (a - xc) * (a - xc);
+        sff += (b - fc) * (b - fc);
+        sxf += (a - xc) * (b - fc);
+    }
+    let d = sff - lambda * sxx;
+    (d + (d * d + 4.0 * lambda * sxf * sxf).sqrt()) / (2.0 * sxf)
+}
+
+/// Deming line through (x, F) with Ft >= `ft_min`: the closed-form line, or,
+/// when its intercept falls below the bound, the best Deming line through
+/// `(0, ft_min)`: Ft held on its bound, as the least-squares fit holds it.
+/// Returns (Ft, k, at the bound).
+fn deming_line(x: &[f64], f: &[f64], lambda: f64, ft_min: f64) -> (f64, f64, bool) {
     let n = x.len() as f64;
     let xb = x.iter().sum::<f64>() / n;
     let fb = f.iter().sum::<f64>() / n;
-    let (mut sxx, mut sff, mut sxf) = (0.0, 0.0, 0.0);
-    for (a, b) in x.iter().zip(f) {
-        sxx += (a - xb) * (a - xb);
-        sff += (b - fb) * (b - fb);
-        sxf += (a - xb) * (b - fb);
+    let slope = deming_slope(x, f, lambda, xb, fb);
+    let ft = fb - slope * xb;
+    if ft >= ft_min {
+        (ft, slope, false)
+    } else {
+        (ft_min, deming_slope(x, f, lambda, 0.0, ft_min), true)
     }
-    let d = sff - lambda * sxx;
-    // The root of sxf*b^2 - d*b - lambda*sxf = 0 with the sign of sxf.
-    let slope = (d + (d * d + 4.0 * lambda * sxf * sxf).sqrt()) / (2.0 * sxf);
-    (fb - slope * xb, slope)
 }
 
-/// Deming regression with jackknife standard errors (unconstrained, unweighted).
-fn deming_fit(x: &[f64], f: &[f64], lambda: f64, conf: f64) -> DemingFit {
-    let (ft, k) = deming_line(x, f, lambda);
+/// Deming regression with Ft >= `ft_min` and jackknife standard errors
+/// (unweighted; each leave-one-out fit honours the bound too).
+fn deming_fit(x: &[f64], f: &[f64], lambda: f64, ft_min: f64, conf: f64) -> DemingFit {
+    let (ft, k, ft_at_bound) = deming_line(x, f, lambda, ft_min);
     let n = x.len();
     let mut loo = Vec::with_capacity(n);
     for i in 0..n {
@@ -936,7 +957,8 @@ fn deming_fit(x: &[f64], f: &[f64], lambda: f64, conf: f64) -> DemingFit {
             .filter(|(j, _)| *j != i)
             .map(|(_, v)| *v)
             .collect();
-        loo.push(deming_line(&xs, &fs, lambda));
+        let (a, b, _) = deming_line(&xs, &fs, lambda, ft_min);
+        loo.push((a, b));
     }
     let jk = |g: &dyn Fn(&(f64, f64)) -> f64| -> f64 {
         let m = loo.iter().map(g).sum::<f64>() / n as f64;
@@ -948,6 +970,7 @@ fn deming_fit(x: &[f64], f: &[f64], lambda: f64, conf: f64) -> DemingFit {
         lambda,
         k: Estimate::with_t(k, se_k, n - 2, conf),
         ft: Estimate::with_t(ft, se_ft, n - 2, conf),
+        ft_at_bound,
     }
 }
 
@@ -1028,10 +1051,15 @@ pub fn render_text(fit: &PullFit) -> String {
     }
     if let Some(d) = &fit.deming {
         o.push_str(&format!(
-            "  Deming (lambda = {} N^2/m^2): k {}\n                         Ft {}\n",
+            "  Deming (lambda = {} N^2/m^2): k {}\n                         Ft {}{}\n",
             d.lambda,
             fmt_est(&d.k, "N/m"),
-            fmt_est(&d.ft, "N")
+            fmt_est(&d.ft, "N"),
+            if d.ft_at_bound {
+                " (on its lower bound)"
+            } else {
+                ""
+            }
         ));
     }
     o.push_str(&format!(
