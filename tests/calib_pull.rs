@@ -3,7 +3,9 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use springid::calib::pull::{fit_pull_test, render_text, PointRole, PullError, PullOptions};
+use springid::calib::pull::{
+    fit_pull_test, render_text, PointRole, PullError, PullFit, PullOptions,
+};
 use springid::data::{Direction, PullPoint};
 
 fn pts(xf: &[(f64, f64)]) -> Vec<PullPoint> {
@@ -178,22 +180,25 @@ fn huber_downweights_injected_outlier() {
     assert!(robust.k.covers(172.8));
 }
 
-#[test]
-fn deming_respects_the_pre_tension_bound() {
-    // A line whose intercept is below zero (no physical pre-tension): Ft >= 0
-    // must hold, and with Ft on the bound k must minimise the Deming cost
-    // sum (F - Ft - k x)^2 / (lambda + k^2) over the lines through (0, 0).
-    let (k, ft) = (150.0, -0.4);
-    let mut rng = ChaCha8Rng::seed_from_u64(7);
-    let ex = Normal::new(0.0, 0.002).unwrap();
-    let ef = Normal::new(0.0, 0.05).unwrap();
-    let xf: Vec<(f64, f64)> = (0..60)
+/// `n` pull-test points of the line `F = ft + k x` over 1 to 6 cm of extension,
+/// with Gaussian errors of sd `sd_x` [m] on the extension and `sd_f` [N] on the
+/// force, and the pull-test fit with a Deming line for lambda = (sd_f / sd_x)^2.
+fn errors_in_both(
+    (k, ft): (f64, f64),
+    (sd_x, sd_f): (f64, f64),
+    n: usize,
+    seed: u64,
+) -> (Vec<(f64, f64)>, f64, PullFit) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let ex = Normal::new(0.0, sd_x).unwrap();
+    let ef = Normal::new(0.0, sd_f).unwrap();
+    let xf: Vec<(f64, f64)> = (0..n)
         .map(|i| {
-            let x = 0.01 + 0.05 * (i as f64 / 59.0);
+            let x = 0.01 + 0.05 * (i as f64 / (n - 1) as f64);
             (x + ex.sample(&mut rng), ft + k * x + ef.sample(&mut rng))
         })
         .collect();
-    let lambda = (0.05f64 / 0.002).powi(2);
+    let lambda = (sd_f / sd_x).powi(2);
     let fit = fit_pull_test(
         &pts(&xf),
         &PullOptions {
@@ -202,6 +207,15 @@ fn deming_respects_the_pre_tension_bound() {
         },
     )
     .unwrap();
+    (xf, lambda, fit)
+}
+
+#[test]
+fn deming_respects_the_pre_tension_bound() {
+    // A line whose intercept is below zero (no physical pre-tension): Ft >= 0
+    // must hold, and with Ft on the bound k must minimise the Deming cost
+    // sum (F - Ft - k x)^2 / (lambda + k^2) over the lines through (0, 0).
+    let (xf, lambda, fit) = errors_in_both((150.0, -0.4), (0.002, 0.05), 60, 7);
     let d = fit.deming.unwrap();
     assert!(d.ft_at_bound, "{d:?}");
     assert_eq!(d.ft.value, fit.ft_lower_bound_n);
@@ -222,25 +236,8 @@ fn deming_recovers_slope_with_errors_in_x() {
     // Extension errors sd 5 mm, force errors sd 0.05 N: lambda = (0.05/0.005)^2.
     // OLS slope is attenuated by var(x)/(var(x)+var(u)) = 2.08e-4/2.33e-4 = 0.89
     // (about 18 N/m, many SEs); Deming is not.
-    let (k, ft) = (172.8, 5.71);
-    let mut rng = ChaCha8Rng::seed_from_u64(42);
-    let ex = Normal::new(0.0, 0.005).unwrap();
-    let ef = Normal::new(0.0, 0.05).unwrap();
-    let xf: Vec<(f64, f64)> = (0..200)
-        .map(|i| {
-            let x = 0.01 + 0.05 * (i as f64 / 199.0);
-            (x + ex.sample(&mut rng), ft + k * x + ef.sample(&mut rng))
-        })
-        .collect();
-    let lambda = (0.05f64 / 0.005).powi(2);
-    let fit = fit_pull_test(
-        &pts(&xf),
-        &PullOptions {
-            deming_lambda: Some(lambda),
-            ..PullOptions::default()
-        },
-    )
-    .unwrap();
+    let k = 172.8;
+    let (_, _, fit) = errors_in_both((k, 5.71), (0.005, 0.05), 200, 42);
     let d = fit.deming.unwrap();
     println!(
         "OLS k = {:.3} +- {:.3}; Deming k = {:.3} +- {:.3}",
