@@ -594,6 +594,13 @@ pub fn run_benchmarks(options: &BenchOptions) -> Result<BenchReport, Integration
     // Each repeat times the plain simulation, the single-run fit and the joint
     // fit back to back, and the ratios are taken within a repeat: a slow spell of
     // the shared machine then slows a fit and its reference alike.
+    let timed_fit = |threads: &rayon::ThreadPool, setup: &FitSetup| {
+        threads.install(|| {
+            median_time(1, || {
+                fit_dynamic(&model, setup, &dyn_options).expect("the fit starts")
+            })
+        })
+    };
     let (mut plain_t, mut single_t, mut joint_t) = (vec![], vec![], vec![]);
     let mut joint_one_t = vec![];
     let (mut single_fit, mut joint_fit) = (None, None);
@@ -612,21 +619,9 @@ pub fn run_benchmarks(options: &BenchOptions) -> Result<BenchReport, Integration
                 .expect("benchmark run")
             })
         });
-        let (s, f) = one_thread.install(|| {
-            median_time(1, || {
-                fit_dynamic(&model, &single_setup, &dyn_options).expect("the fit starts")
-            })
-        });
-        let (j, g) = two_threads.install(|| {
-            median_time(1, || {
-                fit_dynamic(&model, &joint_setup, &dyn_options).expect("the fit starts")
-            })
-        });
-        let (j1, _) = one_thread.install(|| {
-            median_time(1, || {
-                fit_dynamic(&model, &joint_setup, &dyn_options).expect("the fit starts")
-            })
-        });
+        let (s, f) = timed_fit(&one_thread, &single_setup);
+        let (j, g) = timed_fit(&two_threads, &joint_setup);
+        let (j1, _) = timed_fit(&one_thread, &joint_setup);
         plain_t.push(plain_s);
         single_t.push(s);
         joint_t.push(j);

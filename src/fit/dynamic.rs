@@ -20,6 +20,7 @@ use super::{
 use crate::model::Model;
 use crate::sim::{simulate, SensitivitySpec, Tolerances};
 use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
 use serde::Serialize;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
@@ -217,6 +218,8 @@ pub struct DynamicProblem<'a> {
     layout: Layout,
     /// Samples used per run (those within the window).
     used: Vec<usize>,
+    /// Residual rows of each run (its samples in the window times its channels).
+    run_rows: Vec<usize>,
     tol: Tolerances,
     n_residuals: usize,
     /// Integrator work of each run's last simulation (right-hand-side
@@ -239,19 +242,20 @@ impl<'a> DynamicProblem<'a> {
                     .count()
             })
             .collect();
-        let n_residuals = setup
+        let run_rows: Vec<usize> = setup
             .runs
             .iter()
             .zip(&used)
             .map(|(r, &u)| u * r.channels.len())
-            .sum::<usize>()
-            + setup.priors.len();
+            .collect();
+        let n_residuals = run_rows.iter().sum::<usize>() + setup.priors.len();
         let work = used.iter().map(|&u| AtomicUsize::new(u)).collect();
         Self {
             model,
             setup,
             layout,
             used,
+            run_rows,
             tol,
             n_residuals,
             work,
@@ -335,16 +339,6 @@ impl<'a> DynamicProblem<'a> {
         }
         (p, x0s, offs)
     }
-
-    /// Residual rows of each run (its samples in the window times its channels).
-    fn run_rows(&self) -> Vec<usize> {
-        self.setup
-            .runs
-            .iter()
-            .zip(&self.used)
-            .map(|(r, &u)| u * r.channels.len())
-            .collect()
-    }
 }
 
 impl LeastSquaresProblem for DynamicProblem<'_> {
@@ -367,10 +361,10 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
         // Every run writes its own rows of the residual vector and of each
         // Jacobian column in place (disjoint slices, so in parallel and with no
         // assembly copy); columns a run does not touch stay zero.
-        let run_rows = self.run_rows();
+        let run_rows = &self.run_rows;
         let mut res_parts = Vec::with_capacity(run_rows.len());
         let mut rest = residuals.as_mut_slice();
-        for &len in &run_rows {
+        for &len in run_rows {
             let (part, tail) = rest.split_at_mut(len);
             res_parts.push(part);
             rest = tail;
@@ -379,7 +373,7 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
         if let Some(j) = jac.as_mut() {
             for column in j.as_mut_slice().chunks_mut(m) {
                 let mut rest = column;
-                for (parts, &len) in jac_parts.iter_mut().zip(&run_rows) {
+                for (parts, &len) in jac_parts.iter_mut().zip(run_rows) {
                     let (part, tail) = rest.split_at_mut(len);
                     parts.push(part);
                     rest = tail;
@@ -399,28 +393,25 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
             .zip(jac_parts)
             .map(|part| Mutex::new(Some(part)))
             .collect();
-        let outcomes: Vec<Mutex<Option<Result<(), EvalFailure>>>> =
-            (0..n_runs).map(|_| Mutex::new(None)).collect();
         let next = AtomicUsize::new(0);
-        rayon::scope(|scope| {
-            for _ in 0..rayon::current_num_threads().min(n_runs) {
-                scope.spawn(|_| loop {
-                    let k = next.fetch_add(1, Ordering::Relaxed);
-                    let Some(&ri) = order.get(k) else { break };
+        let workers = rayon::current_num_threads().min(n_runs);
+        let mut outcomes: Vec<(usize, Result<(), EvalFailure>)> = (0..workers)
+            .into_par_iter()
+            .flat_map_iter(|_| {
+                let mut mine = vec![];
+                while let Some(&ri) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
                     let (res, mut cols) = lock(&parts[ri]).take().expect("each run is taken once");
                     let outcome = self
                         .evaluate_run(ri, &p, &x0s[ri], &offs[ri], &delays, res, &mut cols)
                         .map(|rhs_evals| self.work[ri].store(rhs_evals, Ordering::Relaxed));
-                    *lock(&outcomes[ri]) = Some(outcome);
-                });
-            }
-        });
-        let outcomes = outcomes.into_iter().map(|o| {
-            o.into_inner()
-                .unwrap_or_else(|e| e.into_inner())
-                .expect("every run ran")
-        });
-        outcomes.collect::<Result<(), _>>()?;
+                    mine.push((ri, outcome));
+                }
+                mine
+            })
+            .collect();
+        // The first failing run by index, whatever the order they ran in.
+        outcomes.sort_by_key(|(ri, _)| *ri);
+        outcomes.into_iter().try_for_each(|(_, o)| o)?;
 
         let prior_row0 = m - self.setup.priors.len();
         for (k, prior) in self.setup.priors.iter().enumerate() {
@@ -703,18 +694,18 @@ pub fn fit_dynamic(
     }
 }
 
-/// Trailing window over which [`prediction_horizon`] judges the fit [s].
+/// Window over which [`prediction_horizon`] judges the fit [s].
 const HORIZON_WINDOW_S: f64 = 1.0;
 
-/// Largest median |weighted residual| of a trailing window that still counts as
+/// Largest median |weighted residual| of a window that still counts as
 /// "at noise level": 2 x 0.6745, the median |r| of unit Gaussian noise doubled
 /// (a median ignores isolated drop-outs, which a robust loss handles anyway).
 const HORIZON_MEDIAN_ABS: f64 = 2.0 * 0.6745;
 
 /// How far (seconds from each run's start, the least over runs) the setup's
 /// current values predict every channel at noise level: the start of the
-/// first trailing window of [`HORIZON_WINDOW_S`] whose median |weighted
-/// residual| exceeds [`HORIZON_MEDIAN_ABS`]; infinite when no window does.
+/// first of the consecutive windows of [`HORIZON_WINDOW_S`] whose median
+/// |weighted residual| exceeds [`HORIZON_MEDIAN_ABS`]; infinite when none does.
 /// Costs one plain simulation per run. `None` when the prediction fails.
 pub fn prediction_horizon(model: &dyn Model, setup: &FitSetup, tol: &Tolerances) -> Option<f64> {
     let problem = DynamicProblem::new(model, setup, f64::INFINITY, *tol);

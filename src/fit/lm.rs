@@ -245,8 +245,14 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
             return Ok((st, Some(self.kv())));
         }
         let nf = free.len();
+        if self.first {
+            for j in 0..n {
+                let norm = wj.column(j).norm();
+                self.diag[j] = if norm == 0.0 { 1.0 } else { norm };
+            }
+        }
         let a = if nf == n {
-            wj.clone()
+            wj
         } else {
             wj.select_columns(&free)
         };
@@ -258,10 +264,6 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
         let qtf_n: Vec<f64> = qtf.as_slice()[..nf].to_vec();
 
         if self.first {
-            for j in 0..n {
-                let norm = wj.column(j).norm();
-                self.diag[j] = if norm == 0.0 { 1.0 } else { norm };
-            }
             self.xnorm = self.x.component_mul(&self.diag).norm();
             self.delta = self.options.initial_step_factor * self.xnorm;
             if self.delta == 0.0 {
