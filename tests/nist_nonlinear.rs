@@ -22,7 +22,7 @@ fn analytic_jacobians_match_central_differences() {
         for b in [&p.starts[0], &p.starts[1], &p.certified] {
             let b = DVector::from_vec(b.clone());
             let e = p.evaluate(&b, true).unwrap();
-            let ja = e.jacobian.unwrap();
+            let ja = e.jacobian.unwrap().to_dense();
             let jf = fd::jacobian(|q| p.evaluate(q, false).map(|e| e.residuals), &b, None).unwrap();
             let d = fd::check_jacobian(&ja, &jf, &e.residuals, &b);
             assert!(

@@ -55,19 +55,22 @@ pub struct Uncertainty {
     pub not_identifiable: Vec<(usize, NotIdentifiable)>,
 }
 
-/// Uncertainty analysis at `params`, from the Jacobian `jacobian` (m×p) and the
+/// Uncertainty analysis at `params`, from the robustly weighted Jacobian `W J`
+/// (m×p, `W` = sqrt(rho'(r^2)), the solver's IRLS weights) or any shorter matrix
+/// with the same Gram matrix `J^T W^2 J` (the solver's row-reduced system: every
+/// quantity below is one of the Gram matrix of a column subset), and the `m`
 /// weighted residuals. Parameters with `at_bound[j]` set are treated as fixed.
 /// Returns `None` if no degrees of freedom remain.
 pub fn analyze(
-    jacobian: &DMatrix<f64>,
+    weighted_jacobian: &DMatrix<f64>,
     residuals: &DVector<f64>,
     params: &DVector<f64>,
     at_bound: &[Option<BoundSide>],
     options: &LmOptions,
 ) -> Option<Uncertainty> {
-    let (m, p) = jacobian.shape();
+    let m = residuals.len();
+    let (rows, p) = weighted_jacobian.shape();
     let loss = options.loss;
-    let w: DVector<f64> = residuals.map(|r| loss.rho(r * r).1.sqrt());
     let mut flagged: Vec<(usize, NotIdentifiable)> = Vec::new();
     let mut free = Vec::new();
     let mut scale = Vec::new();
@@ -75,12 +78,7 @@ pub fn analyze(
         if bound.is_some() {
             continue;
         }
-        let norm = jacobian.as_slice()[j * m..(j + 1) * m]
-            .iter()
-            .zip(w.as_slice())
-            .map(|(a, b)| (a * b) * (a * b))
-            .sum::<f64>()
-            .sqrt();
+        let norm = weighted_jacobian.column(j).norm();
         if norm == 0.0 {
             flagged.push((j, NotIdentifiable::NoSensitivity));
         } else {
@@ -112,20 +110,12 @@ pub fn analyze(
     let mut singular_values = Vec::new();
     let mut condition_number = f64::INFINITY;
     if nf > 0 {
-        let mut a = DMatrix::zeros(m, nf);
-        for (k, &j) in free.iter().enumerate() {
-            let column = &jacobian.as_slice()[j * m..(j + 1) * m];
-            let target = &mut a.as_mut_slice()[k * m..(k + 1) * m];
-            for ((ai, &jv), &wi) in target.iter_mut().zip(column).zip(w.as_slice()) {
-                *ai = jv * wi / scale[k];
-            }
+        let mut a = weighted_jacobian.select_columns(&free);
+        for (k, mut column) in a.column_iter_mut().enumerate() {
+            column /= scale[k];
         }
-        let mut dummy = DVector::zeros(m);
-        // Only R matters here (its SVD); a tall Jacobian is compressed to it in
-        // parallel first, as in the solver.
-        if m > 8 * nf + super::lm::COMPRESS_MIN_ROWS {
-            (a, dummy) = super::linalg::compress_rows(&a, &dummy, None);
-        }
+        // Only R matters here (its SVD).
+        let mut dummy = DVector::zeros(rows);
         let qr = qr_pivot(a, &mut dummy);
         let rmat = qr.r.upper_triangle();
         let svd = rmat.svd(false, true);

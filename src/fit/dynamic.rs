@@ -15,7 +15,8 @@
 //! run writes its own rows in place.
 
 use super::{
-    fit, Bounds, EvalFailure, Evaluation, FitError, FitResult, LeastSquaresProblem, LmOptions,
+    fit, Bounds, EvalFailure, Evaluation, FitError, FitResult, Jacobian, LeastSquaresProblem,
+    LmOptions, RowBlock,
 };
 use crate::model::Model;
 use crate::sim::{simulate, SensitivitySpec, Tolerances};
@@ -354,56 +355,42 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
         let (p, x0s, offs) = self.unpack(v);
         let delays = self.latencies(v);
         let m = self.n_residuals;
-        let n_cols = self.layout.n;
         let mut residuals = DVector::zeros(m);
-        let mut jac = want_jacobian.then(|| DMatrix::zeros(m, n_cols));
 
-        // Every run writes its own rows of the residual vector and of each
-        // Jacobian column in place (disjoint slices, so in parallel and with no
-        // assembly copy); columns a run does not touch stay zero.
-        let run_rows = &self.run_rows;
-        let mut res_parts = Vec::with_capacity(run_rows.len());
+        // Every run writes its own rows of the residual vector in place (disjoint
+        // slices, so in parallel and with no assembly copy) and returns its own
+        // block of the Jacobian: its rows touch the shared columns and its own
+        // only (a block-sparse Jacobian, see `Jacobian::RowBlocks`).
+        let mut res_parts = Vec::with_capacity(self.run_rows.len());
         let mut rest = residuals.as_mut_slice();
-        for &len in run_rows {
+        for &len in &self.run_rows {
             let (part, tail) = rest.split_at_mut(len);
-            res_parts.push(part);
+            res_parts.push(Mutex::new(Some(part)));
             rest = tail;
-        }
-        let mut jac_parts: Vec<Vec<&mut [f64]>> = run_rows.iter().map(|_| vec![]).collect();
-        if let Some(j) = jac.as_mut() {
-            for column in j.as_mut_slice().chunks_mut(m) {
-                let mut rest = column;
-                for (parts, &len) in jac_parts.iter_mut().zip(run_rows) {
-                    let (part, tail) = rest.split_at_mut(len);
-                    parts.push(part);
-                    rest = tail;
-                }
-            }
         }
         // Runs differ in cost (by 1.5x on the bench runs: their Coulomb switches
         // differ), and rayon's halving split would pair the two costliest. So
         // each worker takes the next run when it is free, costliest first by the
         // last evaluation's work (the LPT rule; Graham 1969). The order changes
         // the timing only: every run writes its own rows.
-        let n_runs = run_rows.len();
+        let n_runs = self.run_rows.len();
         let mut order: Vec<usize> = (0..n_runs).collect();
         order.sort_by_key(|&ri| std::cmp::Reverse(self.work[ri].load(Ordering::Relaxed)));
-        let parts: Vec<Mutex<Option<RunRows>>> = res_parts
-            .into_iter()
-            .zip(jac_parts)
-            .map(|part| Mutex::new(Some(part)))
-            .collect();
         let next = AtomicUsize::new(0);
         let workers = rayon::current_num_threads().min(n_runs);
-        let mut outcomes: Vec<(usize, Result<(), EvalFailure>)> = (0..workers)
+        type Outcome = Result<Option<RowBlock>, EvalFailure>;
+        let mut outcomes: Vec<(usize, Outcome)> = (0..workers)
             .into_par_iter()
             .flat_map_iter(|_| {
                 let mut mine = vec![];
                 while let Some(&ri) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
-                    let (res, mut cols) = lock(&parts[ri]).take().expect("each run is taken once");
+                    let res = lock(&res_parts[ri]).take().expect("each run is taken once");
                     let outcome = self
-                        .evaluate_run(ri, &p, &x0s[ri], &offs[ri], &delays, res, &mut cols)
-                        .map(|rhs_evals| self.work[ri].store(rhs_evals, Ordering::Relaxed));
+                        .evaluate_run(ri, &p, &x0s[ri], &offs[ri], &delays, res, want_jacobian)
+                        .map(|(rhs_evals, block)| {
+                            self.work[ri].store(rhs_evals, Ordering::Relaxed);
+                            block
+                        });
                     mine.push((ri, outcome));
                 }
                 mine
@@ -411,29 +398,63 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
             .collect();
         // The first failing run by index, whatever the order they ran in.
         outcomes.sort_by_key(|(ri, _)| *ri);
-        outcomes.into_iter().try_for_each(|(_, o)| o)?;
+        let mut blocks = Vec::with_capacity(n_runs + 1);
+        for (_, outcome) in outcomes {
+            blocks.extend(outcome?);
+        }
 
         let prior_row0 = m - self.setup.priors.len();
+        // The priors' rows: a block over the columns of the parameters they are on.
+        let mut prior_columns: Vec<usize> = self
+            .setup
+            .priors
+            .iter()
+            .filter_map(|prior| self.layout.free.iter().position(|&f| f == prior.param))
+            .collect();
+        prior_columns.sort_unstable();
+        prior_columns.dedup();
+        let mut prior_values = DMatrix::zeros(self.setup.priors.len(), prior_columns.len());
         for (k, prior) in self.setup.priors.iter().enumerate() {
             residuals[prior_row0 + k] = (p[prior.param] - prior.mean) / prior.sd;
-            if let (Some(j), Some(c)) = (
-                jac.as_mut(),
-                self.layout.free.iter().position(|&f| f == prior.param),
-            ) {
-                j[(prior_row0 + k, c)] = 1.0 / prior.sd;
+            if let Some(c) = self.layout.free.iter().position(|&f| f == prior.param) {
+                let local = prior_columns.binary_search(&c).expect("listed above");
+                prior_values[(k, local)] = 1.0 / prior.sd;
             }
         }
+        let jacobian = want_jacobian.then(|| {
+            if !self.setup.priors.is_empty() {
+                blocks.push(RowBlock {
+                    columns: prior_columns,
+                    values: prior_values,
+                });
+            }
+            Jacobian::RowBlocks {
+                n_cols: self.layout.n,
+                blocks,
+            }
+        });
         Ok(Evaluation {
             residuals,
-            jacobian: jac,
+            jacobian,
         })
     }
 }
 
 impl DynamicProblem<'_> {
-    /// Simulate run `ri` and write its weighted residuals into `res` and, when
-    /// `cols` is not empty, its rows of every Jacobian column into `cols[c]`.
-    /// Returns the simulation's right-hand-side evaluations (its cost).
+    /// The Jacobian columns run `ri`'s rows can be nonzero in, ascending: the
+    /// shared parameters and latencies, then the run's own initial state and offsets.
+    fn run_columns(&self, ri: usize) -> Vec<usize> {
+        let block = &self.layout.runs[ri];
+        let mut columns: Vec<usize> = (0..self.layout.free.len()).collect();
+        columns.extend(self.layout.latency.iter().map(|&(_, c)| c));
+        columns.extend(block.initial.iter().map(|&(_, c)| c));
+        columns.extend(block.offsets.iter().flatten());
+        columns
+    }
+
+    /// Simulate run `ri`, write its weighted residuals into `res` and, when
+    /// `want_jacobian`, return its block of the Jacobian. Returns also the
+    /// simulation's right-hand-side evaluations (its cost).
     #[allow(clippy::too_many_arguments)]
     fn evaluate_run(
         &self,
@@ -443,10 +464,22 @@ impl DynamicProblem<'_> {
         offsets: &[f64],
         delays: &[f64],
         res: &mut [f64],
-        cols: &mut [&mut [f64]],
-    ) -> Result<usize, EvalFailure> {
+        want_jacobian: bool,
+    ) -> Result<(usize, Option<RowBlock>), EvalFailure> {
         let run = &self.setup.runs[ri];
-        let want_jacobian = !cols.is_empty();
+        let columns = self.run_columns(ri);
+        // Local column of each global one this run touches.
+        let mut local = vec![usize::MAX; self.layout.n];
+        for (k, &c) in columns.iter().enumerate() {
+            local[c] = k;
+        }
+        let rows = res.len();
+        let mut values = DMatrix::zeros(if want_jacobian { rows } else { 0 }, columns.len());
+        let mut cols: Vec<&mut [f64]> = if want_jacobian {
+            values.as_mut_slice().chunks_mut(rows).collect()
+        } else {
+            vec![]
+        };
         let n_states = self.model.n_states();
         let n_p = p.len();
         let n_free = self.layout.free.len();
@@ -516,16 +549,16 @@ impl DynamicProblem<'_> {
                         v
                     };
                     for c in 0..n_free {
-                        cols[c][row] = -w * sens(c);
+                        cols[local[c]][row] = -w * sens(c);
                     }
                     for &(i, c) in &block.initial {
-                        cols[c][row] = -w * sens(n_free + i);
+                        cols[local[c]][row] = -w * sens(n_free + i);
                     }
                     if let Some(c) = block.offsets[ci] {
-                        cols[c][row] = -w;
+                        cols[local[c]][row] = -w;
                     }
                     if let Some(c) = d_col {
-                        cols[c][row] = -w * dy_dd;
+                        cols[local[c]][row] = -w * dy_dd;
                     }
                 }
                 row += 1;
@@ -537,12 +570,10 @@ impl DynamicProblem<'_> {
                 run.name
             )));
         }
-        Ok(traj.stats.rhs_evals)
+        let block = want_jacobian.then_some(RowBlock { columns, values });
+        Ok((traj.stats.rhs_evals, block))
     }
 }
-
-/// A run's rows of the residual vector and of every Jacobian column.
-type RunRows<'r> = (&'r mut [f64], Vec<&'r mut [f64]>);
 
 /// Lock a mutex whose holder cannot have left it inconsistent (it only moves
 /// a value in or out), even if another worker panicked.

@@ -89,11 +89,14 @@ impl<P: LeastSquaresProblem> LeastSquaresProblem for FiniteDifference<P> {
     fn evaluate(&self, p: &DVector<f64>, want_jacobian: bool) -> Result<Evaluation, EvalFailure> {
         let residuals = self.inner.evaluate(p, false)?.residuals;
         let jacobian = if want_jacobian {
-            Some(jacobian(
-                |q| self.inner.evaluate(q, false).map(|e| e.residuals),
-                p,
-                self.bounds.as_ref(),
-            )?)
+            Some(
+                jacobian(
+                    |q| self.inner.evaluate(q, false).map(|e| e.residuals),
+                    p,
+                    self.bounds.as_ref(),
+                )?
+                .into(),
+            )
         } else {
             None
         };

@@ -12,6 +12,7 @@
 // what makes them checkable against the reference.
 #![allow(clippy::needless_range_loop)]
 
+use super::Jacobian;
 use nalgebra::{DMatrix, DVector};
 
 /// Smallest positive normal double (MINPACK's `dwarf`).
@@ -112,25 +113,92 @@ pub(crate) fn compress_rows(
     b: &DVector<f64>,
     row_weights: Option<&[f64]>,
 ) -> (DMatrix<f64>, DVector<f64>) {
-    use rayon::prelude::*;
     let (m, n) = a.shape();
-    let starts: Vec<usize> = (0..m).step_by(COMPRESS_BLOCK_ROWS).collect();
-    // Each factor: (R of the block's nonzero columns and b, those columns).
-    let factors: Vec<(DMatrix<f64>, Vec<usize>)> = starts
-        .par_iter()
-        .map(|&r0| {
-            let rows = COMPRESS_BLOCK_ROWS.min(m - r0);
-            // Joint fits are block sparse: a run's rows touch the shared
-            // columns and its own only. Zero columns add nothing to the block's
-            // R, so they are left out of its QR (a fifth of the work for 4 runs).
-            let nonzero: Vec<usize> = (0..n)
-                .filter(|&j| a.view((r0, j), (rows, 1)).iter().any(|&v| v != 0.0))
+    let chunks: Vec<Chunk> = (0..m)
+        .step_by(COMPRESS_BLOCK_ROWS)
+        .map(|row0| {
+            let rows = COMPRESS_BLOCK_ROWS.min(m - row0);
+            // Zero columns add nothing to a chunk's R, so they are left out of its
+            // QR (block-sparse Jacobians stored densely have many).
+            let columns = (0..n)
+                .filter(|&j| {
+                    a.as_slice()[j * m + row0..j * m + row0 + rows]
+                        .iter()
+                        .any(|&v| v != 0.0)
+                })
                 .collect();
-            let k = nonzero.len();
+            Chunk {
+                row0,
+                values: a.view((row0, 0), (rows, n)),
+                columns,
+                all_columns: true,
+            }
+        })
+        .collect();
+    compress_chunks(n, &chunks, b, row_weights)
+}
+
+/// [`compress_rows`] of a [`Jacobian`]: a block-sparse one is compressed block by
+/// block, each in its own columns only (no zeros are read or factored).
+pub(crate) fn compress_jacobian(
+    jac: &Jacobian,
+    b: &DVector<f64>,
+    row_weights: Option<&[f64]>,
+) -> (DMatrix<f64>, DVector<f64>) {
+    let Jacobian::RowBlocks { n_cols, blocks } = jac else {
+        let Jacobian::Dense(a) = jac else {
+            unreachable!("two variants")
+        };
+        return compress_rows(a, b, row_weights);
+    };
+    let mut chunks = vec![];
+    let mut block_row0 = 0;
+    for block in blocks {
+        let m = block.values.nrows();
+        for r in (0..m).step_by(COMPRESS_BLOCK_ROWS) {
+            let rows = COMPRESS_BLOCK_ROWS.min(m - r);
+            chunks.push(Chunk {
+                row0: block_row0 + r,
+                values: block.values.view((r, 0), (rows, block.values.ncols())),
+                columns: block.columns.clone(),
+                all_columns: false,
+            });
+        }
+        block_row0 += m;
+    }
+    compress_chunks(*n_cols, &chunks, b, row_weights)
+}
+
+/// Rows `row0..row0 + values.nrows()` of a system to compress, nonzero only in
+/// `columns` (of the whole system).
+struct Chunk<'a> {
+    row0: usize,
+    /// With `all_columns`, every column of the system (only `columns` are read);
+    /// otherwise exactly `columns`, in order.
+    values: nalgebra::DMatrixView<'a, f64>,
+    columns: Vec<usize>,
+    all_columns: bool,
+}
+
+/// The compression of [`compress_rows`], chunk by chunk in parallel.
+fn compress_chunks(
+    n: usize,
+    chunks: &[Chunk],
+    b: &DVector<f64>,
+    row_weights: Option<&[f64]>,
+) -> (DMatrix<f64>, DVector<f64>) {
+    use rayon::prelude::*;
+    // Each factor: (R of the chunk's nonzero columns and b, those columns).
+    let factors: Vec<(DMatrix<f64>, &[usize])> = chunks
+        .par_iter()
+        .map(|chunk| {
+            let (r0, rows) = (chunk.row0, chunk.values.nrows());
+            let k = chunk.columns.len();
             let mut block = DMatrix::zeros(rows, k + 1);
-            for (c, &j) in nonzero.iter().enumerate() {
+            for (c, &j) in chunk.columns.iter().enumerate() {
+                let source = if chunk.all_columns { j } else { c };
                 let mut col = block.column_mut(c);
-                col.copy_from(&a.view((r0, j), (rows, 1)));
+                col.copy_from(&chunk.values.column(source));
                 if let Some(w) = row_weights {
                     for (v, wi) in col.iter_mut().zip(&w[r0..r0 + rows]) {
                         *v *= wi;
@@ -139,7 +207,7 @@ pub(crate) fn compress_rows(
             }
             block.column_mut(k).copy_from(&b.rows(r0, rows));
             let factor = if rows > k + 1 { block.qr().r() } else { block };
-            (factor, nonzero)
+            (factor, chunk.columns.as_slice())
         })
         .collect();
     let total: usize = factors.iter().map(|(f, _)| f.nrows()).sum();
@@ -362,6 +430,7 @@ pub(crate) fn lmpar(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fit::RowBlock;
 
     fn lcg(seed: &mut u64) -> f64 {
         *seed = seed
@@ -443,6 +512,40 @@ mod tests {
         });
         let b = DVector::from_fn(m, |_, _| lcg(&mut seed));
         assert_compression_exact(&a, &b);
+    }
+
+    #[test]
+    fn row_blocks_compress_like_the_dense_matrix_they_stand_for() {
+        // Runs of 5000 rows (chunks end at run boundaries), weighted rows, and a
+        // last short block (a fit's priors).
+        let mut seed = 9u64;
+        let (shared, own) = (3, 2);
+        let sizes = [5000, 5000, 4000, 2];
+        let n = shared + sizes.len() * own;
+        let blocks: Vec<RowBlock> = sizes
+            .iter()
+            .enumerate()
+            .map(|(run, &rows)| {
+                let mut columns: Vec<usize> = (0..shared).collect();
+                columns.extend((0..own).map(|k| shared + run * own + k));
+                let values = DMatrix::from_fn(rows, columns.len(), |_, _| lcg(&mut seed));
+                RowBlock { columns, values }
+            })
+            .collect();
+        let jac = Jacobian::RowBlocks { n_cols: n, blocks };
+        let m = jac.nrows();
+        let dense = jac.to_dense();
+        let b = DVector::from_fn(m, |_, _| lcg(&mut seed));
+        let w: Vec<f64> = (0..m).map(|_| 1.0 + lcg(&mut seed)).collect();
+        let (ca, cb) = compress_jacobian(&jac, &b, Some(&w));
+        let (da, db) = compress_rows(&dense, &b, Some(&w));
+        // The same Gram matrix and A^T b (the chunks differ, so R differs by
+        // orthogonal row operations only).
+        let gram = |a: &DMatrix<f64>| a.transpose() * a;
+        let scale = gram(&da).amax();
+        assert!((gram(&ca) - gram(&da)).amax() < 1e-12 * scale);
+        assert!((ca.transpose() * &cb - da.transpose() * &db).amax() < 1e-12 * scale);
+        assert!((cb.norm() - db.norm()).abs() < 1e-12 * db.norm());
     }
 
     #[test]

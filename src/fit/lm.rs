@@ -27,14 +27,13 @@ use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
 use super::analysis::{analyze, Uncertainty};
-use super::linalg::{compress_rows, lmpar, qr_pivot};
-use rayon::prelude::*;
+use super::linalg::{compress_jacobian, lmpar, qr_pivot};
 
 /// Residual count above which the Jacobian is row-compressed before its QR.
 pub(crate) const COMPRESS_MIN_ROWS: usize = 4096;
 use super::{
-    BoundSide, Bounds, EvalFailure, Evaluation, FailedEvaluation, FitError, LeastSquaresProblem,
-    LmOptions, Termination,
+    BoundSide, Bounds, EvalFailure, Evaluation, FailedEvaluation, FitError, Jacobian,
+    LeastSquaresProblem, LmOptions, Termination,
 };
 use argmin::core::observers::{ObserverMode, Observers};
 
@@ -53,7 +52,10 @@ pub struct BoundedLm {
     m: usize,
     x: DVector<f64>,
     residuals: DVector<f64>,
-    jacobian: Option<DMatrix<f64>>,
+    jacobian: Option<Jacobian>,
+    /// The weighted system of `jacobian` and `residuals` (see [`weighted_system`]),
+    /// kept until they change: the uncertainty analysis at the solution needs it too.
+    reduced: Option<WeightedSystem>,
     /// sqrt(sum rho(r^2)) at x (MINPACK `fnorm`).
     fnorm: f64,
     diag: DVector<f64>,
@@ -86,18 +88,10 @@ fn check_evaluation(
     }
     match &e.jacobian {
         Some(j) => {
-            if j.shape() != (m, n) {
-                return Err(format!(
-                    "problem returned a {}x{} Jacobian, expected {m}x{n}",
-                    j.nrows(),
-                    j.ncols()
-                ));
+            if let Some(problem) = j.shape_error(m, n) {
+                return Err(problem);
             }
-            // In parallel: a long record's Jacobian has 10^5-10^6 entries.
-            if j.as_slice()
-                .par_chunks(1 << 16)
-                .any(|c| c.iter().any(|v| !v.is_finite()))
-            {
+            if !j.is_finite() {
                 return Err("Jacobian has a non-finite entry".into());
             }
         }
@@ -107,7 +101,99 @@ fn check_evaluation(
     Ok(e)
 }
 
+/// The least-squares system `[W J | W r]` of a Jacobian and its residuals, `W`
+/// the robust loss's IRLS weights sqrt(rho'(r^2)) (Triggs et al. 2000; Ceres'
+/// Corrector: for Huber and Cauchy rho'' <= 0, so the correction reduces to this
+/// scaling), reduced to an equivalent short one when tall. Long records give
+/// 10^4-10^5 residuals on ~20 columns; they are compressed block by block in
+/// parallel ([`compress_jacobian`]) to a system with the same Gram matrix `J^T W^2 J`,
+/// `J^T W^2 r` and column norms. Everything the step and the uncertainty analysis
+/// need is a Gram-matrix quantity of a column subset (gradient, column norms, R
+/// and the first entries of Q^T r of the free columns), so the reduced system
+/// serves for all of them.
+fn weighted_system(
+    jac: &Jacobian,
+    residuals: &DVector<f64>,
+    loss: super::RobustLoss,
+) -> WeightedSystem {
+    let (m, n) = (jac.nrows(), jac.ncols());
+    let robust = !matches!(loss, super::RobustLoss::Squared);
+    let w: DVector<f64> = residuals.map(|r| loss.rho(r * r).1.sqrt());
+    let rt = residuals.component_mul(&w);
+    let rt_norm = rt.norm();
+    let (a, b) = if m > 8 * n + COMPRESS_MIN_ROWS {
+        compress_jacobian(jac, &rt, robust.then_some(w.as_slice()))
+    } else if robust {
+        let mut a = jac.to_dense();
+        for mut col in a.column_iter_mut() {
+            col.component_mul_assign(&w);
+        }
+        (a, rt)
+    } else {
+        (jac.to_dense(), rt)
+    };
+    WeightedSystem { a, b, rt_norm }
+}
+
+/// `[W J | W r]`, possibly row-reduced (see [`weighted_system`]).
+#[derive(Debug, Clone)]
+struct WeightedSystem {
+    /// `W J` or a shorter matrix with the same Gram matrix.
+    a: DMatrix<f64>,
+    /// `W r` or its image under the same reduction.
+    b: DVector<f64>,
+    /// `|W r|` of the full system.
+    rt_norm: f64,
+}
+
+/// Largest rise of chi-square a trial may show and still be taken for the
+/// solution when its relative offset meets the tolerance (see its use): a
+/// hundredth of the Delta chi^2 = 1 that separates statistically different fits.
+const NOISE_CHI_SQUARE: f64 = 0.01;
+
+/// Bates & Watts' relative offset test: the Gauss-Newton decrease |Q1^T r|^2
+/// (`qtf_n`: the first entries of Q^T r of the free columns) per parameter
+/// against the residual variance |Q2^T r|^2 / (m - n), capped at 1, the variance
+/// noise-weighted residuals have at an adequate fit: far from the optimum s^2 is
+/// large and must not loosen the test. True when the offset is within `tol`.
+fn offset_within(qtf_n: &[f64], rt_norm: f64, m: usize, tol: f64) -> bool {
+    let nf = qtf_n.len();
+    let q1: f64 = qtf_n.iter().map(|v| v * v).sum();
+    let q2 = (rt_norm * rt_norm - q1).max(0.0);
+    let dof = m.saturating_sub(nf).max(1) as f64;
+    q1 / nf as f64 <= tol * tol * (q2 / dof).min(1.0)
+}
+
 impl BoundedLm {
+    /// Variables not pinned at a bound by a gradient pointing out of the box.
+    fn free_set(&self, x: &DVector<f64>, grad: &DVector<f64>) -> Vec<usize> {
+        (0..x.len())
+            .filter(|&j| {
+                let lo = x[j] <= self.bounds.lower[j] && grad[j] > 0.0;
+                let hi = x[j] >= self.bounds.upper[j] && grad[j] < 0.0;
+                !(lo || hi)
+            })
+            .collect()
+    }
+
+    /// The weighted system at `x` (evaluated as `e`) if its relative offset is
+    /// within `tol`.
+    fn converged_system(
+        &self,
+        x: &DVector<f64>,
+        e: &Evaluation,
+        tol: f64,
+    ) -> Option<WeightedSystem> {
+        let system = weighted_system(e.jacobian.as_ref()?, &e.residuals, self.options.loss);
+        let free = self.free_set(x, &system.a.tr_mul(&system.b));
+        if free.is_empty() {
+            return None;
+        }
+        let mut qtf = system.b.clone();
+        qr_pivot(system.a.select_columns(&free), &mut qtf);
+        offset_within(&qtf.as_slice()[..free.len()], system.rt_norm, self.m, tol).then_some(system)
+    }
+
     fn robust_fnorm(&self, r: &DVector<f64>) -> f64 {
         r.iter()
             .map(|v| self.options.loss.rho(v * v).0)
@@ -193,6 +279,7 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
                 Ok(e) => {
                     self.residuals = e.residuals;
                     self.jacobian = e.jacobian;
+                    self.reduced = None;
                 }
                 Err(_) => {
                     let st = self.finish(state, Termination::TooManyFailures);
@@ -204,42 +291,15 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
             unreachable!("Jacobian ensured above")
         };
 
-        // Robust corrector (Triggs et al. 2000; Ceres' Corrector): for Huber and
-        // Cauchy rho'' <= 0, so the correction reduces to scaling residual i and
-        // its Jacobian row by sqrt(rho'(r_i^2)) (IRLS).
-        let loss = self.options.loss;
-        let robust = !matches!(loss, super::RobustLoss::Squared);
-        let w: DVector<f64> = self.residuals.map(|r| loss.rho(r * r).1.sqrt());
-        let rt = self.residuals.component_mul(&w);
-
-        // The weighted system [W J | W r] is reduced once to a small one with the
-        // same Gram matrix: tall problems (long records: 10^4-10^5 residuals, ~20
-        // columns) are compressed block by block in parallel. Everything below
-        // needs only Gram-matrix quantities of column subsets (the gradient,
-        // column norms, R and the first entries of Q^T r of the free columns), so
-        // the reduced system serves for all of them.
-        let tall = m > 8 * n + COMPRESS_MIN_ROWS;
-        let (wj, wr) = if tall {
-            compress_rows(jac, &rt, robust.then_some(w.as_slice()))
-        } else if robust {
-            let mut a = jac.clone();
-            for mut col in a.column_iter_mut() {
-                col.component_mul_assign(&w);
-            }
-            (a, rt.clone())
-        } else {
-            (jac.clone(), rt.clone())
-        };
-        let grad = wj.tr_mul(&wr);
-
-        // Free set: drop variables pinned at a bound with the gradient pointing out.
-        let free: Vec<usize> = (0..n)
-            .filter(|&j| {
-                let lo = self.x[j] <= self.bounds.lower[j] && grad[j] > 0.0;
-                let hi = self.x[j] >= self.bounds.upper[j] && grad[j] < 0.0;
-                !(lo || hi)
-            })
-            .collect();
+        let WeightedSystem {
+            a: wj,
+            b: wr,
+            rt_norm: rtnorm,
+        } = self
+            .reduced
+            .get_or_insert_with(|| weighted_system(jac, &self.residuals, self.options.loss))
+            .clone();
+        let free = self.free_set(&self.x, &wj.tr_mul(&wr));
         if free.is_empty() {
             let st = self.finish(state, Termination::Gtol);
             return Ok((st, Some(self.kv())));
@@ -272,7 +332,6 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
         }
 
         // Scaled gradient norm: largest cosine between r~ and a free column.
-        let rtnorm = rt.norm();
         let mut gnorm: f64 = 0.0;
         if rtnorm != 0.0 {
             for jj in 0..nf {
@@ -290,15 +349,8 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
             let st = self.finish(state, Termination::Gtol);
             return Ok((st, Some(self.kv())));
         }
-        // Bates & Watts' relative offset: the Gauss-Newton decrease |Q1^T r|^2
-        // per parameter against the residual variance |Q2^T r|^2 / (m - n),
-        // capped at 1, the variance noise-weighted residuals have at an adequate
-        // fit: far from the optimum s^2 is large and must not loosen the test.
         if let Some(tol) = self.options.relative_offset_tol {
-            let q1: f64 = qtf_n.iter().map(|v| v * v).sum();
-            let q2 = (rtnorm * rtnorm - q1).max(0.0);
-            let dof = m.saturating_sub(nf).max(1) as f64;
-            if q1 / nf as f64 <= tol * tol * (q2 / dof).min(1.0) {
+            if offset_within(&qtf_n, rtnorm, m, tol) {
                 let st = self.finish(state, Termination::RelativeOffset);
                 return Ok((st, Some(self.kv())));
             }
@@ -390,12 +442,41 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
                 self.par *= 0.5;
             }
 
+            // A cost computed by an adaptive integrator is a step function at the
+            // scale of its error (the step sequence changes with the parameters:
+            // on the bench's 4-run fit at rtol 1e-9, chi-square jumps by 3e-3 for
+            // steps of 1e-7 radii), so next to the optimum a step can fail the
+            // ratio test for noise. A trial whose chi-square is within
+            // NOISE_CHI_SQUARE of the current one (far below the Delta chi^2 = 1
+            // of a confidence region) and whose own relative offset meets the
+            // tolerance is the solution: accept it and stop.
+            let noise_limited = match (&new_eval, self.options.relative_offset_tol) {
+                (Some(e), Some(tol)) if ratio < 1e-4 && fnorm1.is_finite() => {
+                    let rise = fnorm1 * fnorm1 - self.fnorm * self.fnorm;
+                    (rise <= NOISE_CHI_SQUARE)
+                        .then(|| self.converged_system(&trial, e, tol))
+                        .flatten()
+                }
+                _ => None,
+            };
+            if let Some(system) = noise_limited {
+                if let Some(e) = new_eval {
+                    self.x = trial;
+                    self.residuals = e.residuals;
+                    self.jacobian = e.jacobian;
+                    self.reduced = Some(system);
+                }
+                self.fnorm = fnorm1;
+                termination = Some(Termination::RelativeOffsetAtNoise);
+                break;
+            }
             let accepted = ratio >= 1e-4 && new_eval.is_some();
             if accepted {
                 if let Some(e) = new_eval {
                     self.x = trial;
                     self.residuals = e.residuals;
                     self.jacobian = e.jacobian;
+                    self.reduced = None;
                 }
                 self.fnorm = fnorm1;
                 self.xnorm = self.x.component_mul(&self.diag).norm();
@@ -475,7 +556,7 @@ pub struct FitResult {
     pub residuals: DVector<f64>,
     /// Jacobian at the solution.
     #[serde(skip)]
-    pub jacobian: DMatrix<f64>,
+    pub jacobian: Jacobian,
 }
 
 /// Fit without observers. See [`fit_with_observers`].
@@ -530,6 +611,7 @@ pub fn fit_with_observers<P: LeastSquaresProblem>(
         x: x0,
         residuals: e0.residuals,
         jacobian: e0.jacobian,
+        reduced: None,
         fnorm: 0.0,
         diag: DVector::from_element(n, 1.0),
         delta: 0.0,
@@ -563,6 +645,7 @@ pub fn fit_with_observers<P: LeastSquaresProblem>(
     let jacobian = match solver.jacobian.take() {
         Some(j) => j,
         None => {
+            solver.reduced = None;
             // Non-speculative mode: the last accepted point has no Jacobian yet.
             solver.evaluations += 1;
             solver.jacobian_evaluations += 1;
@@ -571,7 +654,7 @@ pub fn fit_with_observers<P: LeastSquaresProblem>(
                 .map_err(|f| f.reason)
                 .and_then(|e| check_evaluation(e, m, n, true))
             {
-                Ok(e) => e.jacobian.unwrap_or_else(|| DMatrix::zeros(m, n)),
+                Ok(e) => e.jacobian.unwrap_or_else(|| DMatrix::zeros(m, n).into()),
                 Err(reason) => {
                     solver.failures.push(FailedEvaluation {
                         evaluation: solver.evaluations,
@@ -593,7 +676,11 @@ pub fn fit_with_observers<P: LeastSquaresProblem>(
         .filter(|r| options.loss.is_downweighted(**r))
         .count();
     let uncertainty = if options.analyze {
-        analyze(&jacobian, &solver.residuals, &solver.x, &at_bound, options)
+        let reduced = solver
+            .reduced
+            .take()
+            .unwrap_or_else(|| weighted_system(&jacobian, &solver.residuals, options.loss));
+        analyze(&reduced.a, &solver.residuals, &solver.x, &at_bound, options)
     } else {
         None
     };
@@ -645,7 +732,7 @@ mod tests {
             let j = DMatrix::from_row_slice(2, 2, &[-20.0 * p[0], 10.0, -1.0, 0.0]);
             Ok(Evaluation {
                 residuals: r,
-                jacobian: want.then_some(j),
+                jacobian: want.then(|| j.into()),
             })
         }
     }
@@ -722,7 +809,7 @@ mod tests {
                 }
                 Ok(Evaluation {
                     residuals: DVector::from_vec(vec![p[0], p[0] - 1.0]),
-                    jacobian: want.then(|| DMatrix::from_element(2, 1, 1.0)),
+                    jacobian: want.then(|| DMatrix::from_element(2, 1, 1.0).into()),
                 })
             }
         }
@@ -760,7 +847,7 @@ mod tests {
             let j = DMatrix::from_fn(m, 2, |i, c| if c == 0 { 1.0 } else { self.t[i] });
             Ok(Evaluation {
                 residuals: r,
-                jacobian: want.then_some(j),
+                jacobian: want.then(|| j.into()),
             })
         }
     }

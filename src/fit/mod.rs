@@ -30,7 +30,127 @@ pub struct Evaluation {
     pub residuals: DVector<f64>,
     /// Jacobian `d residual_i / d p_j` (n_residuals × n_params, units 1/[p_j]),
     /// present when it was asked for.
-    pub jacobian: Option<DMatrix<f64>>,
+    pub jacobian: Option<Jacobian>,
+}
+
+/// The Jacobian of an evaluation, stored densely or by row blocks.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Jacobian {
+    /// Every entry (n_residuals × n_params).
+    Dense(DMatrix<f64>),
+    /// Consecutive blocks of rows, in row order and covering every row, each
+    /// nonzero in a few columns only; every other entry is zero. A joint fit's
+    /// Jacobian has this shape: a run's rows depend on the shared parameters and
+    /// on that run's own initial state, not on the other runs'. Stored densely,
+    /// its zeros would grow with the square of the run count (57% of the
+    /// entries for 4 runs) and every pass over them would cost memory traffic.
+    RowBlocks {
+        /// Columns of the whole Jacobian (n_params).
+        n_cols: usize,
+        /// The blocks, first rows first.
+        blocks: Vec<RowBlock>,
+    },
+}
+
+/// Rows of a block-sparse [`Jacobian`] and the only columns they touch.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RowBlock {
+    /// Columns of the whole Jacobian these rows are nonzero in, ascending.
+    pub columns: Vec<usize>,
+    /// The rows' entries in those columns (rows × columns.len()).
+    pub values: DMatrix<f64>,
+}
+
+impl From<DMatrix<f64>> for Jacobian {
+    fn from(m: DMatrix<f64>) -> Self {
+        Jacobian::Dense(m)
+    }
+}
+
+impl Jacobian {
+    /// Rows (residuals).
+    pub fn nrows(&self) -> usize {
+        match self {
+            Jacobian::Dense(m) => m.nrows(),
+            Jacobian::RowBlocks { blocks, .. } => blocks.iter().map(|b| b.values.nrows()).sum(),
+        }
+    }
+
+    /// Columns (parameters).
+    pub fn ncols(&self) -> usize {
+        match self {
+            Jacobian::Dense(m) => m.ncols(),
+            Jacobian::RowBlocks { n_cols, .. } => *n_cols,
+        }
+    }
+
+    /// Every entry, zeros included.
+    pub fn to_dense(&self) -> DMatrix<f64> {
+        match self {
+            Jacobian::Dense(m) => m.clone(),
+            Jacobian::RowBlocks { n_cols, blocks } => {
+                let mut dense = DMatrix::zeros(self.nrows(), *n_cols);
+                let mut row = 0;
+                for b in blocks {
+                    let rows = b.values.nrows();
+                    for (c, &j) in b.columns.iter().enumerate() {
+                        dense
+                            .view_mut((row, j), (rows, 1))
+                            .copy_from(&b.values.column(c));
+                    }
+                    row += rows;
+                }
+                dense
+            }
+        }
+    }
+
+    /// Why the Jacobian is malformed for `m` residuals and `n` parameters, if it is.
+    fn shape_error(&self, m: usize, n: usize) -> Option<String> {
+        let (rows, cols) = (self.nrows(), self.ncols());
+        if (rows, cols) != (m, n) {
+            return Some(format!(
+                "problem returned a {rows}x{cols} Jacobian, expected {m}x{n}"
+            ));
+        }
+        if let Jacobian::RowBlocks { blocks, .. } = self {
+            for (i, b) in blocks.iter().enumerate() {
+                let ascending = b.columns.windows(2).all(|w| w[0] < w[1]);
+                if !ascending || b.columns.last().is_some_and(|&c| c >= n) {
+                    return Some(format!(
+                        "Jacobian block {i}: columns {:?} are not ascending below {n}",
+                        b.columns
+                    ));
+                }
+                if b.values.ncols() != b.columns.len() {
+                    return Some(format!(
+                        "Jacobian block {i}: {} value columns for {} columns",
+                        b.values.ncols(),
+                        b.columns.len()
+                    ));
+                }
+            }
+        }
+        None
+    }
+
+    /// Whether every stored entry is finite (checked in parallel: a long
+    /// record's Jacobian has 10^5-10^6 entries).
+    fn is_finite(&self) -> bool {
+        use rayon::prelude::*;
+        // A sum of v * 0 is NaN exactly when some v is infinite or NaN, and
+        // unlike a search with an early exit it compiles to vector instructions.
+        let finite = |s: &[f64]| {
+            !s.par_chunks(1 << 16)
+                .any(|c| c.iter().map(|v| v * 0.0).sum::<f64>().is_nan())
+        };
+        match self {
+            Jacobian::Dense(m) => finite(m.as_slice()),
+            Jacobian::RowBlocks { blocks, .. } => {
+                blocks.par_iter().all(|b| finite(b.values.as_slice()))
+            }
+        }
+    }
 }
 
 /// Why an evaluation could not be completed (e.g. the integrator blew up for a wild
@@ -361,6 +481,9 @@ pub enum Termination {
     StuckAtFailure,
     /// Relative offset below `relative_offset_tol` (Bates & Watts).
     RelativeOffset,
+    /// A trial whose cost rose by integration noise only (chi-square within
+    /// 0.01) and whose relative offset is below `relative_offset_tol`.
+    RelativeOffsetAtNoise,
     /// Stopped from outside (argmin interrupt or timeout).
     Interrupted,
 }
@@ -380,6 +503,7 @@ impl Termination {
                 | Termination::XtolMachine
                 | Termination::GtolMachine
                 | Termination::RelativeOffset
+                | Termination::RelativeOffsetAtNoise
         )
     }
 
@@ -398,6 +522,9 @@ impl Termination {
             Termination::TooManyFailures => "too many consecutive failed evaluations",
             Termination::StuckAtFailure => "stuck: trial evaluations around the point fail",
             Termination::RelativeOffset => "relative offset below tolerance (Bates-Watts)",
+            Termination::RelativeOffsetAtNoise => {
+                "relative offset below tolerance (Bates-Watts) after a step within the cost's integration noise"
+            }
             Termination::Interrupted => "interrupted",
         }
     }

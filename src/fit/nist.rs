@@ -476,7 +476,7 @@ impl LeastSquaresProblem for NistProblem {
         }
         Ok(Evaluation {
             residuals: r,
-            jacobian: want_jacobian.then_some(j),
+            jacobian: want_jacobian.then(|| j.into()),
         })
     }
 }
