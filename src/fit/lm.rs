@@ -444,9 +444,10 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
 
             // A cost computed by an adaptive integrator is a step function at the
             // scale of its error (the step sequence changes with the parameters:
-            // on the bench's 4-run fit at rtol 1e-9, chi-square jumps by 3e-3 for
-            // steps of 1e-7 radii), so next to the optimum a step can fail the
-            // ratio test for noise. A trial whose chi-square is within
+            // on the bench's 4-run fit at rtol 1e-9, 0.0045 confidence radii from
+            // the optimum, every trial step, predicted to lower chi-square by 4e-4
+            // down to 1e-5, raised it by 3e-3), so next to the optimum a step can
+            // fail the ratio test for noise. A trial whose chi-square is within
             // NOISE_CHI_SQUARE of the current one (far below the Delta chi^2 = 1
             // of a confidence region) and whose own relative offset meets the
             // tolerance is the solution: accept it and stop.
@@ -849,6 +850,117 @@ mod tests {
                 residuals: r,
                 jacobian: want.then(|| j.into()),
             })
+        }
+    }
+
+    /// An exponential decay `y = A exp(-k t)` whose residuals carry a step
+    /// function of the parameters, as an adaptive integrator's do: each moves by
+    /// `eps u_i g(k)`, `g` a sawtooth of period 1e-9 in the rate and `u` the data's
+    /// noise, so chi-square jumps by up to 2 eps sum u_i^2 = 2e-3 for a step of
+    /// any length. The Jacobian is the smooth model's, as the sensitivities are
+    /// the smooth problem's.
+    struct JitteryDecay {
+        t: Vec<f64>,
+        y: Vec<f64>,
+        u: Vec<f64>,
+        /// Size of the jitter (1e-6; 0 for the smooth problem).
+        eps: f64,
+    }
+    impl LeastSquaresProblem for JitteryDecay {
+        fn n_params(&self) -> usize {
+            2
+        }
+        fn n_residuals(&self) -> usize {
+            self.t.len()
+        }
+        fn evaluate(&self, p: &DVector<f64>, want: bool) -> Result<Evaluation, EvalFailure> {
+            let m = self.t.len();
+            let g = (p[1] * 1e9).rem_euclid(1.0);
+            let r = DVector::from_fn(m, |i, _| {
+                p[0] * (-p[1] * self.t[i]).exp() - self.y[i] + self.eps * self.u[i] * g
+            });
+            let j = DMatrix::from_fn(m, 2, |i, c| {
+                let e = (-p[1] * self.t[i]).exp();
+                if c == 0 {
+                    e
+                } else {
+                    -p[0] * self.t[i] * e
+                }
+            });
+            Ok(Evaluation {
+                residuals: r,
+                jacobian: want.then(|| j.into()),
+            })
+        }
+    }
+
+    #[test]
+    fn a_cost_with_integration_noise_ends_at_the_relative_offset_not_at_xtol() {
+        let m = 1000;
+        let t: Vec<f64> = (0..m).map(|i| 3.0 * i as f64 / m as f64).collect();
+        let mut seed = 21u64;
+        let u: Vec<f64> = (0..m)
+            .map(|_| {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                // Uniform on [-sqrt 3, sqrt 3]: unit variance.
+                (((seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5) * 12f64.sqrt()
+            })
+            .collect();
+        let y: Vec<f64> = t
+            .iter()
+            .zip(&u)
+            .map(|(t, u)| 50.0 * (-1.3 * t).exp() + u)
+            .collect();
+        let smooth = JitteryDecay { t, y, u, eps: 0.0 };
+        let tight = LmOptions {
+            relative_offset_tol: Some(1e-6),
+            ..LmOptions::default()
+        };
+        let start = |i: usize| DVector::from_vec(vec![20.0 + 2.0 * i as f64, 0.5 + 0.1 * i as f64]);
+        let optimum = fit(&smooth, &start(0), &Bounds::unbounded(2), &tight).unwrap();
+        let se: Vec<f64> = optimum
+            .uncertainty
+            .as_ref()
+            .unwrap()
+            .standard_errors
+            .iter()
+            .map(|s| s.unwrap())
+            .collect();
+        let jittery = JitteryDecay {
+            eps: 1e-6,
+            ..smooth
+        };
+        let opts = LmOptions {
+            ftol: 1e-10,
+            xtol: 1e-10,
+            gtol: 1e-10,
+            relative_offset_tol: Some(0.003),
+            ..LmOptions::default()
+        };
+        // Without the noise rule 6 of these 40 starts grind down to xtol (11 to 16
+        // evaluations instead of 3 to 6).
+        for i in 0..40 {
+            let r = fit(&jittery, &start(i), &Bounds::unbounded(2), &opts).unwrap();
+            assert!(
+                matches!(
+                    r.termination,
+                    Termination::RelativeOffset | Termination::RelativeOffsetAtNoise
+                ) && r.evaluations <= 8,
+                "start {i}: {:?} after {} evaluations",
+                r.termination,
+                r.evaluations
+            );
+            // Within sqrt(2) x 0.003 standard errors of the smooth optimum, plus
+            // what the jitter itself moves it.
+            for j in 0..2 {
+                let off = (r.parameters[j] - optimum.parameters[j]) / se[j];
+                assert!(
+                    off.abs() < 0.005,
+                    "start {i}: parameter {j} {off} standard errors off"
+                );
+            }
         }
     }
 
