@@ -14,6 +14,7 @@ use crate::fit::dynamic::{
 };
 use crate::fit::identify::start_value_and_rate;
 use crate::model::{Model, SpringPendulum};
+use crate::signal::median;
 use crate::sim::{simulate, IntegrationError, SensitivitySpec, Tolerances};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -51,17 +52,6 @@ pub fn median_time<T>(repeats: usize, mut f: impl FnMut() -> T) -> (f64, T) {
         times.push(t0.elapsed().as_secs_f64());
     }
     (median(&times), last.expect("at least one run"))
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    let n = s.len();
-    if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
 }
 
 /// A synthetic run of the truth model at `params` released from rest at

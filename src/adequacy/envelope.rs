@@ -3,9 +3,8 @@
 
 use super::spectrum::{fft_in_place, interpolate_linear, to_uniform_grid};
 use super::stats::{estimate_noise_floor, NoiseFloorOptions};
-use super::{
-    check_finite, check_min_len, check_same_len, check_times, mean, median, AdequacyError,
-};
+use super::{check_finite, check_min_len, check_same_len, check_times, mean, AdequacyError};
+use crate::signal::median;
 use rustfft::num_complex::Complex;
 use serde::{Deserialize, Serialize};
 

@@ -167,18 +167,6 @@ pub(crate) fn mean(x: &[f64]) -> f64 {
     x.iter().sum::<f64>() / x.len() as f64
 }
 
-/// Median of a copy of `x` (callers guarantee a non-empty slice of finite values).
-pub(crate) fn median(x: &[f64]) -> f64 {
-    let mut v = x.to_vec();
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if !n.is_multiple_of(2) {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 /// Format a number for a sentence: 3 significant digits, scientific notation
 /// outside [1e-3, 1e4).
 pub(crate) fn fmt_num(x: f64) -> String {
@@ -228,7 +216,5 @@ mod tests {
         assert_eq!(fmt_set(1.5), "1.5");
         assert_eq!(fmt_set(0.01), "0.01");
         assert_eq!(fmt_set(120.0), "120");
-        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
-        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
     }
 }

@@ -3,9 +3,10 @@
 
 use super::stats::max_interval_deviation;
 use super::{
-    check_finite, check_min_len, check_positive, check_same_len, check_times, fmt_num, median,
+    check_finite, check_min_len, check_positive, check_same_len, check_times, fmt_num,
     AdequacyError,
 };
+use crate::signal::median;
 use rustfft::num_complex::Complex;
 use rustfft::FftPlanner;
 use serde::{Deserialize, Serialize};

@@ -4,8 +4,9 @@
 
 use super::{
     check_finite, check_min_len, check_positive, check_probability, check_same_len, check_times,
-    fmt_num, fmt_p, mean, median, AdequacyError,
+    fmt_num, fmt_p, mean, AdequacyError,
 };
+use crate::signal::median;
 use serde::{Deserialize, Serialize};
 use statrs::distribution::{ChiSquared, ContinuousCDF, Normal};
 

@@ -20,8 +20,9 @@ use nalgebra::DMatrix;
 use serde::Serialize;
 
 use super::linear::{fit_linear, LinearError, LinearFit, LinearOptions};
-use super::stats::{f_upper_p, median, t_two_sided_p, Estimate};
+use super::stats::{f_upper_p, t_two_sided_p, Estimate};
 use crate::data::{Direction, PullPoint};
+use crate::signal::median;
 
 /// Errors of the pull-test fit. Line numbers are the file's (1-based).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

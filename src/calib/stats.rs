@@ -57,18 +57,3 @@ pub fn f_upper_p(f: f64, d1: usize, d2: usize) -> f64 {
         _ => f64::NAN,
     }
 }
-
-/// Median of a slice (NaN for an empty one).
-pub fn median(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    let mut s = v.to_vec();
-    s.sort_by(|a, b| a.total_cmp(b));
-    let n = s.len();
-    if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
-}

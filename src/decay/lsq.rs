@@ -392,22 +392,6 @@ pub(crate) fn f_test_p(f: f64, d1: usize, d2: usize) -> f64 {
         .unwrap_or(f64::NAN)
 }
 
-/// Median of a slice (NaN when empty); the slice is reordered.
-pub(crate) fn median_mut(v: &mut [f64]) -> f64 {
-    let n = v.len();
-    if n == 0 {
-        return f64::NAN;
-    }
-    let (_, m, _) = v.select_nth_unstable_by(n / 2, |a, b| a.total_cmp(b));
-    let m = *m;
-    if n % 2 == 1 {
-        m
-    } else {
-        let lower = v[..n / 2].iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        0.5 * (lower + m)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -18,7 +18,8 @@ mod peaks;
 pub mod refine;
 mod render;
 
-use lsq::{box_lstsq2, f_test_p, lm_bounded, lstsq, median_mut, t975, wlstsq};
+use crate::signal::median_in_place;
+use lsq::{box_lstsq2, f_test_p, lm_bounded, lstsq, t975, wlstsq};
 pub use maps::{elliptic_ke, AmplitudeMap};
 use maps::{half_period_factor, sequence, MapParams};
 use nalgebra::DMatrix;
@@ -757,7 +758,7 @@ fn offset_guess(peaks: &[Peak]) -> f64 {
         .windows(3)
         .map(|w| 0.5 * w[1].value + 0.25 * (w[0].value + w[2].value))
         .collect();
-    median_mut(&mut mids)
+    median_in_place(&mut mids)
 }
 
 struct Prepared {
@@ -768,7 +769,7 @@ struct Prepared {
 
 fn prepare(t: &[f64], y: &[f64], sigma: f64, opts: &DecayOptions, map: AmplitudeMap) -> Prepared {
     let mut sorted = y.to_vec();
-    let mut centre = median_mut(&mut sorted);
+    let mut centre = median_in_place(&mut sorted);
     let max_exc = y.iter().map(|v| (v - centre).abs()).fold(0.0, f64::max);
     let h = (opts.hysteresis_sigmas * sigma).max(opts.hysteresis_min_fraction * max_exc);
     let mut peaks = Vec::new();
@@ -908,7 +909,7 @@ pub fn analyse(input: &DecayInput, opts: &DecayOptions) -> Result<DecayResult, D
         .map(|p| p.value_se)
         .filter(|v| v.is_finite())
         .collect();
-    let se_med = median_mut(&mut ses);
+    let se_med = median_in_place(&mut ses);
     // Misfit check: the chosen law's residuals against the turning points' own
     // precision (a factor 3 in rms is far outside sampling scatter).
     if se_med.is_finite() && rms > 3.0 * se_med && rms > 3.0 * sigma / (peaks.len() as f64).sqrt() {

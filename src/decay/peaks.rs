@@ -2,8 +2,9 @@
 //! about a centre, and the extremum between each pair of crossings refined by a
 //! least-squares parabola.
 
-use super::lsq::{lstsq, median_mut};
+use super::lsq::lstsq;
 use super::maps::AmplitudeMap;
+use crate::signal::median_in_place;
 use nalgebra::DMatrix;
 
 /// Kind of turning point.
@@ -47,7 +48,7 @@ pub(crate) fn noise_sigma(t: &[f64], y: &[f64]) -> f64 {
             (y[i] - interp).abs() / (1.0 + w1 * w1 + w2 * w2).sqrt()
         })
         .collect();
-    median_mut(&mut r) / 0.674_489_75
+    median_in_place(&mut r) / 0.674_489_75
 }
 
 /// Indices where the signal passes fully through the band centre +- h:
@@ -84,7 +85,7 @@ fn prune_close(t: &[f64], mut c: Vec<(usize, bool)>) -> Vec<(usize, bool)> {
             return c;
         }
         let mut gaps: Vec<f64> = c.windows(2).map(|w| t[w[1].0] - t[w[0].0]).collect();
-        let med = median_mut(&mut gaps);
+        let med = median_in_place(&mut gaps);
         let pos = c
             .windows(2)
             .position(|w| t[w[1].0] - t[w[0].0] < 0.25 * med);
@@ -293,7 +294,7 @@ pub(crate) fn find_peaks(
         return PeakSearch { peaks: Vec::new() };
     }
     let mut gaps: Vec<f64> = cr.windows(2).map(|w| t[w[1].0] - t[w[0].0]).collect();
-    let half_period = median_mut(&mut gaps);
+    let half_period = median_in_place(&mut gaps);
     let half_width = window_fraction * half_period;
     let mut peaks = Vec::with_capacity(cr.len());
     for w in cr.windows(2) {

@@ -19,6 +19,7 @@ use super::{
     LmOptions, RowBlock,
 };
 use crate::model::Model;
+use crate::signal::median_in_place;
 use crate::sim::{simulate, SensitivitySpec, Tolerances};
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
@@ -757,8 +758,7 @@ pub fn prediction_horizon(model: &dyn Model, setup: &FitSetup, tol: &Tolerances)
                 for (b, v) in buf.iter_mut().zip(chunk) {
                     *b = v.abs();
                 }
-                buf.sort_unstable_by(f64::total_cmp);
-                if buf[width / 2] > HORIZON_MEDIAN_ABS {
+                if median_in_place(&mut buf) > HORIZON_MEDIAN_ABS {
                     horizon = horizon.min(run.time_s[w * width] - run.time_s[0]);
                     break;
                 }

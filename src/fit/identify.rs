@@ -9,6 +9,7 @@ use super::{FitError, RobustLoss};
 use crate::data::{Dataset, Run, RunKind};
 use crate::model::params::{check_names, rig_value};
 use crate::model::{Model, SpringPendulum};
+use crate::signal::median;
 use crate::signal::{dominant_frequency_hz, noise_floor};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -206,13 +207,6 @@ pub struct Prepared {
     pub free_names: Vec<String>,
     /// Warnings found while preparing.
     pub warnings: Vec<String>,
-}
-
-/// Median of a slice (NaN-free input).
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(f64::total_cmp);
-    s[s.len() / 2]
 }
 
 /// Value (channel unit) and slope (channel unit per second) at `t[0]` from a

@@ -31,6 +31,29 @@ pub fn noise_floor(_time_s: &[f64], values: &[f64]) -> Option<f64> {
     (sigma > 0.0 && sigma.is_finite()).then_some(sigma)
 }
 
+/// Median of `values` (the mean of the middle pair for an even count; NaN for
+/// none), from a copy: see [`median_in_place`].
+pub fn median(values: &[f64]) -> f64 {
+    median_in_place(&mut values.to_vec())
+}
+
+/// Median of `values` (the mean of the middle pair for an even count; NaN for
+/// none) by selection, O(n); `values` is reordered. NaN-free input.
+pub fn median_in_place(values: &mut [f64]) -> f64 {
+    let n = values.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    let (below, &mut upper, _) = values.select_nth_unstable_by(n / 2, f64::total_cmp);
+    if n % 2 == 1 {
+        upper
+    } else {
+        // The lower middle is the largest of the elements below the upper one.
+        let lower = below.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        0.5 * (lower + upper)
+    }
+}
+
 /// Frequency [Hz] of the largest spectral peak within `band` (Hz) of a channel,
 /// from a Hann-windowed FFT of the mean-removed signal on its median sample
 /// interval, refined by parabolic interpolation of the log amplitude.
@@ -135,6 +158,16 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_distr::{Distribution, Normal};
+
+    #[test]
+    fn median_is_the_middle_value_or_the_mean_of_the_middle_pair() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median(&[4.0, 1.0, 2.0, 3.0]), 2.5);
+        assert_eq!(median(&[5.0, 5.0, -1.0, 7.0, 5.0, 0.0]), 5.0);
+        assert!(median(&[]).is_nan());
+        let mut v = vec![9.0, -2.0, 4.0, 4.5];
+        assert_eq!(median_in_place(&mut v), 4.25);
+    }
 
     #[test]
     fn noise_floor_and_frequency_of_a_noisy_bounce() {
