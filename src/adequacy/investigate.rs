@@ -596,7 +596,8 @@ fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<S
                     if c.abs() > 0.3 {
                         push(format!(
                             "the stretch residual follows the predicted stretch rate (correlation {c:.2}): \
-                             the ultrasonic reading lags by about {:.1} ms, so the sensors do not report instantly",
+                             the ultrasonic reading lags, by at least {:.1} ms (the fit shifts its phase to absorb \
+                             part of a delay; only the rest shows in the residual), so the sensors do not report instantly",
                             d * 1e3
                         ));
                     }
