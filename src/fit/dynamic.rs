@@ -405,29 +405,12 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
         }
 
         let prior_row0 = m - self.setup.priors.len();
-        // The priors' rows: a block over the columns of the parameters they are on.
-        let mut prior_columns: Vec<usize> = self
-            .setup
-            .priors
-            .iter()
-            .filter_map(|prior| self.layout.free.iter().position(|&f| f == prior.param))
-            .collect();
-        prior_columns.sort_unstable();
-        prior_columns.dedup();
-        let mut prior_values = DMatrix::zeros(self.setup.priors.len(), prior_columns.len());
         for (k, prior) in self.setup.priors.iter().enumerate() {
             residuals[prior_row0 + k] = (p[prior.param] - prior.mean) / prior.sd;
-            if let Some(c) = self.layout.free.iter().position(|&f| f == prior.param) {
-                let local = prior_columns.binary_search(&c).expect("listed above");
-                prior_values[(k, local)] = 1.0 / prior.sd;
-            }
         }
         let jacobian = want_jacobian.then(|| {
             if !self.setup.priors.is_empty() {
-                blocks.push(RowBlock {
-                    columns: prior_columns,
-                    values: prior_values,
-                });
+                blocks.push(self.prior_block());
             }
             Jacobian::RowBlocks {
                 n_cols: self.layout.n,
@@ -442,6 +425,28 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
 }
 
 impl DynamicProblem<'_> {
+    /// The priors' rows of the Jacobian: `1 / sd` in the column of the
+    /// parameter each is on (none when that parameter is held).
+    fn prior_block(&self) -> RowBlock {
+        let column_of = |param: usize| self.layout.free.iter().position(|&f| f == param);
+        let mut columns: Vec<usize> = self
+            .setup
+            .priors
+            .iter()
+            .filter_map(|prior| column_of(prior.param))
+            .collect();
+        columns.sort_unstable();
+        columns.dedup();
+        let mut values = DMatrix::zeros(self.setup.priors.len(), columns.len());
+        for (k, prior) in self.setup.priors.iter().enumerate() {
+            if let Some(c) = column_of(prior.param) {
+                let local = columns.binary_search(&c).expect("listed above");
+                values[(k, local)] = 1.0 / prior.sd;
+            }
+        }
+        RowBlock { columns, values }
+    }
+
     /// The Jacobian columns run `ri`'s rows can be nonzero in, ascending: the
     /// shared parameters and latencies, then the run's own initial state and offsets.
     fn run_columns(&self, ri: usize) -> Vec<usize> {

@@ -120,7 +120,7 @@ pub(crate) fn compress_rows(
             let rows = COMPRESS_BLOCK_ROWS.min(m - row0);
             // Zero columns add nothing to a chunk's R, so they are left out of its
             // QR (block-sparse Jacobians stored densely have many).
-            let columns = (0..n)
+            let columns: Vec<usize> = (0..n)
                 .filter(|&j| {
                     a.as_slice()[j * m + row0..j * m + row0 + rows]
                         .iter()
@@ -130,8 +130,8 @@ pub(crate) fn compress_rows(
             Chunk {
                 row0,
                 values: a.view((row0, 0), (rows, n)),
+                source: columns.clone(),
                 columns,
-                all_columns: true,
             }
         })
         .collect();
@@ -145,11 +145,9 @@ pub(crate) fn compress_jacobian(
     b: &DVector<f64>,
     row_weights: Option<&[f64]>,
 ) -> (DMatrix<f64>, DVector<f64>) {
-    let Jacobian::RowBlocks { n_cols, blocks } = jac else {
-        let Jacobian::Dense(a) = jac else {
-            unreachable!("two variants")
-        };
-        return compress_rows(a, b, row_weights);
+    let (n_cols, blocks) = match jac {
+        Jacobian::Dense(a) => return compress_rows(a, b, row_weights),
+        Jacobian::RowBlocks { n_cols, blocks } => (*n_cols, blocks),
     };
     let mut chunks = vec![];
     let mut block_row0 = 0;
@@ -160,24 +158,23 @@ pub(crate) fn compress_jacobian(
             chunks.push(Chunk {
                 row0: block_row0 + r,
                 values: block.values.view((r, 0), (rows, block.values.ncols())),
+                source: (0..block.columns.len()).collect(),
                 columns: block.columns.clone(),
-                all_columns: false,
             });
         }
         block_row0 += m;
     }
-    compress_chunks(*n_cols, &chunks, b, row_weights)
+    compress_chunks(n_cols, &chunks, b, row_weights)
 }
 
 /// Rows `row0..row0 + values.nrows()` of a system to compress, nonzero only in
-/// `columns` (of the whole system).
+/// `columns` (of the whole system), whose entries are the columns `source` of
+/// `values` (in the same order).
 struct Chunk<'a> {
     row0: usize,
-    /// With `all_columns`, every column of the system (only `columns` are read);
-    /// otherwise exactly `columns`, in order.
     values: nalgebra::DMatrixView<'a, f64>,
+    source: Vec<usize>,
     columns: Vec<usize>,
-    all_columns: bool,
 }
 
 /// The compression of [`compress_rows`], chunk by chunk in parallel.
@@ -195,8 +192,7 @@ fn compress_chunks(
             let (r0, rows) = (chunk.row0, chunk.values.nrows());
             let k = chunk.columns.len();
             let mut block = DMatrix::zeros(rows, k + 1);
-            for (c, &j) in chunk.columns.iter().enumerate() {
-                let source = if chunk.all_columns { j } else { c };
+            for (c, &source) in chunk.source.iter().enumerate() {
                 let mut col = block.column_mut(c);
                 col.copy_from(&chunk.values.column(source));
                 if let Some(w) = row_weights {

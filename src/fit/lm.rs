@@ -28,9 +28,6 @@ use serde::Serialize;
 
 use super::analysis::{analyze, Uncertainty};
 use super::linalg::{compress_jacobian, lmpar, qr_pivot};
-
-/// Residual count above which the Jacobian is row-compressed before its QR.
-pub(crate) const COMPRESS_MIN_ROWS: usize = 4096;
 use super::{
     BoundSide, Bounds, EvalFailure, Evaluation, FailedEvaluation, FitError, Jacobian,
     LeastSquaresProblem, LmOptions, Termination,
@@ -42,6 +39,9 @@ use argmin::core::observers::{ObserverMode, Observers};
 pub type LmState = IterState<DVector<f64>, (), (), (), (), f64>;
 
 const EPSMCH: f64 = f64::EPSILON;
+
+/// Residual count above which the Jacobian is row-compressed before its QR.
+const COMPRESS_MIN_ROWS: usize = 4096;
 
 /// The bounded Levenberg–Marquardt solver. Built by [`fit`] from a start point
 /// whose evaluation succeeded; usable directly with an argmin `Executor`.
@@ -451,7 +451,7 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
             // NOISE_CHI_SQUARE of the current one (far below the Delta chi^2 = 1
             // of a confidence region) and whose own relative offset meets the
             // tolerance is the solution: accept it and stop.
-            let noise_limited = match (&new_eval, self.options.relative_offset_tol) {
+            let at_noise = match (&new_eval, self.options.relative_offset_tol) {
                 (Some(e), Some(tol)) if ratio < 1e-4 && fnorm1.is_finite() => {
                     let rise = fnorm1 * fnorm1 - self.fnorm * self.fnorm;
                     (rise <= NOISE_CHI_SQUARE)
@@ -460,24 +460,15 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
                 }
                 _ => None,
             };
-            if let Some(system) = noise_limited {
-                if let Some(e) = new_eval {
-                    self.x = trial;
-                    self.residuals = e.residuals;
-                    self.jacobian = e.jacobian;
-                    self.reduced = Some(system);
-                }
-                self.fnorm = fnorm1;
-                termination = Some(Termination::RelativeOffsetAtNoise);
-                break;
-            }
-            let accepted = ratio >= 1e-4 && new_eval.is_some();
+            let stop_at_noise = at_noise.is_some();
+            let accepted = (ratio >= 1e-4 || stop_at_noise) && new_eval.is_some();
             if accepted {
                 if let Some(e) = new_eval {
                     self.x = trial;
                     self.residuals = e.residuals;
                     self.jacobian = e.jacobian;
-                    self.reduced = None;
+                    // The trial's weighted system when the noise rule built it.
+                    self.reduced = at_noise;
                 }
                 self.fnorm = fnorm1;
                 self.xnorm = self.x.component_mul(&self.diag).norm();
@@ -487,7 +478,9 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
             let o = &self.options;
             let ftol_hit = actred.abs() <= o.ftol && prered <= o.ftol && 0.5 * ratio <= 1.0;
             let xtol_hit = self.delta <= o.xtol * self.xnorm;
-            if xtol_hit && self.consecutive_failures > 0 {
+            if stop_at_noise {
+                termination = Some(Termination::RelativeOffsetAtNoise);
+            } else if xtol_hit && self.consecutive_failures > 0 {
                 termination = Some(Termination::StuckAtFailure);
             } else if ftol_hit && xtol_hit {
                 termination = Some(Termination::FtolAndXtol);
