@@ -45,17 +45,19 @@ fn failed_trials_are_rejected_steps_with_reasons_and_the_output_stays_finite() {
 }
 
 #[test]
-fn a_stage_that_cannot_start_is_a_typed_error_with_its_reason() {
-    // Huge radial damping: the 2 s window fits, but the estimates make the 4 s
-    // window exceed the step limit at its start point.
-    match wild(30.0, 0.003, Some(2.0)) {
+fn a_start_the_integrator_cannot_evaluate_is_a_typed_error_with_its_reason() {
+    // Radial damping 1e6 N s/m: a bounce time constant of about 2 microseconds, so
+    // the 2 s first window needs of the order of 1e6 steps at the start point
+    // itself, far beyond the 2e4 allowed. No step can be taken: the fit must
+    // return the typed error, never a result.
+    match wild(1.0e6, 0.003, Some(2.0)) {
         Err(FitError::InitialEvaluation(reason)) => {
             assert!(reason.contains("steps needed"), "{reason}")
         }
-        Ok(f) => {
-            assert!(f.params.iter().all(|v| v.is_finite()));
-            assert!(f.result.cost.is_finite());
-        }
+        Ok(f) => panic!(
+            "expected the start to fail, got a fit with cost {}",
+            f.result.cost
+        ),
         Err(e) => panic!("unexpected error: {e}"),
     }
 }
