@@ -9,6 +9,7 @@ pub mod adequacy;
 pub mod bench;
 pub mod calib;
 pub mod data;
+pub(crate) mod dd;
 pub mod decay;
 pub mod fit;
 pub mod io;

@@ -18,7 +18,7 @@
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
-use super::dd::{Acc, Dd};
+use crate::dd::{Acc, Dd};
 
 /// Errors of the linear least-squares engine.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -374,11 +374,11 @@ pub(crate) fn fit_design(
         let mut lo = design.lo.take().unwrap_or_else(|| DMatrix::zeros(m, n));
         for i in 0..m {
             for j in 0..n {
-                let (p, e) = super::dd::two_prod(design.hi[(i, j)], sw[i]);
+                let (p, e) = crate::dd::two_prod(design.hi[(i, j)], sw[i]);
                 design.hi[(i, j)] = p;
                 lo[(i, j)] = e + lo[(i, j)] * sw[i];
             }
-            let (p, e) = super::dd::two_prod(y[i], sw[i]);
+            let (p, e) = crate::dd::two_prod(y[i], sw[i]);
             yw[i] = p;
             yw_lo[i] = e;
         }
@@ -474,7 +474,7 @@ pub(crate) fn fit_design(
         let wi = w_of(i);
         sw_acc.add(wi);
         swy_acc.add_prod(wi, yi);
-        let (p, e) = super::dd::two_prod(yi, yi);
+        let (p, e) = crate::dd::two_prod(yi, yi);
         swyy_acc.add_dd_prod(p, e, wi);
     }
     let ybar = swy_acc.value() / sw_acc.value();

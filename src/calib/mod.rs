@@ -1,7 +1,6 @@
 //! Static calibration: linear least squares (NIST-grade), the spring pull test
 //! and sensor (volts to units) calibration.
 
-mod dd;
 pub mod linear;
 pub mod nist;
 pub mod pull;

@@ -8,7 +8,7 @@
 
 pub mod analysis;
 pub mod bootstrap;
-mod dd;
+
 pub mod dynamic;
 pub mod fd;
 pub mod identify;

@@ -13,8 +13,8 @@ use std::path::{Path, PathBuf};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
-use super::dd::Dd;
 use super::{fit, Bounds, EvalFailure, Evaluation, LeastSquaresProblem, LmOptions};
+use crate::dd::Dd;
 use crate::strd::{read_dat, section_lines};
 
 /// The 27 problems, in NIST's order of difficulty (lower, average, higher).

@@ -1,12 +1,42 @@
-//! Double-double arithmetic (value = hi + lo, about 32 significant digits), just
-//! enough to evaluate NIST's zero-residual Lanczos1 problem: its residuals are
-//! ~1e-13 on data of size ~1, so data and model must be carried beyond double
-//! precision for the residual sum of squares (and with it the certified standard
-//! deviations) to come out to more than ~3 digits. Algorithms after Dekker (1971)
-//! and the QD library (Hida, Li & Bailey 2001).
+//! Double-double arithmetic (value = hi + lo, about 32 significant digits) and a
+//! compensated dot-product accumulator: the one home of extended precision.
+//!
+//! Two users need it. Iterative refinement of linear least squares only helps when
+//! the residual of the current solution is computed more accurately than the solve
+//! itself (the accumulator, Ogita-Rump-Oishi Dot2). NIST's zero-residual Lanczos1
+//! problem has residuals ~1e-13 on data of size ~1, so data and model must be
+//! carried beyond double precision for its residual sum of squares to come out to
+//! more than ~3 digits (the number type, with exp and exact decimal parsing).
+//! Algorithms after Dekker (1971), Knuth (TwoSum) and the QD library (Hida, Li &
+//! Bailey 2001).
+
+/// Error-free sum: returns (s, e) with s = fl(a + b) and a + b = s + e exactly.
+#[inline]
+pub(crate) fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    let e = (a - (s - bb)) + (b - bb);
+    (s, e)
+}
+
+/// Error-free product: returns (p, e) with p = fl(a b) and a b = p + e exactly.
+#[inline]
+pub(crate) fn two_prod(a: f64, b: f64) -> (f64, f64) {
+    let p = a * b;
+    (p, a.mul_add(b, -p))
+}
+
+/// Sum of a and b when |a| >= |b|, normalised to a double-double.
+fn quick_two_sum(a: f64, b: f64) -> Dd {
+    let s = a + b;
+    Dd {
+        hi: s,
+        lo: b - (s - a),
+    }
+}
 
 /// A double-double number `hi + lo` with `|lo| <= ulp(hi) / 2`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub(crate) struct Dd {
     pub hi: f64,
     pub lo: f64,
@@ -17,55 +47,41 @@ const LN2: Dd = Dd {
     lo: 2.319_046_813_846_299_6e-17,
 };
 
-fn quick_two_sum(a: f64, b: f64) -> Dd {
-    let s = a + b;
-    Dd {
-        hi: s,
-        lo: b - (s - a),
-    }
-}
-
-fn two_sum(a: f64, b: f64) -> (f64, f64) {
-    let s = a + b;
-    let bb = s - a;
-    (s, (a - (s - bb)) + (b - bb))
-}
-
 impl Dd {
     /// Exact conversion of a double.
-    pub fn from_f64(x: f64) -> Self {
+    pub(crate) fn from_f64(x: f64) -> Self {
         Dd { hi: x, lo: 0.0 }
     }
 
-    pub fn add(self, y: Dd) -> Dd {
+    pub(crate) fn add(self, y: Dd) -> Dd {
         let (s, e) = two_sum(self.hi, y.hi);
         let (t, f) = two_sum(self.lo, y.lo);
         let d = quick_two_sum(s, e + t);
         quick_two_sum(d.hi, d.lo + f)
     }
 
-    pub fn neg(self) -> Dd {
+    pub(crate) fn neg(self) -> Dd {
         Dd {
             hi: -self.hi,
             lo: -self.lo,
         }
     }
 
-    pub fn sub(self, y: Dd) -> Dd {
+    pub(crate) fn sub(self, y: Dd) -> Dd {
         self.add(y.neg())
     }
 
-    pub fn mul(self, y: Dd) -> Dd {
+    pub(crate) fn mul(self, y: Dd) -> Dd {
         let p = self.hi * y.hi;
         let e = self.hi.mul_add(y.hi, -p) + (self.hi * y.lo + self.lo * y.hi);
         quick_two_sum(p, e)
     }
 
-    pub fn mul_f(self, b: f64) -> Dd {
+    pub(crate) fn mul_f(self, b: f64) -> Dd {
         self.mul(Dd::from_f64(b))
     }
 
-    pub fn div_f(self, d: f64) -> Dd {
+    pub(crate) fn div_f(self, d: f64) -> Dd {
         let q1 = self.hi / d;
         let p = q1 * d;
         let e = q1.mul_add(d, -p);
@@ -81,7 +97,7 @@ impl Dd {
     }
 
     /// exp, relative error ~1e-30 for arguments that neither overflow nor underflow.
-    pub fn exp(self) -> Dd {
+    pub(crate) fn exp(self) -> Dd {
         if self.hi < -708.0 {
             return Dd::from_f64(0.0);
         }
@@ -103,7 +119,7 @@ impl Dd {
 
     /// Parse a decimal like `-2.513400000000E+00` exactly to double-double
     /// precision (mantissa of at most 15 digits, |exponent| <= 22); `None` otherwise.
-    pub fn parse(token: &str) -> Option<Dd> {
+    pub(crate) fn parse(token: &str) -> Option<Dd> {
         let t = token.trim();
         let (mant, exp) = match t.find(['E', 'e']) {
             Some(i) => (&t[..i], t[i + 1..].parse::<i32>().ok()?),
@@ -130,6 +146,44 @@ impl Dd {
             Dd::from_f64(m).div_f(p)
         };
         Some(if neg { v.neg() } else { v })
+    }
+}
+
+/// Accumulator for a sum of products in double-double (Ogita-Rump-Oishi Dot2).
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct Acc {
+    s: f64,
+    c: f64,
+}
+
+impl Acc {
+    /// Add a plain double.
+    #[inline]
+    pub(crate) fn add(&mut self, a: f64) {
+        let (s, e) = two_sum(self.s, a);
+        self.s = s;
+        self.c += e;
+    }
+
+    /// Add a b exactly (up to the final rounding of the compensation term).
+    #[inline]
+    pub(crate) fn add_prod(&mut self, a: f64, b: f64) {
+        let (p, e) = two_prod(a, b);
+        self.add(p);
+        self.c += e;
+    }
+
+    /// Add (a_hi + a_lo) b, where a_lo is the low part of a double-double.
+    #[inline]
+    pub(crate) fn add_dd_prod(&mut self, a_hi: f64, a_lo: f64, b: f64) {
+        self.add_prod(a_hi, b);
+        self.c += a_lo * b;
+    }
+
+    /// The accumulated value rounded to double.
+    #[inline]
+    pub(crate) fn value(&self) -> f64 {
+        self.s + self.c
     }
 }
 
