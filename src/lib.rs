@@ -11,6 +11,7 @@ pub mod calib;
 pub mod data;
 pub(crate) mod dd;
 pub mod decay;
+pub mod dist;
 pub mod fit;
 pub mod io;
 pub mod model;

@@ -8,7 +8,7 @@ use super::{
 };
 use crate::signal::median;
 use serde::{Deserialize, Serialize};
-use statrs::distribution::{ChiSquared, ContinuousCDF, Normal};
+use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 /// Residuals `r_i = y_i - y_hat_i` in the channel unit.
 pub fn residuals(y: &[f64], y_hat: &[f64]) -> Result<Vec<f64>, AdequacyError> {
@@ -400,18 +400,7 @@ pub fn whiteness_test(
     })
 }
 
-/// Standard normal quantile.
-pub(crate) fn normal_quantile(p: f64) -> f64 {
-    // Normal::new(0, 1) cannot fail.
-    Normal::new(0.0, 1.0)
-        .map(|d| d.inverse_cdf(p))
-        .unwrap_or(f64::NAN)
-}
-
-/// Upper tail `P(X >= x)` of a chi-square with `dof > 0` degrees of freedom.
-pub(crate) fn chi_square_sf(x: f64, dof: f64) -> f64 {
-    ChiSquared::new(dof).map(|d| d.sf(x)).unwrap_or(f64::NAN)
-}
+pub(crate) use crate::dist::{chi_square_upper_p as chi_square_sf, normal_quantile};
 
 /// Which likelihood the information criteria use.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

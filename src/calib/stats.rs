@@ -1,7 +1,6 @@
 //! Small statistics helpers shared by the calibration fits.
 
 use serde::Serialize;
-use statrs::distribution::{ContinuousCDF, FisherSnedecor, StudentsT};
 
 /// An estimate with its standard error and a two-sided confidence interval.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -34,26 +33,4 @@ impl Estimate {
     }
 }
 
-/// Quantile of Student's t with `dof` degrees of freedom (NaN for dof = 0).
-pub fn t_quantile(p: f64, dof: usize) -> f64 {
-    match StudentsT::new(0.0, 1.0, dof as f64) {
-        Ok(t) if dof > 0 => t.inverse_cdf(p),
-        _ => f64::NAN,
-    }
-}
-
-/// Two-sided p-value of a t statistic (NaN for dof = 0).
-pub fn t_two_sided_p(t: f64, dof: usize) -> f64 {
-    match StudentsT::new(0.0, 1.0, dof as f64) {
-        Ok(d) if dof > 0 && t.is_finite() => 2.0 * d.sf(t.abs()),
-        _ => f64::NAN,
-    }
-}
-
-/// Upper-tail probability of an F(d1, d2) statistic (NaN when undefined).
-pub fn f_upper_p(f: f64, d1: usize, d2: usize) -> f64 {
-    match FisherSnedecor::new(d1 as f64, d2 as f64) {
-        Ok(d) if d1 > 0 && d2 > 0 && f.is_finite() => d.sf(f.max(0.0)),
-        _ => f64::NAN,
-    }
-}
+pub use crate::dist::{f_upper_p, t_quantile, t_two_sided_p};

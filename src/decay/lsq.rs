@@ -4,7 +4,6 @@
 //! and the t / F quantiles used for intervals and tests.
 
 use nalgebra::{DMatrix, DVector};
-use statrs::distribution::{ContinuousCDF, FisherSnedecor, StudentsT};
 
 /// Outcome of a linear least-squares solve.
 #[derive(Debug, Clone)]
@@ -368,30 +367,6 @@ pub(crate) fn lm_bounded<F: Fn(&[f64], &mut [f64])>(
     }
 }
 
-/// Two-sided 97.5 % quantile of Student's t with `dof` degrees of freedom
-/// (the half-width multiplier of a 95 % interval).
-pub(crate) fn t975(dof: usize) -> f64 {
-    if dof == 0 {
-        return f64::NAN;
-    }
-    StudentsT::new(0.0, 1.0, dof as f64)
-        .map(|d| d.inverse_cdf(0.975))
-        .unwrap_or(f64::NAN)
-}
-
-/// Upper tail probability of F(d1, d2) at `f`.
-pub(crate) fn f_test_p(f: f64, d1: usize, d2: usize) -> f64 {
-    if !(f.is_finite()) || d1 == 0 || d2 == 0 {
-        return f64::NAN;
-    }
-    if f <= 0.0 {
-        return 1.0;
-    }
-    FisherSnedecor::new(d1 as f64, d2 as f64)
-        .map(|d| 1.0 - d.cdf(f))
-        .unwrap_or(f64::NAN)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -434,12 +409,5 @@ mod tests {
             200,
         );
         assert!((fit.x[0] - 2.0).abs() < 1e-6 && (fit.x[1] - 0.3).abs() < 1e-6);
-    }
-
-    #[test]
-    fn quantiles() {
-        // t_{0.975, 10} = 2.228139 (tables); F(1, 10) at 4.964603 has p = 0.05.
-        assert!((t975(10) - 2.228139).abs() < 1e-5);
-        assert!((f_test_p(4.964603, 1, 10) - 0.05).abs() < 1e-5);
     }
 }

@@ -18,8 +18,9 @@ mod peaks;
 pub mod refine;
 mod render;
 
+use crate::dist::{f_upper_p as f_test_p, t975};
 use crate::signal::median_in_place;
-use lsq::{box_lstsq2, f_test_p, lm_bounded, lstsq, t975, wlstsq};
+use lsq::{box_lstsq2, lm_bounded, lstsq, wlstsq};
 pub use maps::{elliptic_ke, AmplitudeMap};
 use maps::{half_period_factor, sequence, MapParams};
 use nalgebra::DMatrix;

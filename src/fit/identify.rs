@@ -494,14 +494,6 @@ pub fn solve(
     Ok(fit_dynamic(model, &prepared.setup, &options)?)
 }
 
-/// Two-sided 95% t quantile for `dof` degrees of freedom.
-pub fn t95(dof: usize) -> f64 {
-    use statrs::distribution::{ContinuousCDF, StudentsT};
-    StudentsT::new(0.0, 1.0, dof.max(1) as f64)
-        .map(|t| t.inverse_cdf(0.975))
-        .unwrap_or(1.96)
-}
-
 /// Gather the JSON summary of a solved fit.
 pub fn summarise(
     ds: &Dataset,
@@ -520,7 +512,7 @@ pub fn summarise(
         .map(|run| run.time_s.len() * run.channels.len())
         .sum();
     let dof = n_samples.saturating_sub(n_params).max(1);
-    let t = t95(dof);
+    let t = crate::dist::t975(dof);
     let se = |c: usize| r.uncertainty.as_ref().and_then(|u| u.standard_errors[c]);
     let mut parameters = BTreeMap::new();
     for (j, spec) in specs.iter().enumerate() {

@@ -7,8 +7,8 @@
 
 use rayon::prelude::*;
 use springid::bench::{synthetic_run, truth_setup, BENCH_FREE, BENCH_RELEASES, BENCH_TRUTH};
+use springid::dist::t975 as t95;
 use springid::fit::dynamic::{fit_dynamic, DynamicOptions};
-use springid::fit::identify::t95;
 use springid::model::{Model, SpringPendulum};
 
 #[test]
