@@ -1,9 +1,12 @@
 //! Small least-squares tools for the decay analysis: ordinary / weighted linear
 //! least squares with covariance, an exact box-constrained solve for two
-//! parameters, a bounded Levenberg-Marquardt for the few-parameter envelope fits,
-//! and the t / F quantiles used for intervals and tests.
+//! parameters, and the few-parameter envelope fits (through the crate's one
+//! Levenberg-Marquardt, [`crate::fit::lm`]).
 
 use nalgebra::{DMatrix, DVector};
+
+use crate::fit::fd::FiniteDifference;
+use crate::fit::{lm, Bounds, EvalFailure, Evaluation, LeastSquaresProblem, LmOptions};
 
 /// Outcome of a linear least-squares solve.
 #[derive(Debug, Clone)]
@@ -217,45 +220,42 @@ impl NlFit {
     }
 }
 
-fn jacobian<F: Fn(&[f64], &mut [f64])>(
-    f: &F,
-    x: &[f64],
-    r0: &[f64],
-    lo: &[f64],
-    hi: &[f64],
-    scale: &[f64],
-) -> DMatrix<f64> {
-    let n = r0.len();
-    let p = x.len();
-    let mut j = DMatrix::zeros(n, p);
-    let mut xp = x.to_vec();
-    let mut rp = vec![0.0; n];
-    for i in 0..p {
-        // Forward step of 1e-7 of the parameter's scale (sqrt of machine
-        // epsilon, times a little), backward when the forward step leaves the box.
-        let mut h = 1e-7 * scale[i].max(x[i].abs());
-        if x[i] + h > hi[i] {
-            h = -h;
-        }
-        if x[i] + h < lo[i] {
-            h = 0.5 * (hi[i] - x[i]);
-        }
-        xp[i] = x[i] + h;
-        f(&xp, &mut rp);
-        for k in 0..n {
-            j[(k, i)] = (rp[k] - r0[k]) / h;
-        }
-        xp[i] = x[i];
-    }
-    j
+/// The envelope model's residuals as a [`LeastSquaresProblem`] in scaled
+/// coordinates u = x / scale, so every parameter is of order one and the shared
+/// finite-difference rule (relative step, cbrt(eps) at zero) suits them all.
+struct ScaledResiduals<'a, F> {
+    f: F,
+    n: usize,
+    scale: &'a [f64],
 }
 
-/// Bounded Levenberg-Marquardt (Marquardt scaling, steps projected onto the box).
-///
-/// `f(x, r)` writes the residuals. `scale` gives each parameter's typical size
-/// (for the finite-difference step). Stops when the relative decrease of the
-/// sum of squares falls below 1e-14, or after `max_iter` iterations.
-pub(crate) fn lm_bounded<F: Fn(&[f64], &mut [f64])>(
+impl<F: Fn(&[f64], &mut [f64]) + Sync> LeastSquaresProblem for ScaledResiduals<'_, F> {
+    fn n_params(&self) -> usize {
+        self.scale.len()
+    }
+    fn n_residuals(&self) -> usize {
+        self.n
+    }
+    fn evaluate(&self, u: &DVector<f64>, _want_jacobian: bool) -> Result<Evaluation, EvalFailure> {
+        let x: Vec<f64> = u.iter().zip(self.scale).map(|(u, s)| u * s).collect();
+        let mut r = vec![0.0; self.n];
+        (self.f)(&x, &mut r);
+        if let Some(i) = r.iter().position(|v| !v.is_finite()) {
+            return Err(EvalFailure::new(format!("residual {i} is not finite")));
+        }
+        Ok(Evaluation {
+            residuals: DVector::from_vec(r),
+            jacobian: None,
+        })
+    }
+}
+
+/// Bounded least squares for the few-parameter envelope fits, solved by the
+/// crate's one Levenberg-Marquardt ([`crate::fit::lm`]) with central-difference
+/// Jacobians. `f(x, r)` writes the `n` residuals; `scale` gives each parameter's
+/// typical size (the fit runs in x / scale). `converged` is the solver's own
+/// verdict: an iteration cap or a stall is reported as not converged.
+pub(crate) fn lm_bounded<F: Fn(&[f64], &mut [f64]) + Sync>(
     f: F,
     n: usize,
     x0: &[f64],
@@ -265,105 +265,57 @@ pub(crate) fn lm_bounded<F: Fn(&[f64], &mut [f64])>(
     max_iter: usize,
 ) -> NlFit {
     let p = x0.len();
-    let mut x: Vec<f64> = (0..p).map(|i| x0[i].clamp(lo[i], hi[i])).collect();
-    let mut r = vec![0.0; n];
-    f(&x, &mut r);
-    let mut sse: f64 = r.iter().map(|v| v * v).sum();
-    let mut lambda = 1e-3;
-    let mut converged = false;
-    let mut iterations = 0;
-    let mut rt = vec![0.0; n];
-    while iterations < max_iter {
-        iterations += 1;
-        let j = jacobian(&f, &x, &r, lo, hi, scale);
-        let jtj = j.transpose() * &j;
-        let jtr = j.transpose() * DVector::from_column_slice(&r);
-        // Active set: a parameter on a bound whose descent direction -J^T r
-        // points out of the box is held there this iteration; projecting an
-        // unconstrained step instead would distort the free parameters' step.
-        let free: Vec<usize> = (0..p)
-            .filter(|&i| {
-                let tol = 1e-12 * scale[i];
-                let at_lo = x[i] <= lo[i] + tol && jtr[i] > 0.0;
-                let at_hi = x[i] >= hi[i] - tol && jtr[i] < 0.0;
-                !(at_lo || at_hi)
-            })
-            .collect();
-        if free.is_empty() {
-            converged = true;
-            break;
+    // A problem the solver refuses (fewer residuals than parameters, a start whose
+    // residuals are not finite) comes back as a fit that did not converge, at the
+    // start point and without a covariance: every interval built on it is NaN.
+    let unsolved = || {
+        let x: Vec<f64> = (0..p).map(|i| x0[i].clamp(lo[i], hi[i])).collect();
+        let mut r = vec![0.0; n];
+        f(&x, &mut r);
+        NlFit {
+            sse: r.iter().map(|v| v * v).sum(),
+            x,
+            n,
+            cov_unscaled: None,
+            at_bound: vec![false; p],
+            iterations: 0,
+            converged: false,
         }
-        let nf = free.len();
-        let mut improved = false;
-        for _ in 0..30 {
-            let mut a = DMatrix::from_fn(nf, nf, |r, c| jtj[(free[r], free[c])]);
-            for (r, &i) in free.iter().enumerate() {
-                // Marquardt: damp relative to the curvature, with a floor so a
-                // parameter the data do not see still gets a finite step.
-                a[(r, r)] += lambda * jtj[(i, i)].max(1e-30);
-            }
-            let Some(ch) = a.cholesky() else {
-                lambda *= 10.0;
-                continue;
-            };
-            let rhs = DVector::from_fn(nf, |r, _| -jtr[free[r]]);
-            let sf = ch.solve(&rhs);
-            let mut step = vec![0.0; p];
-            for (r, &i) in free.iter().enumerate() {
-                step[i] = sf[r];
-            }
-            let xt: Vec<f64> = (0..p)
-                .map(|i| (x[i] + step[i]).clamp(lo[i], hi[i]))
-                .collect();
-            f(&xt, &mut rt);
-            let st: f64 = rt.iter().map(|v| v * v).sum();
-            if st.is_finite() && st <= sse {
-                let rel = (sse - st) / sse.max(f64::MIN_POSITIVE);
-                // Step below 1e-10 of every parameter's scale: converged (a
-                // parameter pressed on a bound otherwise creeps forever).
-                let tiny = (0..p).all(|i| (xt[i] - x[i]).abs() <= 1e-10 * scale[i]);
-                x = xt;
-                r.copy_from_slice(&rt);
-                sse = st;
-                lambda = (lambda * 0.3).max(1e-12);
-                improved = true;
-                if rel < 1e-14 || tiny {
-                    converged = true;
-                }
-                break;
-            }
-            lambda *= 10.0;
-            if lambda > 1e16 {
-                break;
-            }
-        }
-        if !improved {
-            // No downhill step at any damping: a (bounded) stationary point.
-            converged = true;
-        }
-        if converged {
-            break;
-        }
-    }
-    let j = jacobian(&f, &x, &r, lo, hi, scale);
-    let cov = {
-        let qr = j.clone().qr();
-        cov_from_r(&qr.r())
     };
-    let at_bound = (0..p)
-        .map(|i| {
-            let tol = 1e-9 * scale[i];
-            x[i] <= lo[i] + tol || x[i] >= hi[i] - tol
-        })
-        .collect();
+    let Ok(bounds) = Bounds::new(
+        (0..p).map(|i| lo[i] / scale[i]).collect(),
+        (0..p).map(|i| hi[i] / scale[i]).collect(),
+    ) else {
+        return unsolved();
+    };
+    let start = DVector::from_fn(p, |i, _| x0[i] / scale[i]);
+    let problem = FiniteDifference {
+        inner: ScaledResiduals { f: &f, n, scale },
+        bounds: Some(bounds.clone()),
+    };
+    let options = LmOptions {
+        max_iterations: max_iter as u64,
+        // Finite-difference Jacobians cost p evaluations each: only take them
+        // after a step is accepted.
+        speculative_jacobian: false,
+        analyze: false,
+        ..LmOptions::default()
+    };
+    let Ok(result) = lm::fit(&problem, &start, &bounds, &options) else {
+        return unsolved();
+    };
+    let x: Vec<f64> = (0..p).map(|i| result.parameters[i] * scale[i]).collect();
+    // Covariance in x: D (J_u^T J_u)^-1 D with D = diag(scale).
+    let cov_unscaled = cov_from_r(&result.jacobian.to_dense().qr().r())
+        .map(|c| DMatrix::from_fn(p, p, |a, b| c[(a, b)] * scale[a] * scale[b]));
     NlFit {
         x,
-        sse,
+        sse: result.chi_square,
         n,
-        cov_unscaled: cov,
-        at_bound,
-        iterations,
-        converged,
+        cov_unscaled,
+        at_bound: result.at_bound.iter().map(Option::is_some).collect(),
+        iterations: result.iterations as usize,
+        converged: result.converged,
     }
 }
 
