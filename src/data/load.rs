@@ -18,6 +18,22 @@ struct RigFile {
     rig: Option<RigTable>,
     nominal: Option<NominalTable>,
     sensors: Option<SensorsTable>,
+    limits: Option<LimitsTable>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LimitsTable {
+    angle: Option<RangeTable>,
+    stretch: Option<RangeTable>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RangeTable {
+    min: f64,
+    max: f64,
+    unit: String,
 }
 
 #[derive(Deserialize)]
@@ -277,6 +293,8 @@ pub struct RigInfo {
     pub nominal: Nominal,
     /// `[sensors]`.
     pub sensors: Sensors,
+    /// `[limits]`.
+    pub limits: Limits,
 }
 
 /// Load and validate one rig.toml.
@@ -299,6 +317,7 @@ pub fn load_rig(path: &Path) -> Result<RigInfo, DatasetErrors> {
 fn rig_info(path: &Path, f: RigFile, errors: &mut Vec<DataError>) -> RigInfo {
     let rig = check_rig(path, f.rig, errors);
     let sensors = check_sensors(path, f.sensors, errors);
+    let limits = check_limits(path, f.limits, errors);
     let nominal = f.nominal.map(|n| Nominal {
         k_n_per_m: n.k_N_per_m,
         pretension_n: n.pretension_N,
@@ -312,6 +331,7 @@ fn rig_info(path: &Path, f: RigFile, errors: &mut Vec<DataError>) -> RigInfo {
         rig,
         nominal: nominal.unwrap_or_default(),
         sensors,
+        limits,
     }
 }
 
@@ -339,12 +359,14 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
         rig,
         nominal,
         sensors,
+        limits,
     } = info.unwrap_or(RigInfo {
         name: String::new(),
         description: String::new(),
         rig: RigConstants::default(),
         nominal: Nominal::default(),
         sensors: Sensors::default(),
+        limits: Limits::default(),
     });
 
     let pull_path = root.join("pull-test.csv");
@@ -416,6 +438,7 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
         rig,
         nominal,
         sensors,
+        limits,
         pull_test,
         sensor_tables,
         runs,
@@ -494,6 +517,58 @@ fn check_sensors(path: &Path, s: Option<SensorsTable>, errors: &mut Vec<DataErro
         angle: one("angle", s.angle, ["deg", "rad"]),
         stretch: one("stretch", s.stretch, ["mm", "m"]),
     }
+}
+
+fn check_limits(path: &Path, l: Option<LimitsTable>, errors: &mut Vec<DataError>) -> Limits {
+    let Some(l) = l else {
+        return Limits::default();
+    };
+    let mut one = |key: &str, t: Option<RangeTable>, units: [&str; 2]| -> Option<SensorRange> {
+        let t = t?;
+        let unit = parse_unit(&t.unit).filter(|u| units.contains(&u.as_str()));
+        let Some(unit) = unit else {
+            errors.push(DataError {
+                file: path.to_path_buf(),
+                line: None,
+                column: Some(format!("limits.{key}.unit")),
+                message: format!("unit '{}' is not one of {}", t.unit, units.join(", ")),
+            });
+            return None;
+        };
+        if !(t.min.is_finite() && t.max.is_finite() && t.min < t.max) {
+            errors.push(DataError {
+                file: path.to_path_buf(),
+                line: None,
+                column: Some(format!("limits.{key}")),
+                message: format!(
+                    "min and max must be finite with min < max (got {} and {})",
+                    t.min, t.max
+                ),
+            });
+            return None;
+        }
+        Some(SensorRange {
+            min: t.min * unit.to_si(),
+            max: t.max * unit.to_si(),
+        })
+    };
+    let limits = Limits {
+        angle: one("angle", l.angle, ["deg", "rad"]),
+        stretch: one("stretch", l.stretch, ["mm", "m"]),
+    };
+    // The stretch r is positive whenever the spring is taut: a range wholly at
+    // or below zero leaves no run to record.
+    if let Some(s) = limits.stretch {
+        if s.max <= 0.0 {
+            errors.push(DataError {
+                file: path.to_path_buf(),
+                line: None,
+                column: Some("limits.stretch.max".into()),
+                message: "must be above zero: the stretch of a taut spring is positive".into(),
+            });
+        }
+    }
+    limits
 }
 
 fn load_pull_test_into(ld: &mut Loader, path: &Path) -> Option<Vec<PullPoint>> {

@@ -92,6 +92,32 @@ pub struct Sensors {
     pub stretch: Option<LinearSensor>,
 }
 
+/// A sensor's measuring range from `[limits]` of rig.toml, in SI (rad or m):
+/// a reading outside it is clipped or lost, so a planned run must stay inside.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SensorRange {
+    /// Smallest value the sensor reads (SI).
+    pub min: f64,
+    /// Largest value the sensor reads (SI).
+    pub max: f64,
+}
+
+impl SensorRange {
+    /// Whether `v` (SI) is inside the range, ends included.
+    pub fn contains(&self, v: f64) -> bool {
+        self.min <= v && v <= self.max
+    }
+}
+
+/// `[limits]` of rig.toml: the sensors' measuring ranges (each optional).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Limits {
+    /// Potentiometer range for theta [rad].
+    pub angle: Option<SensorRange>,
+    /// Ultrasonic range for the stretch r [m].
+    pub stretch: Option<SensorRange>,
+}
+
 /// Loading direction of a pull-test point.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Direction {
@@ -250,6 +276,8 @@ pub struct Dataset {
     pub nominal: Nominal,
     /// `[sensors]`.
     pub sensors: Sensors,
+    /// `[limits]`: the sensors' measuring ranges.
+    pub limits: Limits,
     /// pull-test.csv, when present.
     pub pull_test: Option<Vec<PullPoint>>,
     /// sensor-*.csv calibration tables, when present.

@@ -478,6 +478,7 @@ fn ds_without_runs(ds: &Dataset) -> Dataset {
         rig: ds.rig.clone(),
         nominal: ds.nominal.clone(),
         sensors: ds.sensors.clone(),
+        limits: ds.limits,
         pull_test: None,
         sensor_tables: vec![],
         runs: vec![],

@@ -251,6 +251,15 @@ fn rig_toml(r: &Recipe) -> String {
         s.push_str(&format!("offset = {}\n", toml_f64(sensor.offset)));
         s.push_str(&format!("unit = {}\n", toml_str(&sensor.unit)));
     }
+    if let Some(limits) = &r.limits {
+        for (name, range) in [("angle", &limits.angle), ("stretch", &limits.stretch)] {
+            let Some(range) = range else { continue };
+            s.push_str(&format!("\n[limits.{name}]\n"));
+            s.push_str(&format!("min = {}\n", toml_f64(range.min)));
+            s.push_str(&format!("max = {}\n", toml_f64(range.max)));
+            s.push_str(&format!("unit = {}\n", toml_str(&range.unit)));
+        }
+    }
     s
 }
 

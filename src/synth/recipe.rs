@@ -24,6 +24,9 @@ pub struct Recipe {
     pub nominal: NominalRecipe,
     /// Linear sensor calibrations (rig.toml `[sensors]`); the synthetic sensors follow them exactly.
     pub sensors: SensorsRecipe,
+    /// The sensors' measuring ranges, written to rig.toml `[limits]` (a
+    /// planner keeps proposed runs inside them; the synthetic sensors do not clip).
+    pub limits: Option<LimitsRecipe>,
     /// The true physical parameters.
     pub truth: TruthRecipe,
     /// Sensor and sampling effects of the recorded runs.
@@ -60,6 +63,28 @@ pub struct NominalRecipe {
     pub k_N_per_m: Option<f64>,
     /// Pre-tension guess [N].
     pub pretension_N: Option<f64>,
+}
+
+/// `[limits]`: measuring ranges, as in rig.toml.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsRecipe {
+    /// Potentiometer range.
+    pub angle: Option<RangeRecipe>,
+    /// Ultrasonic range.
+    pub stretch: Option<RangeRecipe>,
+}
+
+/// One measuring range.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RangeRecipe {
+    /// Smallest reading [unit].
+    pub min: f64,
+    /// Largest reading [unit].
+    pub max: f64,
+    /// `deg`/`rad` (angle) or `mm`/`m` (stretch).
+    pub unit: String,
 }
 
 /// `[sensors]`.
@@ -300,6 +325,24 @@ fn validate(r: &Recipe) -> Vec<(String, String)> {
         ("nominal.pretension_N", r.nominal.pretension_N),
     ] {
         need(v.is_none_or(nonneg), key, "must be zero or positive");
+    }
+    if let Some(limits) = &r.limits {
+        for (name, range, units) in [
+            ("angle", &limits.angle, ["deg", "rad"]),
+            ("stretch", &limits.stretch, ["mm", "m"]),
+        ] {
+            let Some(range) = range else { continue };
+            need(
+                units.contains(&range.unit.as_str()),
+                &format!("limits.{name}.unit"),
+                &format!("must be one of {}", units.join(", ")),
+            );
+            need(
+                range.min.is_finite() && range.max.is_finite() && range.min < range.max,
+                &format!("limits.{name}"),
+                "min and max must be finite with min < max",
+            );
+        }
     }
     for (name, s, units) in [
         ("angle", &r.sensors.angle, ["deg", "rad"]),
