@@ -13,6 +13,7 @@ pub mod decay;
 pub mod fit;
 pub mod io;
 pub mod model;
+pub mod plan;
 pub mod report;
 pub mod signal;
 pub mod sim;

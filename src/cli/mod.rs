@@ -6,6 +6,7 @@ mod decay;
 mod fit;
 mod investigate;
 mod nist;
+mod plan;
 mod simulate;
 mod synth;
 
@@ -44,6 +45,8 @@ enum Command {
     NistLinear(nist::NistArgs),
     /// Certified accuracy of the nonlinear least-squares engine (NIST StRD, LRE table).
     NistNonlinear(nist::NistArgs),
+    /// Design the next experiment: the run that most shrinks the intervals you care about.
+    Plan(plan::PlanArgs),
     /// Rebuild a synthetic dataset from its recipe (deterministic: same recipe, same bytes).
     Synth(synth::SynthArgs),
 }
@@ -61,6 +64,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Fit(a) => fit::run(&a),
         Command::Investigate(a) => investigate::run(&a),
         Command::Decay(a) => decay::run(&a),
+        Command::Plan(a) => plan::run(&a),
         Command::NistLinear(a) => nist::linear(&a),
         Command::NistNonlinear(a) => nist::nonlinear(&a),
     }

@@ -1,0 +1,391 @@
+use super::fit::{dataset_dir_name, parse_loss, parse_priors};
+use super::BadInput;
+use springid::data::load_dataset;
+use springid::fit::dynamic::{DynamicOptions, Latency};
+use springid::fit::identify::{prepare, solve, IdentifyRequest};
+use springid::model::params::parse_assignments;
+use springid::model::{Model, SpringPendulum};
+use springid::plan::{self, Criterion, Design, PlanContext, SearchOptions};
+use springid::signal::median;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Debug, clap::Args)]
+pub struct PlanArgs {
+    /// Dataset folder.
+    dataset: PathBuf,
+    /// Model: design, truth, or design+<switch>+...
+    #[arg(long, default_value = "truth")]
+    model: String,
+    /// Runs so far (comma-separated); default: the estimation runs.
+    #[arg(long, value_delimiter = ',')]
+    runs: Vec<String>,
+    /// Parameters to estimate (comma-separated); default: every non-rig parameter.
+    #[arg(long, value_delimiter = ',')]
+    free: Option<Vec<String>>,
+    /// Hold parameters at values, e.g. tau_c=0.003.
+    #[arg(long, default_value = "")]
+    fix: String,
+    /// Priors as name=mean+-sd, e.g. k=173.7+-0.24 (e.g. from `springid calibrate`).
+    #[arg(long, value_delimiter = ',')]
+    prior: Vec<String>,
+    /// Noise per channel, e.g. stretch_m=3e-4 (default: estimated from the runs so far).
+    #[arg(long, default_value = "")]
+    noise: String,
+    /// Estimate the sensor latency of these channels (e.g. stretch_m).
+    #[arg(long, value_delimiter = ',')]
+    latency: Vec<String>,
+    /// Fit a constant sensor offset per run and channel.
+    #[arg(long)]
+    offsets: bool,
+    /// Robust loss of the fit to the runs so far (huber, cauchy, none).
+    #[arg(long, default_value = "huber")]
+    robust: String,
+    /// Criterion: d, a or e (ignored with --target).
+    #[arg(long, default_value = "d")]
+    criterion: String,
+    /// Minimise the largest predicted relative half-width of these parameters.
+    #[arg(long, value_delimiter = ',')]
+    target: Vec<String>,
+    /// Grid levels per release axis.
+    #[arg(long, default_value_t = 5)]
+    grid: usize,
+    /// Also search release velocities.
+    #[arg(long)]
+    velocity: bool,
+    /// Record lengths [s] (comma-separated); default: the median of the runs so far.
+    #[arg(long, value_delimiter = ',')]
+    durations: Vec<f64>,
+    /// Sample rates [Hz] (comma-separated); default: the median of the runs so far.
+    #[arg(long, value_delimiter = ',')]
+    rates: Vec<f64>,
+    /// Channel sets to consider, comma-separated, channels joined by '+'
+    /// (e.g. stretch_m+angle_rad,angle_rad); default: every non-empty subset recorded so far.
+    #[arg(long, value_delimiter = ',')]
+    sensors: Vec<String>,
+    /// A design of your own to score, e.g. r=0.046,theta=-0.274[,r_dot=0,theta_dot=0,duration=60,rate=100] (repeatable).
+    #[arg(long)]
+    candidate: Vec<String>,
+    /// Proposals to report.
+    #[arg(long, default_value_t = 3)]
+    top: usize,
+    /// Grid points refined by pattern search.
+    #[arg(long, default_value_t = 3)]
+    refine: usize,
+    /// Designs scored per refinement at most.
+    #[arg(long, default_value_t = 40)]
+    refine_budget: usize,
+    /// Monte-Carlo check of the best proposal with this many simulated refits.
+    #[arg(long, default_value_t = 0)]
+    verify: usize,
+    /// Seed of the Monte-Carlo check.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Name stem of the proposed runs' TOML files.
+    #[arg(long, default_value = "planned")]
+    name: String,
+    /// Output folder (plan.json and runs/<name>-<rank>.toml under <out>/<dataset>/).
+    #[arg(long, default_value = "plans")]
+    out: PathBuf,
+    /// Replace existing outputs with different contents.
+    #[arg(long)]
+    force: bool,
+    /// Print the JSON to stdout.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_candidate(
+    text: &str,
+    durations: &[f64],
+    rates: &[f64],
+    channels: &[String],
+) -> anyhow::Result<Design> {
+    let bad = |why: &str| BadInput(format!("--candidate '{text}': {why}"));
+    let mut d = Design {
+        r0: f64::NAN,
+        theta0: f64::NAN,
+        r_dot0: 0.0,
+        theta_dot0: 0.0,
+        duration_s: durations[0],
+        rate_hz: rates[0],
+        channels: channels.to_vec(),
+    };
+    for item in text.split(',') {
+        let (k, v) = item
+            .split_once('=')
+            .ok_or_else(|| bad("expected key=value pairs"))?;
+        let k = k.trim();
+        if k == "channels" {
+            d.channels = v.split('+').map(|c| c.trim().to_string()).collect();
+            continue;
+        }
+        let v: f64 = v
+            .trim()
+            .parse()
+            .map_err(|_| bad(&format!("{k}: not a number")))?;
+        if !v.is_finite() {
+            return Err(bad(&format!("{k}: not finite")).into());
+        }
+        match k {
+            "r" => d.r0 = v,
+            "theta" => d.theta0 = v,
+            "r_dot" => d.r_dot0 = v,
+            "theta_dot" => d.theta_dot0 = v,
+            "duration" if v > 0.0 => d.duration_s = v,
+            "rate" if v > 0.0 => d.rate_hz = v,
+            "duration" | "rate" => return Err(bad(&format!("{k} must be positive")).into()),
+            _ => {
+                return Err(bad(&format!(
+                    "unknown key '{k}' (r, theta, r_dot, theta_dot, duration, rate, channels)"
+                ))
+                .into())
+            }
+        }
+    }
+    if d.r0.is_nan() || d.theta0.is_nan() {
+        return Err(bad("r and theta are required").into());
+    }
+    Ok(d)
+}
+
+pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
+    let ds = load_dataset(&a.dataset)?;
+    let model = SpringPendulum::from_name(&a.model)?;
+    let fixed = parse_assignments(&a.fix)?;
+    let free = match &a.free {
+        Some(f) => Some(f.clone()),
+        None if !fixed.is_empty() => Some(
+            model
+                .parameters()
+                .iter()
+                .filter(|s| !s.rig_constant && !fixed.iter().any(|(n, _)| n == s.name))
+                .map(|s| s.name.to_string())
+                .collect(),
+        ),
+        None => None,
+    };
+    let loss = match a.robust.as_str() {
+        "none" => springid::fit::RobustLoss::Squared,
+        other => parse_loss(Some(other))?,
+    };
+    let noise: BTreeMap<String, f64> = parse_assignments(&a.noise)?.into_iter().collect();
+    let options = DynamicOptions::default();
+    let req = IdentifyRequest {
+        model: model.clone(),
+        runs: a.runs.clone(),
+        free,
+        values: fixed,
+        offsets: a.offsets,
+        priors: parse_priors(&a.prior)?,
+        noise: noise.clone(),
+        loss,
+        latency: a
+            .latency
+            .iter()
+            .map(|c| Latency {
+                channel: c.clone(),
+                seconds: 0.0,
+                free: true,
+            })
+            .collect(),
+        options: options.clone(),
+    };
+    let prepared = prepare(&ds, &req)?;
+    let fit = solve(&req.model, &prepared, &req)?;
+    let started = Instant::now();
+    let mut ctx = PlanContext::new(&model, fit.solved.clone(), &noise, ds.limits, options.tol)?;
+    if !fit.result.converged {
+        ctx.notes.push(format!(
+            "the fit to the runs so far did not converge ({}): the plan is made at unconverged estimates",
+            fit.result.termination
+        ));
+    }
+    // Over the samples the robust loss kept (priors' rows are last and excluded).
+    let n_data: usize = ctx
+        .base
+        .runs
+        .iter()
+        .map(|r| r.time_s.len() * r.channels.len())
+        .sum();
+    let inliers: Vec<f64> = fit.result.residuals.as_slice()[..n_data]
+        .iter()
+        .filter(|v| !loss.is_downweighted(**v))
+        .map(|v| v * v)
+        .collect();
+    let reduced =
+        inliers.iter().sum::<f64>() / inliers.len().saturating_sub(fit.layout.n).max(1) as f64;
+    if reduced > 1.5 {
+        ctx.notes.push(format!(
+            "the fit to the runs so far has reduced chi-square {reduced:.2}: the model or the noise levels are off, so the predicted half-widths are optimistic"
+        ));
+    }
+
+    let criterion = if a.target.is_empty() {
+        match a.criterion.to_ascii_lowercase().as_str() {
+            "d" => Criterion::D,
+            "a" => Criterion::A,
+            "e" => Criterion::E,
+            other => {
+                return Err(BadInput(format!("--criterion '{other}': expected d, a or e")).into())
+            }
+        }
+    } else {
+        let ix = a
+            .target
+            .iter()
+            .map(|n| {
+                ctx.free_index(n).ok_or_else(|| {
+                    BadInput(format!(
+                        "--target {n}: not a free parameter (free: {})",
+                        ctx.names.join(", ")
+                    ))
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Criterion::Target(ix)
+    };
+    let durations = if a.durations.is_empty() {
+        let d: Vec<f64> = ctx
+            .base
+            .runs
+            .iter()
+            .map(|r| r.time_s[r.time_s.len() - 1] - r.time_s[0])
+            .collect();
+        vec![(median(&d) * 10.0).round() / 10.0]
+    } else {
+        a.durations.clone()
+    };
+    let rates = if a.rates.is_empty() {
+        let r: Vec<f64> = ctx
+            .base
+            .runs
+            .iter()
+            .map(|r| (r.time_s.len() - 1) as f64 / (r.time_s[r.time_s.len() - 1] - r.time_s[0]))
+            .collect();
+        vec![median(&r).round().max(1.0)]
+    } else {
+        a.rates.clone()
+    };
+    if durations
+        .iter()
+        .chain(&rates)
+        .any(|v| !(v.is_finite() && *v > 0.0))
+    {
+        return Err(BadInput("--durations and --rates must be positive".into()).into());
+    }
+    if a.grid == 0 {
+        return Err(BadInput("--grid must be at least 1".into()).into());
+    }
+    let recorded = ctx.channels();
+    let channel_sets: Vec<Vec<String>> = if a.sensors.is_empty() {
+        let n = recorded.len();
+        let mut sets: Vec<Vec<String>> = (1..(1usize << n))
+            .rev()
+            .map(|mask| {
+                (0..n)
+                    .filter(|i| mask & (1 << i) != 0)
+                    .map(|i| recorded[i].clone())
+                    .collect()
+            })
+            .collect();
+        sets.sort_by_key(|s| std::cmp::Reverse(s.len()));
+        sets
+    } else {
+        a.sensors
+            .iter()
+            .map(|s| s.split('+').map(|c| c.trim().to_string()).collect())
+            .collect()
+    };
+    for set in &channel_sets {
+        for c in set {
+            if !ctx.noise.contains_key(c) {
+                return Err(BadInput(format!(
+                    "--sensors {c}: no run so far records it and --noise gives no level (known: {})",
+                    recorded.join(", ")
+                ))
+                .into());
+            }
+        }
+    }
+    let candidates = a
+        .candidate
+        .iter()
+        .map(|c| parse_candidate(c, &durations, &rates, &channel_sets[0]))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let search_options = SearchOptions {
+        criterion: criterion.clone(),
+        grid: a.grid,
+        velocity: a.velocity,
+        durations,
+        rates,
+        channel_sets,
+        refine_starts: a.refine,
+        refine_budget: a.refine_budget,
+        top: a.top.max(1),
+        candidates,
+    };
+    let outcome = plan::search(&ctx, &search_options);
+    let remedies = plan::remedies(&ctx, &search_options, &outcome);
+    let elapsed = started.elapsed().as_secs_f64();
+    if outcome.proposals.is_empty() {
+        anyhow::bail!(
+            "no candidate run stays within the rig's limits (spring taut, sensors in range); widen [limits] or the search"
+        );
+    }
+
+    let dir = a.out.join(dataset_dir_name(&a.dataset));
+    let label = criterion.label(&ctx.names);
+    let mut run_tomls = vec![];
+    for (i, p) in outcome.proposals.iter().enumerate() {
+        let path = dir.join("runs").join(format!("{}-{}.toml", a.name, i + 1));
+        let header = format!(
+            "Planned by `springid plan` for dataset {} (criterion {label}, proposal {} of {}).\nMade at the current estimates of model {} from runs {}.",
+            ds.name,
+            i + 1,
+            outcome.proposals.len(),
+            model.name(),
+            ctx.base.runs.iter().map(|r| r.name.as_str()).collect::<Vec<_>>().join(", ")
+        );
+        let text = plan::run_toml(&p.design, &header);
+        springid::io::write_output(&path, text.as_bytes(), a.force)?;
+        run_tomls.push(Some(path.display().to_string()));
+    }
+    let verification = if a.verify > 0 {
+        Some(plan::verify::verify(
+            &ctx,
+            Some(&outcome.proposals[0].design),
+            a.verify,
+            a.seed,
+            &options,
+        )?)
+    } else {
+        None
+    };
+    let report = ctx.report(
+        &ds.name,
+        &criterion,
+        &outcome,
+        &remedies,
+        &run_tomls,
+        verification,
+        elapsed,
+    );
+    let mut stored = report.clone();
+    stored.search.elapsed_s = None;
+    let path = dir.join("plan.json");
+    springid::io::write_output(
+        &path,
+        (serde_json::to_string_pretty(&stored)? + "\n").as_bytes(),
+        a.force,
+    )?;
+    let json = serde_json::to_string_pretty(&report)? + "\n";
+    if a.json {
+        super::emit(&json)?;
+    } else {
+        super::emit(&plan::report::text(&report))?;
+        eprintln!("wrote {}", path.display());
+    }
+    Ok(())
+}
