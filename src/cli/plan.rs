@@ -195,7 +195,14 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
     let prepared = prepare(&ds, &req)?;
     let fit = solve(&req.model, &prepared, &req)?;
     let started = Instant::now();
-    let mut ctx = PlanContext::new(&model, fit.solved.clone(), &noise, ds.limits, options.tol)?;
+    let mut ctx = PlanContext::new(
+        &model,
+        fit.solved.clone(),
+        &prepared.setup.params,
+        &noise,
+        ds.limits,
+        options.tol,
+    )?;
     if !fit.result.converged {
         ctx.notes.push(format!(
             "the fit to the runs so far did not converge ({}): the plan is made at unconverged estimates",

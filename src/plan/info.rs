@@ -115,16 +115,14 @@ pub struct Predicted {
     pub relative_covariance: DMatrix<f64>,
 }
 
-/// Standard deviations of the free parameters whose values are `values` from
-/// their information `m` (free parameters only, latency already eliminated).
+/// Standard deviations of the free parameters from their information `m` (free
+/// parameters only, latency already eliminated); `scales` (positive, e.g. the
+/// current values) define the relative units.
 /// Relative units put parameters of different size on one footing: the
 /// criteria (and the eigenvalue threshold) are invariant to unit changes.
-pub fn predict(m: &DMatrix<f64>, values: &[f64]) -> Predicted {
+pub fn predict(m: &DMatrix<f64>, scales: &[f64]) -> Predicted {
     let n = m.nrows();
-    let scale: Vec<f64> = values
-        .iter()
-        .map(|v| if v.abs() > 0.0 { v.abs() } else { 1.0 })
-        .collect();
+    let scale = scales;
     let mut rel = m.clone();
     for i in 0..n {
         for j in 0..n {

@@ -172,6 +172,9 @@ pub struct PlanContext<'a> {
     pub names: Vec<String>,
     /// Their current values.
     pub values: Vec<f64>,
+    /// Scale of each free parameter for relative measures: its current value,
+    /// or, where that is zero (an estimate on its bound), its reference value.
+    pub scales: Vec<f64>,
     /// Shared decision columns: free parameters then estimated latencies.
     pub n_shared: usize,
     /// Information of the runs so far (and priors) on the shared columns.
@@ -192,11 +195,14 @@ pub struct PlanContext<'a> {
 
 impl<'a> PlanContext<'a> {
     /// Build the context from a solved setup (e.g. `DynamicFit::solved`).
-    /// `noise` gives the noise of a new run per channel; channels missing there
-    /// take the median over the runs so far.
+    /// `reference` (a full parameter vector, e.g. the fit's start values) scales
+    /// relative measures of parameters whose estimate is zero. `noise` gives the
+    /// noise of a new run per channel; channels missing there take the median
+    /// over the runs so far.
     pub fn new(
         model: &'a SpringPendulum,
         solved: FitSetup,
+        reference: &[f64],
         noise: &BTreeMap<String, f64>,
         limits: Limits,
         tol: Tolerances,
@@ -208,6 +214,26 @@ impl<'a> PlanContext<'a> {
             .map(|&j| specs[j].name.to_string())
             .collect();
         let values: Vec<f64> = solved.free.iter().map(|&j| solved.params[j]).collect();
+        let mut notes = vec![];
+        let scales: Vec<f64> = solved
+            .free
+            .iter()
+            .map(|&j| {
+                let v = solved.params[j].abs();
+                if v > 0.0 {
+                    return v;
+                }
+                notes.push(format!(
+                    "{} is estimated at zero (on its bound) from the runs so far: its intervals there are not the asymptotic ones, and relative widths use the reference value {:.4e}",
+                    specs[j].name, reference[j]
+                ));
+                if reference[j].abs() > 0.0 {
+                    reference[j].abs()
+                } else {
+                    1.0
+                }
+            })
+            .collect();
         let n_shared = solved.free.len() + solved.latency.iter().filter(|l| l.free).count();
         let full = info::information(model, &solved, &tol).map_err(PlanError::Information)?;
         let base_decisions = full.nrows();
@@ -228,7 +254,6 @@ impl<'a> PlanContext<'a> {
             .iter()
             .map(|r| r.time_s.len() * r.channels.len())
             .sum();
-        let mut notes = vec![];
         if limits.angle.is_none() {
             notes.push(format!(
                 "rig.toml has no [limits.angle]: releases searched within |theta0| <= {:.0} deg",
@@ -246,6 +271,7 @@ impl<'a> PlanContext<'a> {
             base: solved,
             names,
             values,
+            scales,
             n_shared,
             prior_info,
             noise: sigma,
@@ -425,7 +451,7 @@ impl<'a> PlanContext<'a> {
         };
         // Latencies are nuisance here: eliminate them, keep the physical parameters.
         let phys = info::marginal(&total, self.base.free.len());
-        info::predict(&phys, &self.values)
+        info::predict(&phys, &self.scales)
     }
 
     /// Two-sided 95% t quantile for the runs so far plus `extra_samples`.
@@ -465,15 +491,16 @@ impl<'a> PlanContext<'a> {
             }
             Criterion::Target(ix) => ix
                 .iter()
-                .map(|&j| t * p.sd[j] / self.values[j].abs())
+                .map(|&j| t * p.sd[j] / self.scales[j])
                 .fold(0.0, f64::max),
         }
     }
 
     /// Whether free parameter `j` is identifiable under a prediction: the
-    /// fitter's rule (standard error at most its value, on no null direction).
+    /// fitter's rule (standard error at most its value, on no null direction;
+    /// the reference value for an estimate at zero).
     pub fn identifiable(&self, p: &info::Predicted, j: usize) -> bool {
-        p.sd[j].is_finite() && p.sd[j] <= self.values[j].abs()
+        p.sd[j].is_finite() && p.sd[j] <= self.scales[j]
     }
 }
 

@@ -187,7 +187,7 @@ impl PlanContext<'_> {
             channels: d.channels.clone(),
             source: e.source,
             predicted_half_width: self.per_param(hw),
-            predicted_relative_half_width: self.per_param(|j| hw(j) / self.values[j].abs()),
+            predicted_relative_half_width: self.per_param(|j| hw(j) / self.scales[j]),
             narrowing: self.per_param(|j| before_hw(j) / hw(j)),
             criterion_value: s.criterion,
             gain_per_second: gain,
@@ -236,26 +236,26 @@ impl PlanContext<'_> {
             .iter()
             .map(|r| {
                 let name = &self.names[r.param];
-                let rel = outcome.before.sd[r.param] / self.values[r.param].abs();
+                let rel = outcome.before.sd[r.param] / self.scales[r.param];
                 let (remedy, statement) = match &r.best {
                     Some((e, true)) => (
                         self.proposal_out(0, e, outcome, None),
                         format!(
-                            "{name} cannot be identified from the runs so far; a run released at theta0 = {:.3} rad, r0 = {:.4} m ({} s at {} Hz) makes it identifiable (relative standard error {:.2})",
+                            "{name} cannot be identified from the runs so far; a run released at theta0 = {:.3} rad, r0 = {:.4} m ({} s at {} Hz) makes it identifiable (relative standard error {:.2e})",
                             e.design.theta0,
                             e.design.r0,
                             e.design.duration_s,
                             e.design.rate_hz,
-                            e.outcome.as_ref().map_or(f64::NAN, |s| s.predicted.sd[r.param] / self.values[r.param].abs())
+                            e.outcome.as_ref().map_or(f64::NAN, |s| s.predicted.sd[r.param] / self.scales[r.param])
                         ),
                     ),
                     Some((e, false)) => (
                         None,
                         format!(
-                            "{name} cannot be identified from the runs so far, and no single run within the limits makes it identifiable (the best, theta0 = {:.3} rad, r0 = {:.4} m, leaves its relative standard error at {:.2})",
+                            "{name} cannot be identified from the runs so far, and no single run within the limits makes it identifiable (the best, theta0 = {:.3} rad, r0 = {:.4} m, leaves its relative standard error at {:.2e})",
                             e.design.theta0,
                             e.design.r0,
-                            e.outcome.as_ref().map_or(f64::INFINITY, |s| s.predicted.sd[r.param] / self.values[r.param].abs())
+                            e.outcome.as_ref().map_or(f64::INFINITY, |s| s.predicted.sd[r.param] / self.scales[r.param])
                         ),
                     ),
                     None => (
@@ -289,7 +289,7 @@ impl PlanContext<'_> {
             noise: self.noise.clone(),
             before_half_width: self.per_param(|j| outcome.before_t * outcome.before.sd[j]),
             before_relative_half_width: self
-                .per_param(|j| outcome.before_t * outcome.before.sd[j] / self.values[j].abs()),
+                .per_param(|j| outcome.before_t * outcome.before.sd[j] / self.scales[j]),
             before_criterion_value: finite(outcome.before_criterion),
             proposals,
             candidates,

@@ -369,7 +369,6 @@ pub fn remedies(ctx: &PlanContext, o: &SearchOptions, outcome: &SearchOutcome) -
                         (e, v)
                     })
                 })
-                .filter(|(_, v)| v.is_finite())
                 .min_by(|a, b| a.1.total_cmp(&b.1));
             let best = best_grid.map(|(e, v)| {
                 let start = Evaluated {
