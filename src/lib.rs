@@ -15,6 +15,7 @@ pub mod dist;
 pub mod fit;
 pub mod io;
 pub mod model;
+pub mod plan;
 pub mod report;
 pub mod signal;
 pub mod sim;
