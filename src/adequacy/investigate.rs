@@ -78,6 +78,10 @@ impl Relaxation {
             Relaxation::Switch(Feature::PivotViscous) => "pivot viscous torque -c_theta theta'",
             Relaxation::Switch(Feature::PivotCoulomb) => "pivot Coulomb torque -tau_c sgn(theta')",
             Relaxation::Switch(Feature::SpringCubic) => "cubic spring force k3 r^3",
+            Relaxation::Switch(Feature::ExtendedBob) => {
+                "a bob of finite size: centre of mass d_cm beyond the spring's end, inertia I_cm"
+            }
+            Relaxation::Switch(Feature::AirDrag) => "quadratic air drag -c_d |v| v on the bob",
             Relaxation::StretchLatency => "a delay d of the ultrasonic stretch reading",
         }
     }
@@ -1026,6 +1030,8 @@ pub fn investigate(
                         vec!["spring's own mass", "frequency"]
                     }
                     Relaxation::Switch(Feature::SpringCubic) => vec!["frequency", "stiff"],
+                    Relaxation::Switch(Feature::ExtendedBob) => vec!["moment of inertia"],
+                    Relaxation::Switch(Feature::AirDrag) => vec!["amplitude", "damping"],
                     Relaxation::StretchLatency => vec!["lags"],
                 };
                 let mut why: Vec<String> = diagnoses

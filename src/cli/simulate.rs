@@ -10,7 +10,7 @@ pub struct SimulateArgs {
     /// rig.toml with the rig constants (and [nominal] values).
     #[arg(long)]
     rig: PathBuf,
-    /// Model: design, truth, or design+<switch>+... (spring-mass, radial-damping, pivot-viscous, pivot-coulomb).
+    /// Model: design, truth, or design+<switch>+... (spring-mass, radial-damping, pivot-viscous, pivot-coulomb, spring-cubic, extended-bob, air-drag).
     #[arg(long, default_value = "truth")]
     model: String,
     /// Parameter values, e.g. k=172.8,Ft=5.71 (override rig.toml).

@@ -319,6 +319,7 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
     let mu = m + ms / 2.0;
     let g = ds.rig.gravity_m_s2.unwrap_or(9.81);
     let l = ds.rig.unstretched_length_m.unwrap_or(0.0);
+    let bob_start = (0.02, m * 0.01_f64.powi(2));
     let stretch_runs: Vec<&&Run> = runs.iter().filter(|r| r.stretch_m.is_some()).collect();
     let mut params = vec![0.0; specs.len()];
     for (j, spec) in specs.iter().enumerate() {
@@ -365,6 +366,12 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             ("tau_c", None) => 1e-4 * mu * g * (l + 0.07),
             // A linear spring is the neutral start of the cubic term.
             ("k3", None) => 0.0,
+            // Drag whose energy time constant is 300 s at 1 m/s: M / (150 s x 1 m/s)
+            // (c_d |v| plays the part of a viscous 2 M / tau).
+            ("c_d", None) => big_m / 150.0,
+            // A bob a few centimetres across, off the bounds (see bob_bounds).
+            ("d_cm", None) => bob_start.0,
+            ("I_cm", None) => bob_start.1,
             (name, None) => {
                 return Err(IdentifyError::NoStart(
                     name.into(),

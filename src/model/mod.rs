@@ -60,6 +60,11 @@ pub trait Model: Send + Sync {
     fn energy(&self, _x: &[f64], _p: &[f64]) -> Option<f64> {
         None
     }
+    /// Power the model's friction and drag dissipate [W], when it defines an
+    /// energy: along every solution dE/dt = -dissipated_power (tests check it).
+    fn dissipated_power(&self, _x: &[f64], _p: &[f64]) -> Option<f64> {
+        None
+    }
     /// Number of states.
     fn n_states(&self) -> usize {
         self.state_names().len()

@@ -25,6 +25,11 @@ pub enum Feature {
     /// Cubic spring law Ft + k r + k3 r^3 (beyond MODEL.md's truth model: relaxes
     /// the documents' "ideal (linear) spring").
     SpringCubic,
+    /// Extended bob (MODEL.md "Real rigs"): the bob's centre of mass sits `d_cm`
+    /// beyond the spring's end on its axis, with moment of inertia `I_cm` about it.
+    ExtendedBob,
+    /// Quadratic air drag -c_d |v| v on the bob's centre of mass (MODEL.md "Real rigs").
+    AirDrag,
 }
 
 impl Feature {
@@ -36,13 +41,18 @@ impl Feature {
         Feature::PivotCoulomb,
     ];
     /// Every switch, MODEL.md's first.
-    pub const ALL: [Feature; 5] = [
+    pub const ALL: [Feature; 7] = [
         Feature::SpringMass,
         Feature::RadialDamping,
         Feature::PivotViscous,
         Feature::PivotCoulomb,
         Feature::SpringCubic,
+        Feature::ExtendedBob,
+        Feature::AirDrag,
     ];
+    /// The switches of MODEL.md's "Real rigs" section: what a bob of real size
+    /// moving through air adds to the point mass.
+    pub const REAL_RIG: [Feature; 2] = [Feature::ExtendedBob, Feature::AirDrag];
     /// Name on the command line and in files.
     pub fn as_str(self) -> &'static str {
         match self {
@@ -51,6 +61,8 @@ impl Feature {
             Feature::PivotViscous => "pivot-viscous",
             Feature::PivotCoulomb => "pivot-coulomb",
             Feature::SpringCubic => "spring-cubic",
+            Feature::ExtendedBob => "extended-bob",
+            Feature::AirDrag => "air-drag",
         }
     }
     /// The assumption of the source documents this switch relaxes.
@@ -61,6 +73,8 @@ impl Feature {
             Feature::PivotViscous => "frictionless pivot (viscous part)",
             Feature::PivotCoulomb => "frictionless pivot (dry friction)",
             Feature::SpringCubic => "ideal (linear) spring",
+            Feature::ExtendedBob => "point-mass bob (the bob is a rigid body of finite size)",
+            Feature::AirDrag => "no air resistance (quadratic drag on the bob)",
         }
     }
 }
@@ -72,11 +86,14 @@ const CR: usize = 2;
 const CT: usize = 3;
 const TC: usize = 4;
 const K3: usize = 5;
-const M: usize = 6;
-const MS: usize = 7;
-const L: usize = 8;
-const G: usize = 9;
-const N_SLOTS: usize = 10;
+const CD: usize = 6;
+const DCM: usize = 7;
+const ICM: usize = 8;
+const M: usize = 9;
+const MS: usize = 10;
+const L: usize = 11;
+const G: usize = 12;
+const N_SLOTS: usize = 13;
 
 const SPECS: [ParamSpec; N_SLOTS] = [
     spec("k", "N/m", 0.0, false),
@@ -86,6 +103,11 @@ const SPECS: [ParamSpec; N_SLOTS] = [
     spec("tau_c", "N m", 0.0, false),
     // A spring may stiffen or soften: k3 has no sign constraint.
     spec("k3", "N/m^3", f64::NEG_INFINITY, false),
+    spec("c_d", "N s^2/m^2", 0.0, false),
+    // The centre of mass hangs below the spring's end (MODEL.md: "beyond" it);
+    // the upper bound comes from the bob's size when rig.toml gives it.
+    spec("d_cm", "m", 0.0, false),
+    spec("I_cm", "kg m^2", 0.0, false),
     spec("m", "kg", 0.0, true),
     spec("m_s", "kg", 0.0, true),
     spec("l", "m", 0.0, true),
@@ -106,7 +128,7 @@ const fn spec(name: &'static str, unit: &'static str, lower: f64, rig: bool) -> 
 ///
 /// State `x = [r, theta, r', theta']` (m, rad, m/s, rad/s). Parameters, in order,
 /// are those of MODEL.md the switches use: `k, Ft, [c_r], [c_theta], [tau_c], [k3],
-/// m, [m_s], l, g`.
+/// [c_d], [d_cm, I_cm], m, [m_s], l, g`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpringPendulum {
     features: Vec<Feature>,
@@ -122,6 +144,9 @@ struct Full {
     ct: f64,
     tc: f64,
     k3: f64,
+    cd: f64,
+    dcm: f64,
+    icm: f64,
     m: f64,
     ms: f64,
     l: f64,
@@ -147,6 +172,13 @@ impl SpringPendulum {
         }
         if on(Feature::SpringCubic) {
             slots.push(K3);
+        }
+        if on(Feature::AirDrag) {
+            slots.push(CD);
+        }
+        if on(Feature::ExtendedBob) {
+            slots.push(DCM);
+            slots.push(ICM);
         }
         slots.push(M);
         if on(Feature::SpringMass) {
@@ -212,6 +244,9 @@ impl SpringPendulum {
             ct: v[CT],
             tc: v[TC],
             k3: v[K3],
+            cd: v[CD],
+            dcm: v[DCM],
+            icm: v[ICM],
             m: v[M],
             ms: v[MS],
             l: v[L],
@@ -253,10 +288,174 @@ impl SpringPendulum {
         let mu = f.m + f.ms / 2.0;
         let rs = self.static_stretch(p);
         let k_t = f.k + 3.0 * f.k3 * rs * rs;
+        if self.has(Feature::ExtendedBob) {
+            // Small swings about theta = 0: J theta'' + g G theta = 0.
+            let len = f.l + rs;
+            let rho = len + f.dcm;
+            let g_arm = f.m * rho + f.ms / 2.0 * len;
+            let j = f.m * rho * rho + f.icm + f.ms / 3.0 * len * len;
+            return ((k_t / big_m).sqrt(), (f.g * g_arm / j).sqrt());
+        }
         (
             (k_t / big_m).sqrt(),
             (mu * f.g / (big_m * (f.l + rs))).sqrt(),
         )
+    }
+
+    /// Whether the right-hand side takes the general (rigid-bob, drag) form.
+    /// The point-mass models keep their own arithmetic, so that data and fits
+    /// made with them reproduce bit for bit; a test checks that both forms agree
+    /// when d_cm = I_cm = c_d = 0.
+    fn general_form(&self) -> bool {
+        self.has(Feature::ExtendedBob) || self.has(Feature::AirDrag)
+    }
+
+    /// The right-hand side in the general form (see [`General`]).
+    fn rhs_general(&self, x: &[f64], p: &[f64], dx: &mut [f64]) {
+        let q = General::new(&self.full(p), x);
+        dx[0] = x[2];
+        dx[1] = x[3];
+        dx[2] = q.n_r / q.big_m;
+        dx[3] = q.n_th / q.j;
+    }
+
+    /// Exact Jacobians of [`Self::rhs_general`].
+    fn jacobians_general(&self, x: &[f64], p: &[f64], dfdx: &mut [f64], dfdp: &mut [f64]) {
+        let f = self.full(p);
+        let q = General::new(&f, x);
+        let (r, th, rd, thd) = (x[0], x[1], x[2], x[3]);
+        let (sin, cos) = th.sin_cos();
+        let (bm, j) = (q.big_m, q.j);
+        // Partial derivatives of |v| (zero at rest, where c_d |v| v is flat).
+        let (dv_drho, dv_drd, dv_dthd) = if q.v > 0.0 {
+            (q.rho * thd * thd / q.v, rd / q.v, q.rho * q.rho * thd / q.v)
+        } else {
+            (0.0, 0.0, 0.0)
+        };
+        let rho2 = q.rho * q.rho;
+        // N_r = A theta'^2 - F(r) + mu g cos - c_r r' - c_d |v| r'
+        // N_th = -2 A r' theta' - g G sin - c_theta theta' - tau_c s - c_d |v| rho^2 theta'
+        // A, J, G and rho depend on r and l through L = l + r, with dA/dL = M_r,
+        // dJ/dL = 2 A, dG/dL = mu, drho/dL = 1.
+        let dnr_dlen = bm * thd * thd - f.cd * rd * dv_drho;
+        let dnth_dlen = -2.0 * bm * rd * thd
+            - f.g * q.mu * sin
+            - f.cd * thd * (rho2 * dv_drho + 2.0 * q.rho * q.v);
+        let df3_dlen = dnth_dlen / j - q.n_th * 2.0 * q.a / (j * j);
+
+        dfdx.fill(0.0);
+        dfdx[2] = 1.0;
+        dfdx[4 + 3] = 1.0;
+        dfdx[8] = (dnr_dlen - (f.k + 3.0 * f.k3 * r * r)) / bm;
+        dfdx[8 + 1] = -q.mu * f.g * sin / bm;
+        dfdx[8 + 2] = (-f.cr - f.cd * (q.v + rd * dv_drd)) / bm;
+        dfdx[8 + 3] = (2.0 * q.a * thd - f.cd * rd * dv_dthd) / bm;
+        dfdx[12] = df3_dlen;
+        dfdx[12 + 1] = -f.g * q.g_arm * cos / j;
+        dfdx[12 + 2] = (-2.0 * q.a * thd - f.cd * rho2 * thd * dv_drd) / j;
+        dfdx[12 + 3] =
+            (-2.0 * q.a * rd - f.ct - f.tc * q.ds - f.cd * rho2 * (q.v + thd * dv_dthd)) / j;
+
+        let mut f2 = [0.0; N_SLOTS];
+        let mut f3 = [0.0; N_SLOTS];
+        f2[K] = -r / bm;
+        f2[FT] = -1.0 / bm;
+        f2[CR] = -rd / bm;
+        f2[K3] = -r * r * r / bm;
+        f2[CD] = -q.v * rd / bm;
+        f3[CT] = -thd / j;
+        f3[TC] = -q.s / j;
+        f3[CD] = -q.v * rho2 * thd / j;
+        // d_cm moves rho only: dA = m, dJ = 2 m rho, dG = m.
+        f2[DCM] = (f.m * thd * thd - f.cd * rd * dv_drho) / bm;
+        f3[DCM] = (-2.0 * f.m * rd * thd
+            - f.g * f.m * sin
+            - f.cd * thd * (rho2 * dv_drho + 2.0 * q.rho * q.v))
+            / j
+            - q.n_th * 2.0 * f.m * q.rho / (j * j);
+        f3[ICM] = -q.n_th / (j * j);
+        // m: dA = rho, dJ = rho^2, dG = rho, dM_r = 1, dmu = 1.
+        f2[M] = (q.rho * thd * thd + f.g * cos) / bm - q.n_r / (bm * bm);
+        f3[M] = (-2.0 * q.rho * rd * thd - f.g * q.rho * sin) / j - q.n_th * rho2 / (j * j);
+        // m_s: dA = L/3, dJ = L^2/3, dG = L/2, dM_r = 1/3, dmu = 1/2.
+        f2[MS] = (q.len * thd * thd / 3.0 + f.g * cos / 2.0) / bm - q.n_r / (3.0 * bm * bm);
+        f3[MS] = (-2.0 * q.len / 3.0 * rd * thd - f.g * q.len / 2.0 * sin) / j
+            - q.n_th * q.len * q.len / (3.0 * j * j);
+        f2[L] = dnr_dlen / bm;
+        f3[L] = df3_dlen;
+        f2[G] = q.mu * cos / bm;
+        f3[G] = -q.g_arm * sin / j;
+        let np = self.slots.len();
+        dfdp[..4 * np].fill(0.0);
+        for (jj, &slot) in self.slots.iter().enumerate() {
+            dfdp[2 * np + jj] = f2[slot];
+            dfdp[3 * np + jj] = f3[slot];
+        }
+    }
+}
+
+/// The quantities of MODEL.md's extended-bob equations at one state. With
+/// L = l + r, rho = L + d_cm, M_r = m + m_s/3, mu = m + m_s/2:
+///
+/// ```text
+/// A = m rho + (m_s/3) L,  J = m rho^2 + I_cm + (m_s/3) L^2,  G = m rho + (m_s/2) L
+/// M_r r''   = A theta'^2 - (Ft + k r + k3 r^3) + mu g cos(theta) - c_r r' - c_d |v| r'
+/// J theta'' = -2 A r' theta' - g G sin(theta) - c_theta theta' - tau_c s - c_d |v| rho^2 theta'
+/// ```
+///
+/// with s = tanh(theta'/eps) and |v| = sqrt(r'^2 + rho^2 theta'^2), the speed of
+/// the bob's centre of mass. Switched-off terms have zero parameters, so the
+/// point-mass truth model is the case d_cm = I_cm = c_d = 0.
+struct General {
+    len: f64,
+    rho: f64,
+    big_m: f64,
+    mu: f64,
+    a: f64,
+    j: f64,
+    g_arm: f64,
+    v: f64,
+    s: f64,
+    ds: f64,
+    n_r: f64,
+    n_th: f64,
+}
+
+impl General {
+    fn new(f: &Full, x: &[f64]) -> Self {
+        let (r, th, rd, thd) = (x[0], x[1], x[2], x[3]);
+        let len = f.l + r;
+        let rho = len + f.dcm;
+        let big_m = f.m + f.ms / 3.0;
+        let mu = f.m + f.ms / 2.0;
+        let a = f.m * rho + f.ms / 3.0 * len;
+        let j = f.m * rho * rho + f.icm + f.ms / 3.0 * len * len;
+        let g_arm = f.m * rho + f.ms / 2.0 * len;
+        let v = (rd * rd + rho * rho * thd * thd).sqrt();
+        let s = (thd / COULOMB_SMOOTHING_RAD_S).tanh();
+        let ds = (1.0 - s * s) / COULOMB_SMOOTHING_RAD_S;
+        let (sin, cos) = th.sin_cos();
+        let spring = f.ft + f.k * r + f.k3 * r * r * r;
+        let n_r = a * thd * thd - spring + mu * f.g * cos - f.cr * rd - f.cd * v * rd;
+        let n_th = -2.0 * a * rd * thd
+            - f.g * g_arm * sin
+            - f.ct * thd
+            - f.tc * s
+            - f.cd * v * rho * rho * thd;
+        Self {
+            len,
+            rho,
+            big_m,
+            mu,
+            a,
+            j,
+            g_arm,
+            v,
+            s,
+            ds,
+            n_r,
+            n_th,
+        }
     }
 }
 
@@ -290,6 +489,9 @@ impl Model for SpringPendulum {
     }
 
     fn rhs(&self, x: &[f64], p: &[f64], dx: &mut [f64]) {
+        if self.general_form() {
+            return self.rhs_general(x, p, dx);
+        }
         let f = self.full(p);
         let (r, th, rd, thd) = (x[0], x[1], x[2], x[3]);
         let big_m = f.m + f.ms / 3.0;
@@ -306,6 +508,9 @@ impl Model for SpringPendulum {
     }
 
     fn jacobians(&self, x: &[f64], p: &[f64], dfdx: &mut [f64], dfdp: &mut [f64]) {
+        if self.general_form() {
+            return self.jacobians_general(x, p, dfdx, dfdp);
+        }
         let f = self.full(p);
         let (r, th, rd, thd) = (x[0], x[1], x[2], x[3]);
         let big_m = f.m + f.ms / 3.0;
@@ -366,6 +571,14 @@ impl Model for SpringPendulum {
     fn energy(&self, x: &[f64], p: &[f64]) -> Option<f64> {
         let f = self.full(p);
         let (r, th, rd, thd) = (x[0], x[1], x[2], x[3]);
+        if self.general_form() {
+            // T = 1/2 M_r r'^2 + 1/2 J theta'^2, V = 1/2 k r^2 + k3 r^4/4 + Ft r - g G cos(theta).
+            let q = General::new(&f, x);
+            let kinetic = 0.5 * q.big_m * rd * rd + 0.5 * q.j * thd * thd;
+            let potential =
+                0.5 * f.k * r * r + 0.25 * f.k3 * r.powi(4) + f.ft * r - f.g * q.g_arm * th.cos();
+            return Some(kinetic + potential);
+        }
         let big_m = f.m + f.ms / 3.0;
         let mu = f.m + f.ms / 2.0;
         let len = f.l + r;
@@ -373,6 +586,14 @@ impl Model for SpringPendulum {
         let potential =
             0.5 * f.k * r * r + 0.25 * f.k3 * r.powi(4) + f.ft * r - mu * f.g * len * th.cos();
         Some(kinetic + potential)
+    }
+
+    fn dissipated_power(&self, x: &[f64], p: &[f64]) -> Option<f64> {
+        // c_r r'^2 + c_theta theta'^2 + tau_c theta' tanh(theta'/eps) + c_d |v|^3.
+        let f = self.full(p);
+        let q = General::new(&f, x);
+        let (rd, thd) = (x[2], x[3]);
+        Some(f.cr * rd * rd + f.ct * thd * thd + f.tc * thd * q.s + f.cd * q.v * q.v * q.v)
     }
 }
 
@@ -467,5 +688,156 @@ mod tests {
             (wr - 9.76).abs() < 0.005 && (wt - 4.93).abs() < 0.005,
             "{wr} {wt}"
         );
+    }
+
+    /// Parameters of `model` from a name -> value table (every slot a model can use).
+    fn params_of(model: &SpringPendulum, table: &[(&str, f64)]) -> Vec<f64> {
+        model
+            .parameters()
+            .iter()
+            .map(|s| table.iter().find(|(n, _)| *n == s.name).unwrap().1)
+            .collect()
+    }
+
+    const REAL_RIG: [(&str, f64); 13] = [
+        ("k", 31.0),
+        ("Ft", 1.2),
+        ("c_r", 0.02),
+        ("c_theta", 0.001),
+        ("tau_c", 0.0005),
+        ("k3", 40.0),
+        ("c_d", 0.002),
+        ("d_cm", 0.05),
+        ("I_cm", 6e-4),
+        ("m", 0.6),
+        ("m_s", 0.04),
+        ("l", 0.3),
+        ("g", 9.81),
+    ];
+
+    #[test]
+    fn real_rig_switches_have_exact_jacobians() {
+        for name in [
+            "truth+spring-cubic+extended-bob+air-drag",
+            "design+extended-bob",
+            "design+air-drag",
+            "design+spring-mass+air-drag",
+        ] {
+            let model = SpringPendulum::from_name(name).unwrap();
+            let p = params_of(&model, &REAL_RIG);
+            let np = p.len();
+            // A fast swing, a state inside the friction band, and one at rest
+            // (|v| = 0, where the drag force c_d |v| v is flat).
+            for x in [
+                [0.25, -0.4, 0.3, 2.1],
+                [0.18, 0.1, -0.2, 1e-4],
+                [0.2, 0.3, 0.0, 0.0],
+            ] {
+                let mut ax = vec![0.0; 16];
+                let mut ap = vec![0.0; 4 * np];
+                let mut nx = vec![0.0; 16];
+                let mut nfp = vec![0.0; 4 * np];
+                model.jacobians(&x, &p, &mut ax, &mut ap);
+                fd_jacobians(&model, &x, &p, &mut nx, &mut nfp);
+                for (i, (a, n)) in ax.iter().zip(&nx).chain(ap.iter().zip(&nfp)).enumerate() {
+                    assert!(
+                        (a - n).abs() <= 1e-6 * (1.0 + a.abs()),
+                        "{name} x={x:?} entry {i}: exact {a} vs central difference {n}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn general_form_is_the_point_mass_model_when_the_bob_is_a_point_in_vacuum() {
+        let point = SpringPendulum::from_name("truth+spring-cubic").unwrap();
+        let general =
+            SpringPendulum::from_name("truth+spring-cubic+extended-bob+air-drag").unwrap();
+        let mut table = REAL_RIG;
+        for (n, v) in table.iter_mut() {
+            if ["c_d", "d_cm", "I_cm"].contains(n) {
+                *v = 0.0;
+            }
+        }
+        let pp = params_of(&point, &table);
+        let pg = params_of(&general, &table);
+        let x = [0.22, -0.35, 0.4, 1.7];
+        let (mut a, mut b) = ([0.0; 4], [0.0; 4]);
+        point.rhs(&x, &pp, &mut a);
+        general.rhs(&x, &pg, &mut b);
+        for i in 0..4 {
+            assert!(
+                (a[i] - b[i]).abs() <= 1e-12 * (1.0 + a[i].abs()),
+                "{a:?} vs {b:?}"
+            );
+        }
+        let (ea, eb) = (
+            point.energy(&x, &pp).unwrap(),
+            general.energy(&x, &pg).unwrap(),
+        );
+        assert!((ea - eb).abs() < 1e-12 * ea.abs().max(1.0));
+        assert_eq!(point.static_stretch(&pp), general.static_stretch(&pg));
+        let (fa, fb) = (
+            point.linear_frequencies(&pp),
+            general.linear_frequencies(&pg),
+        );
+        assert!((fa.0 - fb.0).abs() < 1e-12 && (fa.1 - fb.1).abs() < 1e-12);
+    }
+
+    /// dE/dt along the flow, from E at x -+ h f(x) (central difference; its
+    /// error, h^2 times the third derivative, is near 1e-12 W here).
+    fn energy_rate(model: &SpringPendulum, x: &[f64; 4], p: &[f64]) -> f64 {
+        let mut f = [0.0; 4];
+        model.rhs(x, p, &mut f);
+        let h = 1e-6;
+        let shifted = |s: f64| -> f64 {
+            let y: Vec<f64> = x.iter().zip(&f).map(|(xi, fi)| xi + s * h * fi).collect();
+            model.energy(&y, p).unwrap()
+        };
+        (shifted(1.0) - shifted(-1.0)) / (2.0 * h)
+    }
+
+    #[test]
+    fn energy_balance_holds_for_every_switch() {
+        // dE/dt = -(power dissipated): catches wrong physics (a sign, a wrong
+        // inertia term) that fitting the model's own data cannot.
+        let mut names: Vec<String> = vec!["design".into(), "truth".into()];
+        names.extend(
+            Feature::ALL
+                .iter()
+                .map(|f| format!("design+{}", f.as_str())),
+        );
+        names.push("truth+spring-cubic+extended-bob+air-drag".into());
+        for name in &names {
+            let model = SpringPendulum::from_name(name).unwrap();
+            let p = params_of(&model, &REAL_RIG);
+            for x in [
+                [0.25, -0.4, 0.3, 2.1],
+                [0.18, 0.5, -0.6, -1.2],
+                [0.2, 0.1, 0.05, 3e-4],
+            ] {
+                let rate = energy_rate(&model, &x, &p);
+                let loss = model.dissipated_power(&x, &p).unwrap();
+                assert!(loss >= 0.0, "{name}: negative dissipation {loss}");
+                assert!(
+                    (rate + loss).abs() <= 1e-7 * (1.0 + loss),
+                    "{name} at {x:?}: dE/dt = {rate} W but {loss} W is dissipated"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn extended_bob_swings_at_the_compound_pendulum_frequency() {
+        // Small swings about the static stretch of a massless spring: a compound
+        // pendulum, omega^2 = m g rho / (m rho^2 + I_cm), rho = l + rs + d_cm.
+        let model = SpringPendulum::from_name("design+extended-bob").unwrap();
+        let p = params_of(&model, &REAL_RIG);
+        let rs = model.static_stretch(&p);
+        let rho = 0.3 + rs + 0.05;
+        let expected = (0.6 * 9.81 * rho / (0.6 * rho * rho + 6e-4)).sqrt();
+        let (_, w) = model.linear_frequencies(&p);
+        assert!((w - expected).abs() < 1e-12, "{w} vs {expected}");
     }
 }
