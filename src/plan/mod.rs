@@ -21,8 +21,8 @@ pub use search::{
 };
 
 use crate::data::Limits;
+use crate::dist::t975;
 use crate::fit::dynamic::{ChannelData, FitSetup, RunData};
-use crate::fit::identify::t95;
 use crate::model::{Model, SpringPendulum};
 use crate::sim::{simulate, Tolerances};
 use nalgebra::DMatrix;
@@ -454,10 +454,15 @@ impl<'a> PlanContext<'a> {
         info::predict(&phys, &self.scales)
     }
 
-    /// Two-sided 95% t quantile for the runs so far plus `extra_samples`.
+    /// Two-sided 95% t quantile for the runs so far plus `extra_samples` (at
+    /// least one degree of freedom: a design is only ever proposed for data that
+    /// outnumber its unknowns, and the rows here are thousands).
     pub fn t95(&self, extra_samples: usize, extra_decisions: usize) -> f64 {
-        t95((self.base_samples + extra_samples)
-            .saturating_sub(self.base_decisions + extra_decisions))
+        t975(
+            (self.base_samples + extra_samples)
+                .saturating_sub(self.base_decisions + extra_decisions)
+                .max(1),
+        )
     }
 
     /// Predicted 95% half-widths (parameter units) for a prediction.
