@@ -61,7 +61,8 @@ fn a_bad_value_is_named_with_its_key_and_line() {
     assert_eq!(line, Some(line_of(&bad, "rate_hz = -100.0")));
     assert!(message.contains("positive"), "{message}");
 
-    let (line, key, _) = err(&text.replace("unit = \"mm\"", "unit = \"cm\""));
+    // The first "mm" is the stretch sensor's unit ([limits] repeats it later).
+    let (line, key, _) = err(&text.replacen("unit = \"mm\"", "unit = \"cm\"", 1));
     assert_eq!(key.as_deref(), Some("sensors.stretch.unit"));
     assert_eq!(line, Some(line_of(&text, "unit = \"mm\"")));
 
