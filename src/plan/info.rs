@@ -173,3 +173,61 @@ pub fn predict(m: &DMatrix<f64>, scales: &[f64]) -> Predicted {
         relative_covariance: cov,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The marginal information is the inverse of the kept block of the
+    /// covariance (the block-inverse identity), checked against a direct
+    /// Cholesky inverse on an ill-scaled positive definite matrix.
+    #[test]
+    fn marginal_is_the_inverse_of_the_covariance_block() {
+        let n = 6;
+        // Pseudo-random entries (a linear congruential sequence), columns
+        // scaled over four decades.
+        let mut state: u64 = 12345;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut a = DMatrix::zeros(9, n);
+        for i in 0..9 {
+            for j in 0..n {
+                a[(i, j)] = next() * 10f64.powi(j as i32 - 2);
+            }
+        }
+        let f = a.tr_mul(&a);
+        let cov = f.clone().cholesky().unwrap().inverse();
+        let keep = 3;
+        let block = cov.view((0, 0), (keep, keep)).into_owned();
+        let m = marginal(&f, keep);
+        let product = &m * &block;
+        for i in 0..keep {
+            for j in 0..keep {
+                let want = if i == j { 1.0 } else { 0.0 };
+                assert!((product[(i, j)] - want).abs() < 1e-9, "{product}");
+            }
+        }
+    }
+
+    /// Standard deviations from `predict` are the square roots of the
+    /// covariance diagonal; a parameter with no information gets none.
+    #[test]
+    fn predict_gives_the_covariance_diagonal_and_flags_blind_parameters() {
+        let f = DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.0, 1.0, 3.0, 0.0, 0.0, 0.0, 0.0]);
+        let p = predict(&f, &[2.0, 0.5, 1.0]);
+        let cov = f
+            .view((0, 0), (2, 2))
+            .into_owned()
+            .cholesky()
+            .unwrap()
+            .inverse();
+        assert!((p.sd[0] - cov[(0, 0)].sqrt()).abs() < 1e-12);
+        assert!((p.sd[1] - cov[(1, 1)].sqrt()).abs() < 1e-12);
+        assert!(p.sd[2].is_infinite());
+        assert_eq!(p.relative_eigenvalues[0], 0.0);
+    }
+}
