@@ -20,6 +20,7 @@ mod fit_wild_start;
 mod investigate_craig;
 mod nist_linear;
 mod nist_nonlinear;
+mod plan_craig;
 mod report_demo;
 mod report_html;
 mod sim_physics;
