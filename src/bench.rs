@@ -10,7 +10,7 @@
 
 use crate::fit::bootstrap::{bootstrap, BootstrapOptions};
 use crate::fit::dynamic::{
-    fit_dynamic, ChannelData, DynamicFit, DynamicOptions, FitSetup, RunData,
+    fit_dynamic, ChannelData, DynamicFit, DynamicOptions, FitSetup, Observation, RunData,
 };
 use crate::fit::identify::start_value_and_rate;
 use crate::model::{Model, SpringPendulum};
@@ -94,13 +94,13 @@ pub fn synthetic_run(
         channels: vec![
             ChannelData {
                 name: "stretch_m".into(),
-                state: 0,
+                observes: Observation::State(0),
                 values: stretch,
                 sigma: STRETCH_NOISE_M,
             },
             ChannelData {
                 name: "angle_rad".into(),
-                state: 1,
+                observes: Observation::State(1),
                 values: angle,
                 sigma: ANGLE_NOISE_RAD,
             },
@@ -141,6 +141,8 @@ pub fn truth_setup(params: &[f64], runs: Vec<RunData>) -> FitSetup {
         offsets: false,
         priors: vec![],
         latency: vec![],
+        marker: None,
+        limits: vec![],
     }
 }
 

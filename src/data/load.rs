@@ -18,6 +18,22 @@ struct RigFile {
     rig: Option<RigTable>,
     nominal: Option<NominalTable>,
     sensors: Option<SensorsTable>,
+    camera: Option<CameraTable>,
+    bob: Option<BobTable>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraTable {
+    marker_m: Option<f64>,
+    pivot_x_m: Option<f64>,
+    pivot_y_m: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BobTable {
+    size_m: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -277,6 +293,10 @@ pub struct RigInfo {
     pub nominal: Nominal,
     /// `[sensors]`.
     pub sensors: Sensors,
+    /// `[camera]`.
+    pub camera: Camera,
+    /// `[bob]`.
+    pub bob: BobGeometry,
 }
 
 /// Load and validate one rig.toml.
@@ -306,12 +326,56 @@ fn rig_info(path: &Path, f: RigFile, errors: &mut Vec<DataError>) -> RigInfo {
         c_theta_n_m_s_per_rad: n.c_theta_N_m_s_per_rad,
         tau_c_n_m: n.tau_c_N_m,
     });
+    let camera = f.camera.map_or_else(Camera::default, |c| Camera {
+        marker_m: c.marker_m,
+        pivot_x_m: c.pivot_x_m,
+        pivot_y_m: c.pivot_y_m,
+    });
+    for (key, v) in [
+        ("camera.marker_m", camera.marker_m),
+        ("camera.pivot_x_m", camera.pivot_x_m),
+        ("camera.pivot_y_m", camera.pivot_y_m),
+    ] {
+        if v.is_some_and(|v| !v.is_finite()) {
+            errors.push(DataError {
+                file: path.to_path_buf(),
+                line: None,
+                column: Some(key.into()),
+                message: "must be a finite number of metres".into(),
+            });
+        }
+    }
+    let bob = BobGeometry {
+        size_m: f.bob.and_then(|b| b.size_m),
+    };
+    if bob.size_m.is_some_and(|v| !(v.is_finite() && v > 0.0)) {
+        errors.push(DataError {
+            file: path.to_path_buf(),
+            line: None,
+            column: Some("bob.size_m".into()),
+            message: "must be positive [m]".into(),
+        });
+    }
+    if let (Some(a), Some(size)) = (camera.marker_m, bob.size_m) {
+        if a.abs() > size {
+            errors.push(DataError {
+                file: path.to_path_buf(),
+                line: None,
+                column: Some("camera.marker_m".into()),
+                message: format!(
+                    "{a} m from the spring's end is beyond the bob (bob.size_m = {size} m)"
+                ),
+            });
+        }
+    }
     RigInfo {
         name: f.name,
         description: f.description.unwrap_or_default(),
         rig,
         nominal: nominal.unwrap_or_default(),
         sensors,
+        camera,
+        bob,
     }
 }
 
@@ -339,12 +403,16 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
         rig,
         nominal,
         sensors,
+        camera,
+        bob,
     } = info.unwrap_or(RigInfo {
         name: String::new(),
         description: String::new(),
         rig: RigConstants::default(),
         nominal: Nominal::default(),
         sensors: Sensors::default(),
+        camera: Camera::default(),
+        bob: BobGeometry::default(),
     });
 
     let pull_path = root.join("pull-test.csv");
@@ -364,6 +432,7 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
         }
     }
 
+    let reach = marker_reach(&rig, &camera, &bob);
     let runs_dir = root.join("runs");
     let mut runs = vec![];
     match std::fs::read_dir(&runs_dir) {
@@ -374,7 +443,7 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
             for path in &paths {
                 match path.extension().and_then(|e| e.to_str()) {
                     Some("csv") => {
-                        if let Some(run) = load_run_into(&mut ld, path, &sensors) {
+                        if let Some(run) = load_run_into(&mut ld, path, &sensors, reach) {
                             runs.push(run);
                         }
                     }
@@ -416,6 +485,8 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
         rig,
         nominal,
         sensors,
+        camera,
+        bob,
         pull_test,
         sensor_tables,
         runs,
@@ -640,13 +711,18 @@ pub fn load_run(path: &Path, sensors: &Sensors) -> Result<(Run, Vec<String>), Da
         warnings: vec![],
         hashes: BTreeMap::new(),
     };
-    match load_run_into(&mut ld, path, sensors) {
+    match load_run_into(&mut ld, path, sensors, None) {
         Some(run) if ld.errors.is_empty() => Ok((run, ld.warnings)),
         _ => Err(DatasetErrors(ld.errors)),
     }
 }
 
-fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run> {
+fn load_run_into(
+    ld: &mut Loader,
+    path: &Path,
+    sensors: &Sensors,
+    reach: Option<MarkerReach>,
+) -> Option<Run> {
     let name = path.file_stem()?.to_string_lossy().into_owned();
     let meta_path = path.with_extension("toml");
     let meta = if meta_path.exists() {
@@ -656,12 +732,51 @@ fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run>
     };
     let text = ld.read(path)?;
     let csv = parse_csv(path, &text, &mut ld.errors)?;
-    let allowed = ["time_s", "stretch_m", "angle_rad", "stretch_V", "angle_V"];
+    let allowed = [
+        "time_s",
+        "stretch_m",
+        "angle_rad",
+        "stretch_V",
+        "angle_V",
+        "x_m",
+        "y_m",
+    ];
     if !csv.check_columns(path, &["time_s"], &allowed, &mut ld.errors) {
         return None;
     }
     let has = |c: &str| csv.index(c).is_some();
     let mut ok = true;
+    // A camera track is one measurement of the marker's position: both
+    // coordinates, and not beside the spring's own sensors (which would say
+    // the same motion twice with different models of the measurement).
+    let camera = has("x_m") || has("y_m");
+    if camera {
+        for (one, other) in [("x_m", "y_m"), ("y_m", "x_m")] {
+            if has(one) && !has(other) {
+                ld.errors.push(DataError::at(
+                    path,
+                    1,
+                    Some(one),
+                    format!("'{one}' without '{other}': a camera track needs both coordinates"),
+                ));
+                ok = false;
+            }
+        }
+        for c in ["stretch_m", "angle_rad", "stretch_V", "angle_V"] {
+            if has(c) {
+                ld.errors.push(DataError::at(
+                    path,
+                    1,
+                    Some(c),
+                    format!(
+                        "'{c}' beside the camera track x_m,y_m: a run carries either the marker \
+                         position or stretch/angle, not both"
+                    ),
+                ));
+                ok = false;
+            }
+        }
+    }
     for (si, volts) in [("stretch_m", "stretch_V"), ("angle_rad", "angle_V")] {
         if has(si) && has(volts) {
             ld.errors.push(DataError::at(
@@ -673,15 +788,22 @@ fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run>
             ok = false;
         }
     }
-    if !["stretch_m", "angle_rad", "stretch_V", "angle_V"]
-        .iter()
-        .any(|c| has(c))
+    if ![
+        "stretch_m",
+        "angle_rad",
+        "stretch_V",
+        "angle_V",
+        "x_m",
+        "y_m",
+    ]
+    .iter()
+    .any(|c| has(c))
     {
         ld.errors.push(DataError::at(
             path,
             1,
             None,
-            "no measurement column: expected stretch_m and/or angle_rad (or stretch_V/angle_V)",
+            "no measurement column: expected stretch_m and/or angle_rad (or stretch_V/angle_V, or a camera track x_m,y_m)",
         ));
         ok = false;
     }
@@ -713,7 +835,14 @@ fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run>
     };
     let (stretch, stretch_v) = channel("stretch_m", "stretch_V", sensors.stretch, ld);
     let (angle, angle_v) = channel("angle_rad", "angle_V", sensors.angle, ld);
+    let x_m = has("x_m").then(|| csv.numbers(path, "x_m", &mut ld.errors));
+    let y_m = has("y_m").then(|| csv.numbers(path, "y_m", &mut ld.errors));
     let time = time?;
+    let (x_m, y_m) = match (x_m, y_m) {
+        (None, None) => (None, None),
+        (Some(Some(x)), Some(Some(y))) => (Some(x), Some(y)),
+        _ => return None,
+    };
     if !ok {
         return None;
     }
@@ -753,6 +882,25 @@ fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run>
             ),
         ));
     }
+    if let (Some(x), Some(y), Some(reach)) = (&x_m, &y_m, reach) {
+        let (px, py) = reach.pivot;
+        if let Some(k) = (0..x.len()).find(|&k| (x[k] - px).hypot(y[k] - py) < reach.shortest_m) {
+            ld.errors.push(DataError::at(
+                path,
+                lines[k],
+                Some("x_m"),
+                format!(
+                    "the marker is {:.4} m from the pivot, closer than the spring can be: it is at \
+                     least l = {} m long and the marker sits {} m beyond its end (tolerance {} m); \
+                     wrong origin, units or [camera] values?",
+                    (x[k] - px).hypot(y[k] - py),
+                    reach.l,
+                    reach.marker_m,
+                    MARKER_REACH_TOLERANCE_M
+                ),
+            ));
+        }
+    }
     if let Some(a) = &angle {
         let max = a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
         if max > std::f64::consts::PI {
@@ -778,8 +926,43 @@ fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run>
         time_s: time,
         stretch_m: stretch,
         angle_rad: angle,
+        x_m,
+        y_m,
         from_volts: stretch_v || angle_v,
         meta,
+    })
+}
+
+/// Margin below `l + marker_m` a tracked marker may come to the pivot before
+/// the track counts as impossible [m]: many times the tracking noise (about
+/// 1 mm), so only a track that is wrong (wrong origin, wrong units, a marker
+/// not on the bob) trips it.
+pub const MARKER_REACH_TOLERANCE_M: f64 = 0.02;
+
+/// How close to the pivot a camera track's marker may come: the spring is
+/// at least its unstretched length l long, and the marker sits `marker_m`
+/// beyond its end (without a measured offset, no higher than the bob's top,
+/// its size above the spring's end; with neither, nothing is checked).
+#[derive(Debug, Clone, Copy)]
+struct MarkerReach {
+    /// Least possible distance of the marker from the pivot, tolerance off [m].
+    shortest_m: f64,
+    l: f64,
+    marker_m: f64,
+    pivot: (f64, f64),
+}
+
+fn marker_reach(rig: &RigConstants, camera: &Camera, bob: &BobGeometry) -> Option<MarkerReach> {
+    let l = rig.unstretched_length_m?;
+    let marker_m = camera.marker_m.or(bob.size_m.map(|s| -s))?;
+    Some(MarkerReach {
+        shortest_m: l + marker_m - MARKER_REACH_TOLERANCE_M,
+        l,
+        marker_m,
+        pivot: (
+            camera.pivot_x_m.unwrap_or(0.0),
+            camera.pivot_y_m.unwrap_or(0.0),
+        ),
     })
 }
 

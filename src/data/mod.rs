@@ -9,6 +9,6 @@ pub use error::{DataError, DatasetErrors};
 pub use load::{
     load_calibration_table, load_dataset, load_rig, load_run, RigInfo, MIN_RUN_SAMPLES,
 };
-pub use summary::{summarise, DatasetSummary, RunSummary};
+pub use summary::{summarise, tracker_jumps, DatasetSummary, RunSummary, JUMP_THRESHOLD};
 pub use types::*;
 pub use write::run_csv;

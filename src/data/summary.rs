@@ -26,6 +26,44 @@ pub struct RunSummary {
     pub gaps: usize,
     /// Longest interval [s].
     pub longest_interval_s: f64,
+    /// Camera runs: frames where the tracker leapt (see [`tracker_jumps`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tracker_jumps: Option<Vec<usize>>,
+}
+
+/// Multiple of the robust spread of the prediction errors beyond which a
+/// frame counts as a tracker jump.
+pub const JUMP_THRESHOLD: f64 = 8.0;
+
+/// Frames (0-based data rows) where a camera track leapt: the marker is far
+/// from where its four neighbours put it. Each coordinate is predicted by the
+/// cubic through frames k-2, k-1, k+1, k+2, `(-p[k-2] + 4 p[k-1] + 4 p[k+1] -
+/// p[k+2]) / 6`, exact for motion that is locally cubic (a smooth swing sampled
+/// at 25-60 frames/s leaves an error far below a millimetre); a jump is a frame
+/// whose error exceeds [`JUMP_THRESHOLD`] times the errors' robust standard
+/// deviation (1.4826 MAD) and is the largest of its neighbourhood (a jump
+/// also disturbs the predictions of the frames beside it, by 2/3 and 1/6).
+pub fn tracker_jumps(x: &[f64], y: &[f64]) -> Vec<usize> {
+    let n = x.len().min(y.len());
+    if n < 9 {
+        return vec![];
+    }
+    let err = |p: &[f64], k: usize| -> f64 {
+        p[k] - (-p[k - 2] + 4.0 * p[k - 1] + 4.0 * p[k + 1] - p[k + 2]) / 6.0
+    };
+    let e: Vec<f64> = (2..n - 2).map(|k| err(x, k).hypot(err(y, k))).collect();
+    // |e| of 2-D Gaussian errors is Rayleigh: its median is 1.1774 sigma.
+    let sigma = crate::signal::median(&e) / 1.1774;
+    if sigma.is_nan() || sigma <= 0.0 {
+        return vec![];
+    }
+    let limit = JUMP_THRESHOLD * sigma;
+    (0..e.len())
+        .filter(|&i| {
+            e[i] > limit && (i.saturating_sub(2)..(i + 3).min(e.len())).all(|j| e[j] <= e[i])
+        })
+        .map(|i| i + 2)
+        .collect()
 }
 
 /// Summary of a dataset.
@@ -55,6 +93,12 @@ impl Run {
         if self.angle_rad.is_some() {
             c.push("angle_rad");
         }
+        if self.x_m.is_some() {
+            c.push("x_m");
+        }
+        if self.y_m.is_some() {
+            c.push("y_m");
+        }
         c
     }
     /// A channel by column name.
@@ -62,8 +106,14 @@ impl Run {
         match name {
             "stretch_m" => self.stretch_m.as_deref(),
             "angle_rad" => self.angle_rad.as_deref(),
+            "x_m" => self.x_m.as_deref(),
+            "y_m" => self.y_m.as_deref(),
             _ => None,
         }
+    }
+    /// Whether the run is a camera track (`x_m`, `y_m`).
+    pub fn is_camera(&self) -> bool {
+        self.x_m.is_some()
     }
     /// Median sample interval [s].
     pub fn median_interval_s(&self) -> f64 {
@@ -131,6 +181,10 @@ pub fn summarise(ds: &Dataset) -> DatasetSummary {
                 interval_sd_s: sd,
                 gaps: dt.iter().filter(|&&d| d > 1.5 * median).count(),
                 longest_interval_s: dt.iter().cloned().fold(0.0, f64::max),
+                tracker_jumps: match (&run.x_m, &run.y_m) {
+                    (Some(x), Some(y)) => Some(tracker_jumps(x, y)),
+                    _ => None,
+                },
             }
         })
         .collect();
@@ -189,6 +243,30 @@ impl DatasetSummary {
                 r.interval_sd_s,
                 r.gaps
             ));
+        }
+        for r in &self.runs {
+            if let Some(jumps) = &r.tracker_jumps {
+                s.push_str(&format!(
+                    "  camera run {}: {:.2} frames/s, {} gaps, {} tracker jump{}{}\n",
+                    r.name,
+                    r.median_rate_hz,
+                    r.gaps,
+                    jumps.len(),
+                    if jumps.len() == 1 { "" } else { "s" },
+                    if jumps.is_empty() {
+                        String::new()
+                    } else {
+                        format!(
+                            " (data rows {}; fit with --robust huber to down-weight them)",
+                            jumps
+                                .iter()
+                                .map(|k| k.to_string())
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        )
+                    }
+                ));
+            }
         }
         for w in &self.warnings {
             s.push_str(&format!("  warning: {w}\n"));

@@ -32,6 +32,27 @@ pub struct Nominal {
     pub tau_c_n_m: Option<f64>,
 }
 
+/// `[camera]` of rig.toml: how a video tracker's marker track relates to the
+/// model (MODEL.md "Camera tracking"). Every key optional.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Camera {
+    /// Marker distance beyond the spring's end along its axis [m] (negative:
+    /// above it); fitted when absent.
+    pub marker_m: Option<f64>,
+    /// Horizontal position of the pivot in the tracker's frame [m] (0 when absent).
+    pub pivot_x_m: Option<f64>,
+    /// Vertical position of the pivot in the tracker's frame [m] (0 when absent).
+    pub pivot_y_m: Option<f64>,
+}
+
+/// `[bob]` of rig.toml: the bob's measured geometry, which bounds the
+/// parameters the motion alone cannot pin down (d_cm, I_cm, marker_m).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct BobGeometry {
+    /// Largest dimension of the bob [m] (e.g. a ball's diameter).
+    pub size_m: Option<f64>,
+}
+
 /// Unit a linear sensor calibration produces.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SensorUnit {
@@ -229,6 +250,10 @@ pub struct Run {
     pub stretch_m: Option<Vec<f64>>,
     /// Angle theta from the downward vertical [rad], when recorded.
     pub angle_rad: Option<Vec<f64>>,
+    /// Camera-tracked marker, horizontal [m] (pivot origin, x right), when recorded.
+    pub x_m: Option<Vec<f64>>,
+    /// Camera-tracked marker, vertical [m] (pivot origin, y up), when recorded.
+    pub y_m: Option<Vec<f64>>,
     /// True when the file carried volts converted through `[sensors]`.
     pub from_volts: bool,
     /// Metadata (defaults when there is no TOML).
@@ -250,6 +275,10 @@ pub struct Dataset {
     pub nominal: Nominal,
     /// `[sensors]`.
     pub sensors: Sensors,
+    /// `[camera]`.
+    pub camera: Camera,
+    /// `[bob]`.
+    pub bob: BobGeometry,
     /// pull-test.csv, when present.
     pub pull_test: Option<Vec<PullPoint>>,
     /// sensor-*.csv calibration tables, when present.

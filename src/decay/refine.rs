@@ -478,6 +478,8 @@ fn ds_without_runs(ds: &Dataset) -> Dataset {
         rig: ds.rig.clone(),
         nominal: ds.nominal.clone(),
         sensors: ds.sensors.clone(),
+        camera: ds.camera.clone(),
+        bob: ds.bob.clone(),
         pull_test: None,
         sensor_tables: vec![],
         runs: vec![],

@@ -27,13 +27,25 @@ use serde::Serialize;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
+/// What a recorded channel measures, as a function of the model's state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Observation {
+    /// One state component directly (`stretch_m` reads r, `angle_rad` theta).
+    State(usize),
+    /// The horizontal position of a camera-tracked marker (`x_m`, see
+    /// [`Model::marker_position`]), plus the run's pivot offset.
+    MarkerX,
+    /// The vertical position of the marker (`y_m`), plus the run's pivot offset.
+    MarkerY,
+}
+
 /// One recorded channel of a run, with its noise level.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ChannelData {
-    /// Column name (`stretch_m`, `angle_rad`).
+    /// Column name (`stretch_m`, `angle_rad`, `x_m`, `y_m`).
     pub name: String,
-    /// Model state it observes.
-    pub state: usize,
+    /// What it measures.
+    pub observes: Observation,
     /// Measured values (channel unit).
     pub values: Vec<f64>,
     /// Noise standard deviation (channel unit): the residual weight is 1/sigma.
@@ -85,6 +97,38 @@ pub struct FitSetup {
     /// Sensor latency per channel name [s] (the sensor reports the state `d`
     /// seconds late), shared by all runs: value and whether it is estimated.
     pub latency: Vec<Latency>,
+    /// The camera marker's offset beyond the spring's end, shared by all runs
+    /// (camera-tracked runs only).
+    pub marker: Option<MarkerOffset>,
+    /// Bounds tighter than the model's physical ranges, from measured facts
+    /// (e.g. the bob's size bounds d_cm and I_cm).
+    pub limits: Vec<ParamLimit>,
+}
+
+/// The marker offset `marker_m` of camera-tracked runs [m] (MODEL.md "Camera tracking").
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MarkerOffset {
+    /// Start value when estimated, held value otherwise [m].
+    pub value: f64,
+    /// Whether it is estimated.
+    pub free: bool,
+    /// Lower bound [m].
+    pub lower: f64,
+    /// Upper bound [m].
+    pub upper: f64,
+}
+
+/// A bound on a model parameter from a measurement, with where it comes from.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ParamLimit {
+    /// Index in the model's parameter vector.
+    pub param: usize,
+    /// Lower bound (parameter unit).
+    pub lower: f64,
+    /// Upper bound (parameter unit).
+    pub upper: f64,
+    /// Where the bound comes from, e.g. "the bob's size 0.1 m ([bob] size_m)".
+    pub source: String,
 }
 
 /// A channel's sensor latency.
@@ -154,6 +198,8 @@ pub struct Layout {
     pub free: Vec<usize>,
     /// Then the estimated latencies: (index into `FitSetup::latency`, column).
     pub latency: Vec<(usize, usize)>,
+    /// Then the marker offset's column, when it is estimated.
+    pub marker: Option<usize>,
     /// Per run: first column of its block, free initial-state components, offset columns.
     pub runs: Vec<RunBlock>,
     /// Total number of decision variables.
@@ -179,6 +225,10 @@ impl Layout {
                 n += 1;
             }
         }
+        let marker = setup.marker.as_ref().filter(|m| m.free).map(|_| {
+            n += 1;
+            n - 1
+        });
         let runs = setup
             .runs
             .iter()
@@ -206,6 +256,7 @@ impl Layout {
         Self {
             free: setup.free.clone(),
             latency,
+            marker,
             runs,
             n,
         }
@@ -278,6 +329,9 @@ impl<'a> DynamicProblem<'a> {
         for &(i, c) in &self.layout.latency {
             v[c] = self.setup.latency[i].seconds;
         }
+        if let (Some(c), Some(m)) = (self.layout.marker, &self.setup.marker) {
+            v[c] = m.value;
+        }
         for (run, block) in self.setup.runs.iter().zip(&self.layout.runs) {
             for &(i, c) in &block.initial {
                 v[c] = run.initial[i];
@@ -299,10 +353,18 @@ impl<'a> DynamicProblem<'a> {
         for (c, &p) in self.layout.free.iter().enumerate() {
             lower[c] = specs[p].lower;
             upper[c] = specs[p].upper;
+            for lim in self.setup.limits.iter().filter(|l| l.param == p) {
+                lower[c] = lower[c].max(lim.lower);
+                upper[c] = upper[c].min(lim.upper);
+            }
         }
         for &(_, c) in &self.layout.latency {
             lower[c] = -MAX_LATENCY_S;
             upper[c] = MAX_LATENCY_S;
+        }
+        if let (Some(c), Some(m)) = (self.layout.marker, &self.setup.marker) {
+            lower[c] = m.lower;
+            upper[c] = m.upper;
         }
         Bounds { lower, upper }
     }
@@ -314,6 +376,15 @@ impl<'a> DynamicProblem<'a> {
             d[i] = v[c];
         }
         d
+    }
+
+    /// The marker offset [m] from a decision vector (0 without camera runs).
+    pub fn marker(&self, v: &DVector<f64>) -> f64 {
+        match (self.layout.marker, &self.setup.marker) {
+            (Some(c), _) => v[c],
+            (None, Some(m)) => m.value,
+            (None, None) => 0.0,
+        }
     }
 
     /// Model parameters and per-run initial states and offsets from a decision vector.
@@ -355,6 +426,7 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
     fn evaluate(&self, v: &DVector<f64>, want_jacobian: bool) -> Result<Evaluation, EvalFailure> {
         let (p, x0s, offs) = self.unpack(v);
         let delays = self.latencies(v);
+        let marker = self.marker(v);
         let m = self.n_residuals;
         let mut residuals = DVector::zeros(m);
 
@@ -387,7 +459,15 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
                 while let Some(&ri) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
                     let res = lock(&res_parts[ri]).take().expect("each run is taken once");
                     let outcome = self
-                        .evaluate_run(ri, &p, &x0s[ri], &offs[ri], &delays, res, want_jacobian)
+                        .evaluate_run(
+                            ri,
+                            &p,
+                            &x0s[ri],
+                            &offs[ri],
+                            (&delays, marker),
+                            res,
+                            want_jacobian,
+                        )
                         .map(|(rhs_evals, block)| {
                             self.work[ri].store(rhs_evals, Ordering::Relaxed);
                             block
@@ -453,6 +533,7 @@ impl DynamicProblem<'_> {
         let block = &self.layout.runs[ri];
         let mut columns: Vec<usize> = (0..self.layout.free.len()).collect();
         columns.extend(self.layout.latency.iter().map(|&(_, c)| c));
+        columns.extend(self.layout.marker);
         columns.extend(block.initial.iter().map(|&(_, c)| c));
         columns.extend(block.offsets.iter().flatten());
         columns
@@ -460,7 +541,8 @@ impl DynamicProblem<'_> {
 
     /// Simulate run `ri`, write its weighted residuals into `res` and, when
     /// `want_jacobian`, return its block of the Jacobian. Returns also the
-    /// simulation's right-hand-side evaluations (its cost).
+    /// simulation's right-hand-side evaluations (its cost). `measurement` holds
+    /// the latencies of the setup's channels [s] and the marker offset [m].
     #[allow(clippy::too_many_arguments)]
     fn evaluate_run(
         &self,
@@ -468,7 +550,7 @@ impl DynamicProblem<'_> {
         p: &[f64],
         x0: &[f64],
         offsets: &[f64],
-        delays: &[f64],
+        measurement: (&[f64], f64),
         res: &mut [f64],
         want_jacobian: bool,
     ) -> Result<(usize, Option<RowBlock>), EvalFailure> {
@@ -510,9 +592,63 @@ impl DynamicProblem<'_> {
         let mut f = vec![0.0; n_states];
         let mut fx = vec![0.0; n_states * n_states];
         let mut fp = vec![0.0; n_states * n_p];
+        let (delays, marker) = measurement;
         for (ci, ch) in run.channels.iter().enumerate() {
             let w = 1.0 / ch.sigma;
-            let s = ch.state;
+            let s = match ch.observes {
+                Observation::State(s) => s,
+                Observation::MarkerX | Observation::MarkerY => {
+                    // Camera: y = h_axis(x(t), p, a) + pivot offset; its
+                    // sensitivity is dh/dx S + dh/dp (chain rule through the
+                    // state sensitivities), and dh/da along the axis.
+                    let axis = usize::from(ch.observes == Observation::MarkerY);
+                    let mut dh_dx = vec![0.0; 2 * n_states];
+                    let mut dh_dp = vec![0.0; 2 * n_p];
+                    for k in 0..times.len() {
+                        for i in 0..n_states {
+                            x[i] = traj.state(k, i);
+                        }
+                        let pos = self
+                            .model
+                            .marker_position(&x, p, marker, &mut dh_dx, &mut dh_dp)
+                            .ok_or_else(|| {
+                                EvalFailure::new(format!(
+                                    "model {} has no camera-tracked point for channel {}",
+                                    self.model.name(),
+                                    ch.name
+                                ))
+                            })?;
+                        let h = if axis == 0 { pos.x_m } else { pos.y_m };
+                        res[row] = (ch.values[k] - h - offsets[ci]) * w;
+                        if want_jacobian {
+                            let hx = &dh_dx[axis * n_states..(axis + 1) * n_states];
+                            let sens = |col: usize| -> f64 {
+                                let mut v: f64 = (0..n_states)
+                                    .map(|i| hx[i] * traj.sensitivity(k, i, col))
+                                    .sum();
+                                if col < n_free {
+                                    v += dh_dp[axis * n_p + self.layout.free[col]];
+                                }
+                                v
+                            };
+                            for c in 0..n_free {
+                                cols[local[c]][row] = -w * sens(c);
+                            }
+                            for &(i, c) in &block.initial {
+                                cols[local[c]][row] = -w * sens(n_free + i);
+                            }
+                            if let Some(c) = block.offsets[ci] {
+                                cols[local[c]][row] = -w;
+                            }
+                            if let Some(c) = self.layout.marker {
+                                cols[local[c]][row] = -w * pos.d_marker[axis];
+                            }
+                        }
+                        row += 1;
+                    }
+                    continue;
+                }
+            };
             let lat = self.setup.latency.iter().position(|l| l.channel == ch.name);
             let d = lat.map_or(0.0, |i| delays[i]);
             let d_col = lat.and_then(|i| {
@@ -696,9 +832,13 @@ pub fn fit_dynamic(
         let solution = DVector::from_column_slice(&result.parameters);
         let (p, x0s, offs) = problem.unpack(&solution);
         let delays = problem.latencies(&solution);
+        let marker = problem.marker(&solution);
         let layout = problem.layout().clone();
         drop(problem);
         current.params = p.clone();
+        if let Some(m) = current.marker.as_mut() {
+            m.value = marker;
+        }
         for (l, d) in current.latency.iter_mut().zip(&delays) {
             l.seconds = *d;
         }

@@ -3,7 +3,8 @@
 //! `fits/<dataset>/<model>.json`.
 
 use super::dynamic::{
-    fit_dynamic, ChannelData, DynamicFit, DynamicOptions, FitSetup, Prior, RunData,
+    fit_dynamic, ChannelData, DynamicFit, DynamicOptions, FitSetup, MarkerOffset, Observation,
+    ParamLimit, Prior, RunData,
 };
 use super::{FitError, RobustLoss};
 use crate::data::{Dataset, Run, RunKind};
@@ -146,6 +147,14 @@ pub struct FitSummary {
     pub offsets: BTreeMap<String, BTreeMap<String, f64>>,
     /// Sensor latency per channel [s], when estimated.
     pub latency: BTreeMap<String, ParamOut>,
+    /// The camera marker's offset beyond the spring's end [m] (camera runs only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub marker_m: Option<ParamOut>,
+    /// Rig constants that were fitted because rig.toml does not give them
+    /// (e.g. `m_s` without `[rig] spring_mass_kg`).
+    pub fitted_rig_constants: Vec<String>,
+    /// Bounds from measured geometry that the fit respected, with their source.
+    pub limits: Vec<super::dynamic::ParamLimit>,
     /// Noise level per channel used as weight (median over runs).
     pub noise: BTreeMap<String, f64>,
     /// Per run and channel noise used.
@@ -249,11 +258,31 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
     let model = &req.model;
     let specs = model.parameters();
     let mut warnings = vec![];
-    let mut need = vec!["mass_kg", "unstretched_length_m", "gravity_m_s2"];
-    if model.has(crate::model::Feature::SpringMass) {
-        need.push("spring_mass_kg");
-    }
+    let need = ["mass_kg", "unstretched_length_m", "gravity_m_s2"];
     ds.rig.require(&need).map_err(IdentifyError::MissingRig)?;
+    // A spring that was not weighed: m_s is fitted (the bounce frequency fixes
+    // k / (m + m_s/3), the swing frequency and the static stretch the rest).
+    let spring_mass_unknown = model.has(crate::model::Feature::SpringMass)
+        && ds.rig.spring_mass_kg.is_none()
+        && !req.values.iter().any(|(n, _)| n == "m_s");
+    // marker_m belongs to the camera's measurement model, not to the model's
+    // parameters: take it out of the values before they are checked by name.
+    let marker_given = req
+        .values
+        .iter()
+        .rev()
+        .find(|(n, _)| n == MARKER)
+        .map(|(_, v)| *v);
+    let values: Vec<(String, f64)> = req
+        .values
+        .iter()
+        .filter(|(n, _)| n != MARKER)
+        .cloned()
+        .collect();
+    let free_request: Option<Vec<String>> = req
+        .free
+        .as_ref()
+        .map(|f| f.iter().filter(|n| *n != MARKER).cloned().collect());
 
     let run_names = if req.runs.is_empty() {
         estimation_runs(ds)
@@ -276,19 +305,24 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
 
     check_names(
         model,
-        &req.values
-            .iter()
-            .map(|(n, _)| n.as_str())
-            .collect::<Vec<_>>(),
+        &values.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(),
     )?;
-    let free_names: Vec<String> = match &req.free {
+    let mut free_names: Vec<String> = match &free_request {
         Some(f) => f.clone(),
         None => specs
             .iter()
-            .filter(|s| !s.rig_constant && !req.values.iter().any(|(n, _)| n == s.name))
+            .filter(|s| !s.rig_constant && !values.iter().any(|(n, _)| n == s.name))
             .map(|s| s.name.to_string())
             .collect(),
     };
+    if spring_mass_unknown && !free_names.iter().any(|n| n == "m_s") {
+        free_names.push("m_s".into());
+        warnings.push(
+            "m_s is fitted: rig.toml gives no [rig] spring_mass_kg (the bounce and swing \
+             frequencies together tell it from k)"
+                .into(),
+        );
+    }
     check_names(
         model,
         &free_names.iter().map(String::as_str).collect::<Vec<_>>(),
@@ -296,7 +330,7 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
 
     // Starting values: user, then the rig file, then physics from the data.
     let given = |name: &str| {
-        req.values
+        values
             .iter()
             .rev()
             .find(|(n, _)| n == name)
@@ -320,27 +354,69 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
     let g = ds.rig.gravity_m_s2.unwrap_or(9.81);
     let l = ds.rig.unstretched_length_m.unwrap_or(0.0);
     let bob_start = (0.02, m * 0.01_f64.powi(2));
-    let stretch_runs: Vec<&&Run> = runs.iter().filter(|r| r.stretch_m.is_some()).collect();
+    // Camera: the marker offset (held from [camera] marker_m or a --fix/--start
+    // value, else fitted) and the pivot's place in the tracker's frame.
+    let camera_runs = runs.iter().any(|r| r.is_camera());
+    let size = ds.bob.size_m;
+    let marker = camera_runs.then(|| {
+        let held = marker_given.or(ds.camera.marker_m);
+        let free = req
+            .free
+            .as_ref()
+            .map_or(held.is_none(), |f| f.iter().any(|n| n == MARKER));
+        MarkerOffset {
+            value: held.unwrap_or(0.0),
+            free,
+            // The marker is on the bob: within its size of the spring's end;
+            // without a size, never above the pivot.
+            lower: size.map_or(-l, |s| -s),
+            upper: size.unwrap_or(f64::INFINITY),
+        }
+    });
+    let pivot = (
+        ds.camera.pivot_x_m.unwrap_or(0.0),
+        ds.camera.pivot_y_m.unwrap_or(0.0),
+    );
+    let marker_start = marker.as_ref().map_or(0.0, |m| m.value);
+    // Per run, the stretch and angle it shows (for start values only; the fit
+    // compares the model with what was measured).
+    let polar: Vec<Option<(Vec<f64>, Vec<f64>)>> = runs
+        .iter()
+        .map(|run| match (&run.x_m, &run.y_m) {
+            (Some(x), Some(y)) => Some(camera_polar(x, y, pivot, l + marker_start)),
+            _ => run
+                .stretch_m
+                .clone()
+                .map(|r| (r, run.angle_rad.clone().unwrap_or_default())),
+        })
+        .collect();
+    let stretch_runs: Vec<(&&Run, &[f64])> = runs
+        .iter()
+        .zip(&polar)
+        .filter_map(|(r, pol)| pol.as_ref().map(|(s, _)| (r, s.as_slice())))
+        .collect();
+    let bob_start = match size {
+        // A compact bob: centre a quarter of its size below the spring's end,
+        // radius of gyration a quarter of its size (a ball: 0.32 of its diameter).
+        Some(s) => (s / 4.0, m * (s / 4.0).powi(2)),
+        None => bob_start,
+    };
     let mut params = vec![0.0; specs.len()];
     for (j, spec) in specs.iter().enumerate() {
         params[j] = match (spec.name, given(spec.name)) {
             (_, Some(v)) => v,
             ("k", None) => {
                 // Bounce frequency from the stretch spectrum: k = M omega_r^2.
-                let run = stretch_runs.first().ok_or_else(|| {
+                let (run, stretch) = stretch_runs.first().ok_or_else(|| {
                     IdentifyError::NoStart("k".into(), "no stretch channel to read the bounce frequency from; give [nominal] k_N_per_m or --start k=...".into())
                 })?;
-                let f = dominant_frequency_hz(
-                    &run.time_s,
-                    run.stretch_m.as_deref().unwrap_or(&[]),
-                    (0.3, 10.0),
-                )
-                .ok_or_else(|| {
-                    IdentifyError::NoStart(
-                        "k".into(),
-                        "no bounce peak in the stretch spectrum".into(),
-                    )
-                })?;
+                let f =
+                    dominant_frequency_hz(&run.time_s, stretch, (0.3, 10.0)).ok_or_else(|| {
+                        IdentifyError::NoStart(
+                            "k".into(),
+                            "no bounce peak in the stretch spectrum".into(),
+                        )
+                    })?;
                 warnings.push(format!(
                     "k started from the bounce frequency {f:.3} Hz of run {}",
                     run.name
@@ -351,7 +427,7 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
                 let k = params[0];
                 let r_mean = stretch_runs
                     .first()
-                    .map(|r| median(r.stretch_m.as_deref().unwrap_or(&[0.0])))
+                    .map(|(_, s)| median(s))
                     .ok_or_else(|| {
                         IdentifyError::NoStart(
                             "Ft".into(),
@@ -372,6 +448,20 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             // A bob a few centimetres across, off the bounds (see bob_bounds).
             ("d_cm", None) => bob_start.0,
             ("I_cm", None) => bob_start.1,
+            ("m_s", None) => {
+                // From the bounce frequency when k is known (M = k / omega_r^2),
+                // else a light spring (5 % of the bob): either way off the bound.
+                let known_k = given("k");
+                let bounce = stretch_runs
+                    .first()
+                    .and_then(|(run, s)| dominant_frequency_hz(&run.time_s, s, (0.3, 10.0)));
+                match (known_k, bounce) {
+                    (Some(k), Some(f)) => {
+                        (3.0 * (k / (std::f64::consts::TAU * f).powi(2) - m)).clamp(0.01 * m, m)
+                    }
+                    _ => 0.05 * m,
+                }
+            }
             (name, None) => {
                 return Err(IdentifyError::NoStart(
                     name.into(),
@@ -386,8 +476,18 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         .collect();
     let rs = model.static_stretch(&params);
 
+    for l in &req.latency {
+        if l.channel == "x_m" || l.channel == "y_m" {
+            return Err(IdentifyError::NoStart(
+                format!("latency of {}", l.channel),
+                "a latency is estimated for stretch_m or angle_rad; a camera's frames are \
+                 time-stamped by the camera itself"
+                    .into(),
+            ));
+        }
+    }
     let mut run_data = vec![];
-    for run in &runs {
+    for (run, pol) in runs.iter().zip(&polar) {
         let mut channels = vec![];
         for name in run.channels() {
             let values = run.channel(name).expect("listed channel").to_vec();
@@ -400,11 +500,18 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
                     )
                 })?,
             };
+            let observes = match name {
+                "x_m" => Observation::MarkerX,
+                "y_m" => Observation::MarkerY,
+                _ => Observation::State(
+                    model
+                        .observed_state(name)
+                        .expect("spring pendulum observes both channels"),
+                ),
+            };
             channels.push(ChannelData {
                 name: name.to_string(),
-                state: model
-                    .observed_state(name)
-                    .expect("spring pendulum observes both channels"),
+                observes,
                 values,
                 sigma,
             });
@@ -413,7 +520,12 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         let mut initial = vec![rs, 0.0, 0.0, 0.0];
         let mut initial_free = vec![true; 4];
         for (i, ch) in [(0usize, "stretch_m"), (1, "angle_rad")] {
-            match run.channel(ch) {
+            // A camera run shows both coordinates through its track.
+            let shown = match (run.is_camera(), pol) {
+                (true, Some((r, th))) => Some(if i == 0 { r.as_slice() } else { th.as_slice() }),
+                _ => run.channel(ch),
+            };
+            match shown {
                 Some(y) => {
                     let (v, rate) = start_value_and_rate(&run.time_s, y);
                     initial[i] = v;
@@ -441,14 +553,22 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
                 initial_free[i] = false;
             }
         }
-        let n_ch = channels.len();
+        // Held pivot offsets (start values under --offsets) from [camera].
+        let offsets = channels
+            .iter()
+            .map(|c| match c.observes {
+                Observation::MarkerX => pivot.0,
+                Observation::MarkerY => pivot.1,
+                Observation::State(_) => 0.0,
+            })
+            .collect();
         run_data.push(RunData {
             name: run.name.clone(),
             time_s: run.time_s.clone(),
             channels,
             initial,
             initial_free,
-            offsets: vec![0.0; n_ch],
+            offsets,
         });
     }
 
@@ -484,10 +604,55 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             offsets: req.offsets,
             priors,
             latency: req.latency.clone(),
+            marker,
+            limits: geometry_limits(model, ds),
         },
         free_names,
         warnings,
     })
+}
+
+/// Name of the camera's marker offset in `--fix`, `--start`, `--free` and the JSON.
+pub const MARKER: &str = "marker_m";
+
+/// Stretch r and angle theta a camera track shows, for start values: the
+/// marker at distance `reach` = l + marker_m from the pivot along the spring.
+pub fn camera_polar(x: &[f64], y: &[f64], pivot: (f64, f64), reach: f64) -> (Vec<f64>, Vec<f64>) {
+    x.iter()
+        .zip(y)
+        .map(|(x, y)| {
+            let (dx, dy) = (x - pivot.0, y - pivot.1);
+            (dx.hypot(dy) - reach, dx.atan2(-dy))
+        })
+        .unzip()
+}
+
+/// Bounds from the bob's measured size (rig.toml `[bob] size_m`): the centre of
+/// mass lies within the bob, `0 <= d_cm <= size`, and a body's radius of
+/// gyration about its centre is at most its size, `I_cm <= m size^2`.
+pub fn geometry_limits(model: &SpringPendulum, ds: &Dataset) -> Vec<ParamLimit> {
+    let (Some(size), Some(m)) = (ds.bob.size_m, ds.rig.mass_kg) else {
+        return vec![];
+    };
+    let source = format!("the bob's size {size} m ([bob] size_m)");
+    let mut out = vec![];
+    if let Some(param) = model.param_index("d_cm") {
+        out.push(ParamLimit {
+            param,
+            lower: 0.0,
+            upper: size,
+            source: source.clone(),
+        });
+    }
+    if let Some(param) = model.param_index("I_cm") {
+        out.push(ParamLimit {
+            param,
+            lower: 0.0,
+            upper: m * size * size,
+            source,
+        });
+    }
+    out
 }
 
 /// Solve a prepared fit.
@@ -604,6 +769,25 @@ pub fn summarise(
         );
     }
 
+    let marker_m = prepared.setup.marker.as_ref().map(|m| {
+        let value = fit.solved.marker.as_ref().map_or(m.value, |s| s.value);
+        let std_err = fit.layout.marker.and_then(se);
+        ParamOut {
+            value,
+            std_err,
+            ci95: std_err.map(|s| [value - t * s, value + t * s]),
+            unit: "m".into(),
+            free: m.free,
+        }
+    });
+    let fitted_rig_constants: Vec<String> = fit
+        .layout
+        .free
+        .iter()
+        .filter(|&&j| specs[j].rig_constant)
+        .map(|&j| specs[j].name.to_string())
+        .collect();
+
     let mut warnings = prepared.warnings.clone();
     let free_cols: Vec<usize> = (0..fit.layout.free.len()).collect();
     let correlation = r
@@ -627,6 +811,9 @@ pub fn summarise(
         if let Some((i, _)) = fit.layout.latency.iter().find(|(_, cc)| *cc == c) {
             return format!("latency of {}", prepared.setup.latency[*i].channel);
         }
+        if fit.layout.marker == Some(c) {
+            return MARKER.to_string();
+        }
         for (ri, block) in fit.layout.runs.iter().enumerate() {
             let run = &prepared.setup.runs[ri];
             if let Some((i, _)) = block.initial.iter().find(|(_, cc)| *cc == c) {
@@ -648,9 +835,23 @@ pub fn summarise(
     }
     for (c, side) in r.at_bound.iter().enumerate() {
         if let Some(side) = side {
+            // A bound from measured geometry says where it comes from.
+            let source = fit
+                .layout
+                .free
+                .get(c)
+                .and_then(|&j| prepared.setup.limits.iter().find(|l| l.param == j))
+                .map(|l| format!(" (set by {})", l.source))
+                .or_else(|| {
+                    (fit.layout.marker == Some(c) && ds.bob.size_m.is_some()).then(|| {
+                        " (the marker is on the bob: within [bob] size_m of the spring's end)"
+                            .to_string()
+                    })
+                })
+                .unwrap_or_default();
             warnings.push(
                 format!(
-                    "{} sits on its {side:?} bound: held there, no interval",
+                    "{} sits on its {side:?} bound{source}: held there, no interval",
                     col_name(c)
                 )
                 .replace("Lower", "lower")
@@ -698,6 +899,9 @@ pub fn summarise(
         initial_states,
         offsets,
         latency,
+        marker_m,
+        fitted_rig_constants,
+        limits: prepared.setup.limits.clone(),
         noise,
         noise_per_run,
         cost: r.cost,

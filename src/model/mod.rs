@@ -23,6 +23,19 @@ pub struct ParamSpec {
     pub rig_constant: bool,
 }
 
+/// A camera-tracked point of the model (MODEL.md "Camera tracking"): its
+/// position in a frame with the pivot at the origin, x right, y up, and the
+/// derivatives the fitter's chain rule needs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MarkerPosition {
+    /// Horizontal position [m].
+    pub x_m: f64,
+    /// Vertical position [m].
+    pub y_m: f64,
+    /// d(x, y)/d(marker offset): the unit vector along the axis the marker sits on.
+    pub d_marker: [f64; 2],
+}
+
 /// Why a model could not be built from a name.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ModelError {
@@ -55,6 +68,19 @@ pub trait Model: Send + Sync {
     /// Row-major `df/dx` (n x n) and `df/dp` (n x n_p).
     fn jacobians(&self, x: &[f64], p: &[f64], dfdx: &mut [f64], dfdp: &mut [f64]) {
         fd_jacobians(self, x, p, dfdx, dfdp);
+    }
+    /// Where a marker `marker_m` [m] beyond the end of the model's spring is, for
+    /// camera-tracked runs, with `d(x, y)/dx` (2 x n, row-major) and `d(x, y)/dp`
+    /// (2 x n_p) written into the slices. `None`: the model has no such point.
+    fn marker_position(
+        &self,
+        _x: &[f64],
+        _p: &[f64],
+        _marker_m: f64,
+        _d_state: &mut [f64],
+        _d_params: &mut [f64],
+    ) -> Option<MarkerPosition> {
+        None
     }
     /// Total mechanical energy, when the model defines one (used by tests and reports).
     fn energy(&self, _x: &[f64], _p: &[f64]) -> Option<f64> {

@@ -1,6 +1,6 @@
 //! The spring pendulum of MODEL.md: the design model plus independent switches.
 
-use super::{Model, ModelError, ParamSpec};
+use super::{MarkerPosition, Model, ModelError, ParamSpec};
 
 /// Half-width of the Coulomb-friction regularisation `tau_c tanh(theta'/eps)` [rad/s].
 ///
@@ -586,6 +586,37 @@ impl Model for SpringPendulum {
         let potential =
             0.5 * f.k * r * r + 0.25 * f.k3 * r.powi(4) + f.ft * r - mu * f.g * len * th.cos();
         Some(kinetic + potential)
+    }
+
+    fn marker_position(
+        &self,
+        x: &[f64],
+        p: &[f64],
+        marker_m: f64,
+        d_state: &mut [f64],
+        d_params: &mut [f64],
+    ) -> Option<MarkerPosition> {
+        // x = (l + r + a) sin(theta), y = -(l + r + a) cos(theta).
+        let f = self.full(p);
+        let (sin, cos) = x[1].sin_cos();
+        let reach = f.l + x[0] + marker_m;
+        let n = 4;
+        d_state[..2 * n].fill(0.0);
+        d_state[0] = sin;
+        d_state[1] = reach * cos;
+        d_state[n] = -cos;
+        d_state[n + 1] = reach * sin;
+        let np = self.slots.len();
+        d_params[..2 * np].fill(0.0);
+        if let Some(jl) = self.slots.iter().position(|&s| s == L) {
+            d_params[jl] = sin;
+            d_params[np + jl] = -cos;
+        }
+        Some(MarkerPosition {
+            x_m: reach * sin,
+            y_m: -reach * cos,
+            d_marker: [sin, -cos],
+        })
     }
 
     fn dissipated_power(&self, x: &[f64], p: &[f64]) -> Option<f64> {

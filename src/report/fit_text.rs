@@ -57,6 +57,26 @@ pub fn fit_table(s: &FitSummary) -> String {
             )),
         }
     }
+    if let Some(p) = &s.marker_m {
+        out.push_str(&match (p.std_err, p.ci95) {
+            (Some(se), Some([lo, hi])) => format!(
+                "    marker_m = {:<12.6} +/- {se:.3e}   95% [{lo:.6}, {hi:.6}] m (camera marker beyond the spring's end)\n",
+                p.value
+            ),
+            _ if p.free => format!("    marker_m = {:<12.6} (no interval) m\n", p.value),
+            _ => format!("    marker_m = {:<12.6} (held) m\n", p.value),
+        });
+    }
+    for (run, offs) in &s.offsets {
+        for (ch, v) in offs {
+            if ch == "x_m" || ch == "y_m" {
+                out.push_str(&format!(
+                    "    pivot {} of run {run} = {v:.6} m (tracker frame)\n",
+                    if ch == "x_m" { "x" } else { "y" }
+                ));
+            }
+        }
+    }
     if let Some(b) = &s.bootstrap {
         out.push_str(&format!(
             "[[Bootstrap]] {} replicates ({} converged), seed {}, blocks of {} samples\n",
