@@ -479,6 +479,8 @@ fn ds_without_runs(ds: &Dataset) -> Dataset {
         nominal: ds.nominal.clone(),
         sensors: ds.sensors.clone(),
         limits: ds.limits,
+        camera: ds.camera.clone(),
+        bob: ds.bob.clone(),
         pull_test: None,
         sensor_tables: vec![],
         runs: vec![],
