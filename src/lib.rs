@@ -11,6 +11,7 @@ pub mod calib;
 pub mod data;
 pub mod decay;
 pub mod fit;
+pub mod investigate;
 pub mod io;
 pub mod model;
 pub mod report;

@@ -4,7 +4,7 @@
 
 use nalgebra::DVector;
 use springid::bench::{synthetic_run, truth_setup, BENCH_RELEASES, BENCH_TRUTH};
-use springid::fit::dynamic::{DynamicProblem, Latency, Prior};
+use springid::fit::dynamic::{DynamicProblem, Latency, Prior, PriorCondition};
 use springid::fit::{fd, Jacobian, LeastSquaresProblem};
 use springid::model::SpringPendulum;
 use springid::sim::Tolerances;
@@ -31,11 +31,19 @@ fn joint_jacobian_matches_central_differences() {
             param: 0,
             mean: 171.0,
             sd: 0.5,
+            given: vec![],
         },
+        // Conditioned on k, as the pull test's correlated (k, Ft) enter a fit:
+        // its Jacobian row has a term in k's column too.
         Prior {
             param: 1,
             mean: 5.8,
             sd: 0.05,
+            given: vec![PriorCondition {
+                param: 0,
+                mean: 171.0,
+                slope: -0.02,
+            }],
         },
     ];
     // Latency free at zero delay: there its column is exactly -f_s (the delay's

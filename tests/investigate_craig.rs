@@ -59,8 +59,23 @@ fn investigation_of_craig_2017_reaches_an_adequate_model_and_reproduces_the_comm
     // Each step relaxes exactly one assumption and lowers the AIC.
     for w in steps.windows(2) {
         assert!(w[1]["added"].is_string());
-        assert!(num(&w[1], &["fit", "aic"]) < num(&w[0], &["fit", "aic"]));
+        assert!(num(&w[1], &["scoring_aic"]) < num(&w[0], &["scoring_aic"]));
     }
+    // Every fit carries the pull test as a prior.
+    for s in steps {
+        let priors = s["fit"]["provenance"]["options"]["priors"]
+            .as_str()
+            .unwrap();
+        assert!(
+            priors.contains("pull test"),
+            "{}: priors {priors}",
+            s["spec"]
+        );
+    }
+    // The design model's robust loss down-weights most samples: the model is
+    // wrong, not the sensor, so the step is a plain least-squares refit.
+    assert!(!steps[0]["overreach"].as_array().unwrap().is_empty());
+    assert_eq!(steps[0]["fit"]["provenance"]["options"]["loss"], "Squared");
 
     // The last step is adequate and recovers the truth within its intervals.
     let last = steps.last().unwrap();
@@ -87,6 +102,25 @@ fn investigation_of_craig_2017_reaches_an_adequate_model_and_reproduces_the_comm
             "{name}: truth {truth} outside [{lo}, {hi}]"
         );
     }
+    // The adequate model handles only the sensor drop-outs robustly, raises
+    // no objection, and its dynamic k agrees with the pull test's cubic law.
+    assert!(last["overreach"].as_array().unwrap().is_empty());
+    assert!(
+        last["objections"].as_array().unwrap().is_empty(),
+        "{}",
+        last["objections"]
+    );
+    let k = last["static_beside_dynamic"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|b| b["parameter"] == "k")
+        .expect("k beside the pull test");
+    assert!(num(k, &["z"]).abs() < 3.0, "{k}");
+    assert!(inv["conclusion"]
+        .as_str()
+        .unwrap()
+        .contains("beside the pull test"));
     let lat = &last["fit"]["latency"]["stretch_m"]["ci95"];
     let true_lat = t["sensors"]["stretch"]["latency_s"].as_float().unwrap();
     assert!(lat[0].as_f64().unwrap() <= true_lat && true_lat <= lat[1].as_f64().unwrap());

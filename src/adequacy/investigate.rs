@@ -28,6 +28,12 @@ use crate::decay::{analyse_run, DecayOptions, DecayResult, DecayRig};
 use crate::fit::dynamic::{predictions, DynamicOptions, Latency};
 use crate::fit::identify::{prepare, solve, summarise, FitSummary, IdentifyRequest};
 use crate::fit::RobustLoss;
+use crate::investigate::evidence::{beside, Calibration, StaticBesideDynamic};
+use crate::investigate::guards::{
+    self, fit_objections, step_objections, Judged, Objection, Overreach,
+};
+use crate::investigate::split::{split_run, without_samples, TimeSplit};
+use crate::investigate::symptoms::{effects, PhysicalEffect, Symptom};
 use crate::model::{Feature, Model, SpringPendulum};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -65,6 +71,28 @@ impl Relaxation {
         match self {
             Relaxation::Switch(f) => f.relaxes(),
             Relaxation::StretchLatency => "sensors report instantly",
+        }
+    }
+
+    /// Whether relaxing it answers a symptom of the current model's misfit
+    /// (the physics the symptom points to is what this relaxation adds).
+    pub fn answers(self, symptom: &Symptom) -> bool {
+        use PhysicalEffect as E;
+        let effect = symptom.effect();
+        match self {
+            Relaxation::Switch(Feature::RadialDamping) => effect == E::MissingBounceDamping,
+            Relaxation::Switch(Feature::PivotViscous) => effect == E::MissingSwingDamping,
+            Relaxation::Switch(Feature::PivotCoulomb) => effect == E::DryPivotFriction,
+            Relaxation::Switch(Feature::SpringMass) => {
+                matches!(
+                    effect,
+                    E::BounceFrequency | E::SwingFrequency | E::ExchangePeriod
+                )
+            }
+            Relaxation::Switch(Feature::SpringCubic) => {
+                matches!(effect, E::BounceFrequency | E::ExchangePeriod)
+            }
+            Relaxation::StretchLatency => effect == E::SensorLatency,
         }
     }
 
@@ -121,6 +149,9 @@ pub struct InvestigateOptions {
     pub min_aic_gain: f64,
     /// Called after each fit with a short description (progress bars).
     pub progress: Option<fn(&str)>,
+    /// When no run is left to estimate from, each validation run is split in
+    /// time: this share of its samples estimates, the rest validates.
+    pub split_fraction: f64,
 }
 
 impl Default for InvestigateOptions {
@@ -132,6 +163,7 @@ impl Default for InvestigateOptions {
             dropout_sigmas: 8.0,
             min_aic_gain: 10.0,
             progress: None,
+            split_fraction: 0.6,
         }
     }
 }
@@ -186,6 +218,9 @@ pub struct Candidate {
     pub aic: f64,
     /// AIC change against the current model (negative is better).
     pub delta_aic: f64,
+    /// Why the climb may not take it (empty: it may): objections its fit
+    /// raises that the current model's did not.
+    pub refused: Vec<Objection>,
 }
 
 /// One step of the climb.
@@ -205,10 +240,40 @@ pub struct ModelStep {
     pub adequate: bool,
     /// The verdict in a sentence.
     pub verdict: String,
-    /// Physical diagnoses of what the model misses.
+    /// Physical diagnoses of what the model misses, in words.
     pub diagnoses: Vec<String>,
+    /// The same, typed.
+    pub symptoms: Vec<Symptom>,
     /// Relaxations scored from this model.
     pub candidates: Vec<Candidate>,
+    /// The pull test as carried into this fit (prior) and compared with it.
+    pub calibration: Option<Calibration>,
+    /// The dynamic estimates beside the static ones.
+    pub static_beside_dynamic: Vec<StaticBesideDynamic>,
+    /// What is wrong with this fit's estimates (on a bound, non-physical,
+    /// contradicting the pull test).
+    pub objections: Vec<Objection>,
+    /// Channels where the robust loss down-weighted too many samples; when
+    /// any, `fit` is the plain least-squares refit.
+    pub overreach: Vec<Overreach>,
+    /// AIC of the robust fit the climb compares (differs from `fit.aic`
+    /// when `fit` is the plain refit).
+    pub scoring_aic: f64,
+    /// BIC of the same fit.
+    pub scoring_bic: f64,
+}
+
+/// The best model when none is adequate, and how far it is.
+#[derive(Debug, Clone, Serialize)]
+pub struct BestInadequate {
+    /// Model label.
+    pub model: String,
+    /// Largest residual RMS over noise floor among its judged channels.
+    pub noise_ratio: f64,
+    /// The run-channel where it is largest.
+    pub worst_channel: String,
+    /// Effects its residuals point to.
+    pub effects: Vec<PhysicalEffect>,
 }
 
 /// One row of the assumption audit.
@@ -269,8 +334,12 @@ pub struct Investigation {
     pub decays: Vec<DecayResult>,
     /// The climb, in order.
     pub steps: Vec<ModelStep>,
+    /// Runs split in time into an estimating and a validating part.
+    pub splits: Vec<TimeSplit>,
     /// Label of the simplest adequate model, if any.
     pub chosen: Option<String>,
+    /// With no adequate model: the closest one.
+    pub best_inadequate: Option<BestInadequate>,
     /// The conclusion in words.
     pub conclusion: String,
     /// The verdict rule in words.
@@ -454,10 +523,28 @@ struct Solved {
     runs: Vec<FittedRun>,
 }
 
-fn fit_and_predict(ds: &Dataset, req: &IdentifyRequest) -> Result<Solved, InvestigateError> {
-    let prepared = prepare(ds, req)?;
+/// Fit a request and re-simulate its runs. With a calibration, the pull test
+/// enters the fit as the jointly Gaussian prior of the parameters it measures.
+fn fit_and_predict(
+    ds: &Dataset,
+    req: &IdentifyRequest,
+    calibration: Option<&Calibration>,
+) -> Result<Solved, InvestigateError> {
+    let mut prepared = prepare(ds, req)?;
+    if let Some(cal) = calibration {
+        let priors = cal
+            .priors(&req.model)
+            .map_err(|e| InvestigateError::Setup(format!("pull-test prior: {e}")))?;
+        prepared.setup.priors.extend(priors);
+    }
     let fit = solve(&req.model, &prepared, req)?;
-    let summary = summarise(ds, req, &prepared, &fit);
+    let mut summary = summarise(ds, req, &prepared, &fit);
+    if let Some(cal) = calibration {
+        summary
+            .provenance
+            .options
+            .insert("priors".into(), cal.describe());
+    }
     let predicted = predictions(&req.model, &fit.solved, &req.options.tol)
         .map_err(|e| InvestigateError::Setup(format!("re-simulation failed: {}", e.reason)))?;
     let runs = fit
@@ -549,8 +636,8 @@ fn latency_from_residual(t: &[f64], y: &[f64], y_hat: &[f64], sigma: f64) -> Opt
 }
 
 /// Physical diagnoses of a model's misfit on the estimation runs.
-fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<String> {
-    let mut out = vec![];
+fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<Symptom> {
+    let mut out: Vec<Symptom> = vec![];
     for fr in &solved.runs {
         let (run, t) = (&fr.name, &fr.time_s);
         for fc in &fr.channels {
@@ -566,16 +653,19 @@ fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<S
                 .collect();
             let pick = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
             let (tk, yk, hk) = (pick(t), pick(y), pick(y_hat));
-            let mut push = |s: String| {
-                let s = format!("{run}: {s}");
-                if !out.contains(&s) {
+            let mut push = |s: Symptom| {
+                if !out.iter().any(|o| o.sentence() == s.sentence()) {
                     out.push(s);
                 }
+            };
+            let diagnosed = |diagnosis| Symptom::Diagnosed {
+                run: run.clone(),
+                diagnosis,
             };
             if let Ok(Some(d)) =
                 diagnose_energy_trend(&tk, &yk, &hk, ch, &EnergyTrendOptions::default())
             {
-                push(d.sentence);
+                push(diagnosed(d));
             }
             if ch == Channel::Angle {
                 let opts = ConstantStepOptions {
@@ -583,23 +673,23 @@ fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<S
                     ..ConstantStepOptions::default()
                 };
                 if let Ok(Some(d)) = diagnose_constant_step(&tk, &yk, ch, &opts) {
-                    push(d.sentence);
+                    push(diagnosed(d));
                 }
             }
             if let Ok(Some(d)) =
                 diagnose_frequency_offset(&tk, &yk, &hk, ch, &FrequencyOffsetOptions::default())
             {
-                push(d.sentence);
+                push(diagnosed(d));
             }
             if ch == Channel::Stretch && !spec.stretch_latency {
                 if let Some((d, c)) = latency_from_residual(&tk, &yk, &hk, *sigma) {
                     if c.abs() > 0.3 {
-                        push(format!(
-                            "the stretch residual follows the predicted stretch rate (correlation {c:.2}): \
-                             the ultrasonic reading lags, by at least {:.1} ms (the fit shifts its phase to absorb \
-                             part of a delay; only the rest shows in the residual), so the sensors do not report instantly",
-                            d * 1e3
-                        ));
+                        push(Symptom::SensorLag {
+                            run: run.clone(),
+                            channel: name.clone(),
+                            at_least_s: d,
+                            correlation: c,
+                        });
                     }
                 }
             }
@@ -779,6 +869,32 @@ pub fn investigate(
                 .collect()
         }
     };
+    // One recording is enough: with no run left to estimate from, each
+    // validation run is split in time (its first part estimates, the rest
+    // validates).
+    let mut splits: Vec<TimeSplit> = vec![];
+    let split_dataset: Dataset;
+    let (ds, estimation_runs, validation_runs) = if estimation_runs.is_empty()
+        && !validation_runs.is_empty()
+    {
+        let mut d = ds.clone();
+        let (mut estimate, mut validate) = (vec![], vec![]);
+        for v in &validation_runs {
+            let (next, split) = split_run(&d, v, opts.split_fraction).map_err(|e| {
+                    InvestigateError::Setup(format!(
+                        "no other run to estimate from, and the validation run cannot be split in time: {e}"
+                    ))
+                })?;
+            d = next;
+            estimate.push(split.estimate_run.clone());
+            validate.push(split.validate_run.clone());
+            splits.push(split);
+        }
+        split_dataset = d;
+        (&split_dataset, estimate, validate)
+    } else {
+        (ds, estimation_runs, validation_runs)
+    };
     if estimation_runs.is_empty() {
         return Err(InvestigateError::Setup(
             "no free run with both channels to estimate from (declare role = \"estimate\" in a run's TOML)".into(),
@@ -796,6 +912,16 @@ pub fn investigate(
         _ => None,
     };
     let seed_values = seeds(pull_test.as_ref(), &decays);
+    // The weight the spring carries at rest (bob plus half the spring), for
+    // the tangent of a nonlinear pull-test law.
+    let weight_n = ds.rig.mass_kg.map(|m| {
+        (m + ds.rig.spring_mass_kg.unwrap_or(0.0) / 2.0) * ds.rig.gravity_m_s2.unwrap_or(9.81)
+    });
+    let calibration_of = |spec: &ModelSpec| {
+        pull_test
+            .as_ref()
+            .and_then(|p| Calibration::for_model(p, &model_of(spec), weight_n))
+    };
 
     // 5. The climb.
     let mut steps: Vec<ModelStep> = vec![];
@@ -809,7 +935,9 @@ pub fn investigate(
     let mut series: Vec<RunSeries> = vec![];
     loop {
         progress(opts, &format!("fit {}", spec.label()));
-        let solved = match current.take() {
+        let calibration = calibration_of(&spec);
+        // The fit the climb scores (with the configured loss).
+        let scored = match current.take() {
             Some(s) => s,
             None => fit_and_predict(
                 ds,
@@ -821,8 +949,58 @@ pub fn investigate(
                     None,
                     opts,
                 ),
+                calibration.as_ref(),
             )?,
         };
+        let (scoring_aic, scoring_bic) = (scored.summary.aic, scored.summary.bic);
+        // A robust loss that down-weights much of a channel hides a wrong
+        // model: the step is reported from a plain least-squares refit.
+        let overreach: Vec<Overreach> = if opts.loss == RobustLoss::Squared {
+            vec![]
+        } else {
+            scored
+                .runs
+                .iter()
+                .flat_map(|fr| {
+                    fr.channels.iter().filter_map(move |c| {
+                        guards::overreach(
+                            &fr.name,
+                            &c.name,
+                            &c.measured,
+                            &c.predicted,
+                            c.sigma,
+                            opts.loss,
+                        )
+                    })
+                })
+                .collect()
+        };
+        let plain = if overreach.is_empty() {
+            None
+        } else {
+            progress(
+                opts,
+                &format!("plain least-squares refit of {}", spec.label()),
+            );
+            match plain_refit(
+                ds,
+                &spec,
+                &scored,
+                &estimation_runs,
+                calibration.as_ref(),
+                opts,
+            ) {
+                Ok(p) => Some(p),
+                Err(e) => {
+                    notes.push(format!(
+                        "{}: the plain least-squares refit failed ({e}); the robust fit is reported",
+                        spec.label()
+                    ));
+                    None
+                }
+            }
+        };
+        let solved = plain.as_ref().unwrap_or(&scored);
         let fit = &solved.summary;
         let model = model_of(&spec);
         let params: Vec<f64> = fit
@@ -888,7 +1066,7 @@ pub fn investigate(
                 Some(latency_value.unwrap_or(0.0)),
                 opts,
             );
-            match fit_and_predict(ds, &req) {
+            match fit_and_predict(ds, &req, None) {
                 Ok(vs) => {
                     for fr in &vs.runs {
                         keep_series(fr, "validate");
@@ -940,7 +1118,8 @@ pub fn investigate(
             })
             .collect();
         let adequate = failing.is_empty() && judged.iter().all(|r| !r.channels.is_empty());
-        let verdict = if adequate {
+        let objections = fit_objections(&model, fit, calibration.as_ref());
+        let mut verdict = if adequate {
             format!(
                 "adequate: on the {} run(s) the residuals are at the noise floor and white",
                 if judged.iter().any(|r| r.role == "validate") {
@@ -952,15 +1131,27 @@ pub fn investigate(
         } else {
             format!("inadequate: {}", failing.join(" | "))
         };
-        let diagnoses = if adequate {
+        if !objections.is_empty() {
+            verdict.push_str(&format!(
+                "; estimates in question: {}",
+                objections
+                    .iter()
+                    .map(Objection::sentence)
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            ));
+        }
+        let symptoms = if adequate {
             vec![]
         } else {
-            diagnose(&spec, &solved, mu_g_l)
+            diagnose(&spec, solved, mu_g_l)
         };
 
-        // Score every remaining relaxation from this model (in parallel).
+        // Score every remaining relaxation from this model (in parallel),
+        // starting from the scored fit.
         let mut candidates = vec![];
         let mut best: Option<(Relaxation, Solved)> = None;
+        let mut refused_better: Vec<String> = vec![];
         if !adequate {
             let remaining: Vec<Relaxation> = Relaxation::ALL
                 .into_iter()
@@ -971,26 +1162,50 @@ pub fn investigate(
                 &format!("try {} relaxations of {}", remaining.len(), spec.label()),
             );
             use rayon::prelude::*;
-            let tried: Vec<(Relaxation, Result<Solved, InvestigateError>)> = remaining
+            let tried: Vec<(
+                Relaxation,
+                Option<Calibration>,
+                Result<Solved, InvestigateError>,
+            )> = remaining
                 .par_iter()
                 .map(|r| {
                     let next = with_relaxation(&spec, *r);
-                    let values = start_values(Some(fit), &seed_values);
+                    let values = start_values(Some(&scored.summary), &seed_values);
                     // Scoring needs the AIC to a few units, not full convergence of
                     // models the data will reject anyway.
                     let mut req = request(&next, estimation_runs.clone(), values, None, None, opts);
                     req.options.lm.max_iterations = 60;
-                    (*r, fit_and_predict(ds, &req))
+                    let cal = calibration_of(&next);
+                    let solved = fit_and_predict(ds, &req, cal.as_ref());
+                    (*r, cal, solved)
                 })
                 .collect();
-            for (r, res) in tried {
+            let from = Judged {
+                model: &model,
+                fit: &scored.summary,
+                calibration: calibration.as_ref(),
+            };
+            for (r, cal, res) in tried {
                 match res {
                     Ok(s) => {
+                        let next_model = model_of(&with_relaxation(&spec, r));
+                        let refused = step_objections(
+                            from,
+                            Judged {
+                                model: &next_model,
+                                fit: &s.summary,
+                                calibration: cal.as_ref(),
+                            },
+                        );
                         candidates.push(Candidate {
                             relaxation: r.name().into(),
                             aic: s.summary.aic,
-                            delta_aic: s.summary.aic - fit.aic,
+                            delta_aic: s.summary.aic - scoring_aic,
+                            refused: refused.clone(),
                         });
+                        if !refused.is_empty() {
+                            continue;
+                        }
                         let better = best
                             .as_ref()
                             .is_none_or(|(_, b)| s.summary.aic < b.summary.aic);
@@ -1001,6 +1216,26 @@ pub fn investigate(
                     Err(e) => notes.push(format!("{} + {}: {e}", spec.label(), r.name())),
                 }
             }
+            // Refused relaxations that would have won: the trail says why not.
+            let bar = best
+                .as_ref()
+                .map_or(scoring_aic - opts.min_aic_gain, |(_, b)| b.summary.aic);
+            refused_better = candidates
+                .iter()
+                .filter(|c| !c.refused.is_empty() && c.aic < bar)
+                .map(|c| {
+                    format!(
+                        "{} would lower the AIC by {:.0} but is not accepted: {}",
+                        c.relaxation,
+                        -c.delta_aic,
+                        c.refused
+                            .iter()
+                            .map(Objection::sentence)
+                            .collect::<Vec<_>>()
+                            .join("; ")
+                    )
+                })
+                .collect();
         }
         steps.push(ModelStep {
             spec: spec.clone(),
@@ -1010,44 +1245,51 @@ pub fn investigate(
             runs,
             adequate,
             verdict,
-            diagnoses: diagnoses.clone(),
+            diagnoses: symptoms.iter().map(Symptom::sentence).collect(),
+            symptoms: symptoms.clone(),
             candidates,
+            static_beside_dynamic: calibration
+                .as_ref()
+                .map(|c| beside(c, &solved.summary))
+                .unwrap_or_default(),
+            calibration,
+            objections,
+            overreach,
+            scoring_aic,
+            scoring_bic,
         });
         if adequate {
             break;
         }
         match best {
-            Some((r, s)) if s.summary.aic < solved.summary.aic - opts.min_aic_gain => {
-                let words: Vec<&str> = match r {
-                    Relaxation::Switch(Feature::RadialDamping) => vec!["radial damping"],
-                    Relaxation::Switch(Feature::PivotViscous) => vec!["pivot damping"],
-                    Relaxation::Switch(Feature::PivotCoulomb) => vec!["Coulomb", "constant step"],
-                    Relaxation::Switch(Feature::SpringMass) => {
-                        vec!["spring's own mass", "frequency"]
-                    }
-                    Relaxation::Switch(Feature::SpringCubic) => vec!["frequency", "stiff"],
-                    Relaxation::StretchLatency => vec!["lags"],
-                };
-                let mut why: Vec<String> = diagnoses
+            Some((r, s)) if s.summary.aic < scoring_aic - opts.min_aic_gain => {
+                let mut why: Vec<String> = symptoms
                     .iter()
-                    .filter(|d| words.iter().any(|w| d.contains(w)))
-                    .cloned()
+                    .filter(|d| r.answers(d))
+                    .map(Symptom::sentence)
                     .collect();
                 why.push(format!(
-                    "relaxing \"{}\" ({}) lowers the AIC by {:.0}, the most of the {} relaxations tried",
+                    "relaxing \"{}\" ({}) lowers the AIC by {:.0}, the most of the {} relaxations tried{}",
                     r.assumption(),
                     r.adds(),
-                    solved.summary.aic - s.summary.aic,
-                    steps.last().map_or(0, |s| s.candidates.len())
+                    scoring_aic - s.summary.aic,
+                    steps.last().map_or(0, |s| s.candidates.len()),
+                    if refused_better.is_empty() { "" } else { " that are accepted" }
                 ));
+                why.extend(refused_better);
                 because = why;
                 added = Some(r.name().to_string());
                 spec = with_relaxation(&spec, r);
                 current = Some(s);
             }
             _ => {
+                notes.extend(
+                    refused_better
+                        .iter()
+                        .map(|w| format!("{}: {w}", spec.label())),
+                );
                 notes.push(format!(
-                    "no relaxation lowers the AIC of {} by more than {}: the climb stops",
+                    "no accepted relaxation lowers the AIC of {} by more than {}: the climb stops",
                     spec.label(),
                     opts.min_aic_gain
                 ));
@@ -1057,25 +1299,7 @@ pub fn investigate(
     }
 
     let chosen = steps.iter().find(|s| s.adequate).map(|s| s.spec.label());
-    let conclusion = match &chosen {
-        Some(c) => {
-            let step = steps.iter().find(|s| s.adequate).expect("chosen exists");
-            format!(
-                "The simplest adequate model is {c}: on the held-out run(s) its residuals are at the noise floor \
-                 and white. It was reached from the design model in {} relaxation(s): {}.",
-                steps.len() - 1,
-                steps.iter().filter_map(|s| s.added.clone()).collect::<Vec<_>>().join(", then ")
-                    + if step.added.is_none() { "none" } else { "" }
-            )
-        }
-        None => format!(
-            "No model of the hierarchy is adequate: the last one ({}) still fails ({}). The residuals point to what is \
-             missing: {}",
-            steps.last().map(|s| s.spec.label()).unwrap_or_default(),
-            steps.last().map(|s| s.verdict.clone()).unwrap_or_default(),
-            steps.last().map(|s| s.diagnoses.join("; ")).unwrap_or_default()
-        ),
-    };
+    let (conclusion, best_inadequate) = conclude(&steps);
     let audit = audit(&steps, pull_test.as_ref(), &decays, chosen.is_some());
     let mut provenance = BTreeMap::new();
     provenance.insert("toolkit_version".into(), crate::io::toolkit_version());
@@ -1083,6 +1307,9 @@ pub fn investigate(
     provenance.insert("dropout_sigmas".into(), opts.dropout_sigmas.to_string());
     provenance.insert("min_aic_gain".into(), opts.min_aic_gain.to_string());
     provenance.insert("validation_runs".into(), validation_runs.join(","));
+    if !splits.is_empty() {
+        provenance.insert("split_fraction".into(), opts.split_fraction.to_string());
+    }
     Ok(Investigation {
         dataset: ds.name.clone(),
         description: ds.description.clone(),
@@ -1093,7 +1320,9 @@ pub fn investigate(
         pull_test_robust,
         decays,
         steps,
+        splits,
         chosen,
+        best_inadequate,
         conclusion,
         rule: opts.thresholds.describe(),
         audit,
@@ -1103,6 +1332,192 @@ pub fn investigate(
         series,
         decay_signals,
     })
+}
+
+/// The step refitted by plain least squares: the samples the data themselves
+/// flag as sensor drop-outs ([`crate::signal::spikes`], the same list the
+/// residual statistics leave out) are removed, every other sample counts with
+/// full weight. The prediction is brought back onto the full record by linear
+/// interpolation at the removed instants (figures only: the statistics leave
+/// those samples out).
+fn plain_refit(
+    ds: &Dataset,
+    spec: &ModelSpec,
+    robust: &Solved,
+    runs: &[String],
+    calibration: Option<&Calibration>,
+    opts: &InvestigateOptions,
+) -> Result<Solved, InvestigateError> {
+    let mut clean = ds.clone();
+    for fr in &robust.runs {
+        let mut flagged: Vec<usize> = fr
+            .channels
+            .iter()
+            .flat_map(|c| {
+                crate::signal::spikes(&fr.time_s, &c.measured, c.sigma, opts.dropout_sigmas)
+            })
+            .collect();
+        flagged.sort_unstable();
+        flagged.dedup();
+        if let Some(run) = clean.runs.iter_mut().find(|r| r.name == fr.name) {
+            *run = without_samples(run, &flagged);
+        }
+    }
+    let values = start_values(Some(&robust.summary), &[]);
+    let latency = robust.summary.latency.get("stretch_m").map(|p| p.value);
+    let mut req = request(spec, runs.to_vec(), values, None, None, opts);
+    req.loss = RobustLoss::Squared;
+    for l in &mut req.latency {
+        l.seconds = latency.unwrap_or(0.0);
+    }
+    let mut plain = fit_and_predict(&clean, &req, calibration)?;
+    for fr in &mut plain.runs {
+        let full = ds.runs.iter().find(|r| r.name == fr.name).ok_or_else(|| {
+            InvestigateError::Setup(format!("run {} vanished from the dataset", fr.name))
+        })?;
+        for c in &mut fr.channels {
+            let measured = full.channel(&c.name).ok_or_else(|| {
+                InvestigateError::Setup(format!("run {} has no channel {}", fr.name, c.name))
+            })?;
+            c.predicted = interpolate_at(&fr.time_s, &c.predicted, &full.time_s);
+            c.measured = measured.to_vec();
+        }
+        fr.time_s = full.time_s.clone();
+    }
+    Ok(plain)
+}
+
+/// Linear interpolation of `(t, y)` (t ascending) at `at`, held constant
+/// beyond the ends.
+fn interpolate_at(t: &[f64], y: &[f64], at: &[f64]) -> Vec<f64> {
+    at.iter()
+        .map(|&x| {
+            let i = t.partition_point(|&ti| ti < x);
+            if i == 0 {
+                y[0]
+            } else if i >= t.len() {
+                y[t.len() - 1]
+            } else if t[i] == x {
+                y[i]
+            } else {
+                let w = (x - t[i - 1]) / (t[i] - t[i - 1]);
+                y[i - 1] + w * (y[i] - y[i - 1])
+            }
+        })
+        .collect()
+}
+
+/// Largest residual RMS over noise floor among a step's judged channels
+/// (validation runs when it has them), and where.
+fn worst_noise_ratio(step: &ModelStep) -> Option<(f64, String)> {
+    let validation = step.runs.iter().any(|r| r.role == "validate");
+    step.runs
+        .iter()
+        .filter(|r| !validation || r.role == "validate")
+        .flat_map(|r| {
+            r.channels.iter().map(move |c| {
+                let s = &c.assessment.statistics;
+                (s.residual_rms / s.sigma, format!("{} {}", r.run, c.channel))
+            })
+        })
+        .filter(|(x, _)| x.is_finite())
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+/// The conclusion in words, and the closest model when none is adequate.
+fn conclude(steps: &[ModelStep]) -> (String, Option<BestInadequate>) {
+    let questioned = |s: &ModelStep| {
+        if s.objections.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " Its estimates are in question: {}.",
+                s.objections
+                    .iter()
+                    .map(Objection::sentence)
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            )
+        }
+    };
+    let calibration_words = |s: &ModelStep| {
+        s.static_beside_dynamic
+            .iter()
+            .find(|b| b.parameter == "k")
+            .map(|b| {
+                format!(
+                    " Its dynamic k = {:.2}{} N/m beside the pull test's {:.2} +- {:.2} N/m: {:+.2} % ({:.1} combined standard errors).",
+                    b.dynamic_value.0,
+                    b.dynamic_value
+                        .1
+                        .map(|e| format!(" +- {e:.2}"))
+                        .unwrap_or_default(),
+                    b.static_value.0,
+                    b.static_value.1,
+                    100.0 * b.relative_difference,
+                    b.z.abs()
+                )
+            })
+            .unwrap_or_default()
+    };
+    if let Some(step) = steps.iter().find(|s| s.adequate) {
+        let path: Vec<String> = steps.iter().filter_map(|s| s.added.clone()).collect();
+        let text = format!(
+            "The simplest adequate model is {}: on the held-out run(s) its residuals are at the noise floor \
+             and white. It was reached from the design model in {} relaxation(s): {}.{}{}",
+            step.spec.label(),
+            path.len(),
+            if path.is_empty() { "none".to_string() } else { path.join(", then ") },
+            calibration_words(step),
+            questioned(step)
+        );
+        return (text, None);
+    }
+    let Some((step, (ratio, channel))) = steps
+        .iter()
+        .filter_map(|s| worst_noise_ratio(s).map(|w| (s, w)))
+        .min_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
+    else {
+        return (
+            "No model of the hierarchy could be judged: no run-channel had residual statistics."
+                .into(),
+            None,
+        );
+    };
+    let found = effects(&step.symptoms);
+    let pointing = if found.is_empty() {
+        "Its residual diagnoses find no single physical signature (no decay-rate, frequency, dry-friction or \
+         latency pattern): what is missing lies outside the switches of this hierarchy."
+            .to_string()
+    } else {
+        format!(
+            "Its residuals point to {}.",
+            found
+                .iter()
+                .map(|e| e.words())
+                .collect::<Vec<_>>()
+                .join("; ")
+        )
+    };
+    let text = format!(
+        "No model of the hierarchy is adequate. The closest is {}: its residuals are still {:.1} times the noise \
+         floor ({}). {}{}{}",
+        step.spec.label(),
+        ratio,
+        channel,
+        pointing,
+        calibration_words(step),
+        questioned(step)
+    );
+    (
+        text,
+        Some(BestInadequate {
+            model: step.spec.label(),
+            noise_ratio: ratio,
+            worst_channel: channel,
+            effects: found,
+        }),
+    )
 }
 
 fn audit(

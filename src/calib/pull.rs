@@ -720,6 +720,9 @@ pub struct CubicLaw {
     pub residual_sd_n: f64,
     /// Whether k3 differs from zero at the significance level.
     pub significant: bool,
+    /// Covariance of (Ft, k, k3) in N, N/m, N/m^3 products: the law carried
+    /// as one correlated measurement into dynamic fits.
+    pub covariance: [[f64; 3]; 3],
 }
 
 /// The cubic law (unconstrained, same weights as the line).
@@ -755,6 +758,7 @@ fn cubic_law(
         k3: est(2),
         residual_sd_n: fit.residual_sd,
         significant: p < opts.significance,
+        covariance: std::array::from_fn(|i| std::array::from_fn(|j| fit.covariance[i][j])),
     }))
 }
 

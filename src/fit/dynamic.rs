@@ -58,15 +58,111 @@ pub struct RunData {
 }
 
 /// A Gaussian prior on a parameter (e.g. the pull-test calibration of k and Ft),
-/// entering the cost as one more residual `(p - mean) / sd`.
+/// entering the cost as one more residual
+/// `(p - mean - sum_j slope_j (p_j - mean_j)) / sd`.
+///
+/// With `given` empty it is the marginal `(p - mean) / sd`. With `given` it is
+/// the conditional distribution of `p` given earlier parameters of a jointly
+/// Gaussian measurement, so that a chain of priors p(a) p(b | a) ... carries a
+/// full covariance (the factorisation of a multivariate normal into
+/// conditionals; see [`joint_gaussian_priors`]).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Prior {
     /// Index in the model's parameter vector.
     pub param: usize,
-    /// Prior mean (parameter unit).
+    /// Prior mean (parameter unit), conditional when `given` is not empty.
     pub mean: f64,
-    /// Prior standard deviation (parameter unit).
+    /// Prior standard deviation (parameter unit), conditional when `given` is not empty.
     pub sd: f64,
+    /// The parameters this prior is conditioned on.
+    pub given: Vec<PriorCondition>,
+}
+
+/// One parameter a [`Prior`] is conditioned on.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PriorCondition {
+    /// Index in the model's parameter vector.
+    pub param: usize,
+    /// Its mean (parameter unit).
+    pub mean: f64,
+    /// Regression slope of the prior's parameter on it (ratio of units).
+    pub slope: f64,
+}
+
+impl Prior {
+    /// The prior's residual at parameters `p`.
+    pub fn residual(&self, p: &[f64]) -> f64 {
+        let shift: f64 = self
+            .given
+            .iter()
+            .map(|c| c.slope * (p[c.param] - c.mean))
+            .sum();
+        (p[self.param] - self.mean - shift) / self.sd
+    }
+}
+
+/// Why a joint prior could not be built.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PriorError {
+    /// Means, indices and covariance disagree in size.
+    #[error("a joint prior needs one mean per parameter and a square covariance of that size")]
+    Shape,
+    /// The covariance is not symmetric positive definite.
+    #[error("the covariance of a joint prior is not positive definite")]
+    NotPositiveDefinite,
+}
+
+/// Priors for a jointly Gaussian measurement of several parameters (indices
+/// `params`, means, covariance in parameter units): the chain of conditionals
+/// p(x_0) p(x_1 | x_0) p(x_2 | x_0, x_1) ... Their squared residuals sum to the
+/// Mahalanobis distance `(x - mean)' C^-1 (x - mean)`, so no covariance is
+/// inverted: each conditional is solved from the leading block of `C`.
+pub fn joint_gaussian_priors(
+    params: &[usize],
+    means: &[f64],
+    covariance: &[Vec<f64>],
+) -> Result<Vec<Prior>, PriorError> {
+    let n = params.len();
+    if means.len() != n || covariance.len() != n || covariance.iter().any(|r| r.len() != n) {
+        return Err(PriorError::Shape);
+    }
+    let c = DMatrix::from_fn(n, n, |i, j| covariance[i][j]);
+    let mut out = Vec::with_capacity(n);
+    for i in 0..n {
+        if c[(i, i)].is_nan() || c[(i, i)] <= 0.0 {
+            return Err(PriorError::NotPositiveDefinite);
+        }
+        if i == 0 {
+            out.push(Prior {
+                param: params[0],
+                mean: means[0],
+                sd: c[(0, 0)].sqrt(),
+                given: vec![],
+            });
+            continue;
+        }
+        let lead = c.view((0, 0), (i, i)).into_owned();
+        let cross = c.view((0, i), (i, 1)).into_owned();
+        let chol = lead.cholesky().ok_or(PriorError::NotPositiveDefinite)?;
+        let slopes = chol.solve(&cross);
+        let variance = c[(i, i)] - (cross.transpose() * &slopes)[(0, 0)];
+        if variance.is_nan() || variance <= 0.0 {
+            return Err(PriorError::NotPositiveDefinite);
+        }
+        out.push(Prior {
+            param: params[i],
+            mean: means[i],
+            sd: variance.sqrt(),
+            given: (0..i)
+                .map(|j| PriorCondition {
+                    param: params[j],
+                    mean: means[j],
+                    slope: slopes[j],
+                })
+                .collect(),
+        });
+    }
+    Ok(out)
 }
 
 /// What is fitted and how the decision vector is laid out.
@@ -406,7 +502,7 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
 
         let prior_row0 = m - self.setup.priors.len();
         for (k, prior) in self.setup.priors.iter().enumerate() {
-            residuals[prior_row0 + k] = (p[prior.param] - prior.mean) / prior.sd;
+            residuals[prior_row0 + k] = prior.residual(&p);
         }
         let jacobian = want_jacobian.then(|| {
             if !self.setup.priors.is_empty() {
@@ -426,22 +522,31 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
 
 impl DynamicProblem<'_> {
     /// The priors' rows of the Jacobian: `1 / sd` in the column of the
-    /// parameter each is on (none when that parameter is held).
+    /// parameter each is on and `-slope / sd` in the columns it is conditioned
+    /// on (none for held parameters).
     fn prior_block(&self) -> RowBlock {
         let column_of = |param: usize| self.layout.free.iter().position(|&f| f == param);
         let mut columns: Vec<usize> = self
             .setup
             .priors
             .iter()
-            .filter_map(|prior| column_of(prior.param))
+            .flat_map(|prior| {
+                std::iter::once(prior.param)
+                    .chain(prior.given.iter().map(|c| c.param))
+                    .filter_map(column_of)
+            })
             .collect();
         columns.sort_unstable();
         columns.dedup();
         let mut values = DMatrix::zeros(self.setup.priors.len(), columns.len());
         for (k, prior) in self.setup.priors.iter().enumerate() {
-            if let Some(c) = column_of(prior.param) {
-                let local = columns.binary_search(&c).expect("listed above");
-                values[(k, local)] = 1.0 / prior.sd;
+            let terms = std::iter::once((prior.param, 1.0))
+                .chain(prior.given.iter().map(|c| (c.param, -c.slope)));
+            for (param, coefficient) in terms {
+                if let Some(c) = column_of(param) {
+                    let local = columns.binary_search(&c).expect("listed above");
+                    values[(k, local)] += coefficient / prior.sd;
+                }
             }
         }
         RowBlock { columns, values }

@@ -453,6 +453,7 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
                 param,
                 mean: *mean,
                 sd: *sd,
+                given: vec![],
             })
         })
         .collect();

@@ -105,6 +105,35 @@ fn parameter_rows(fit: &FitSummary) -> Table {
     t
 }
 
+fn calibration_table(step: &ModelStep) -> Table {
+    let mut t = Table::new([
+        "parameter",
+        "pull test",
+        "dynamic fit",
+        "difference",
+        "combined standard errors",
+    ]);
+    for b in &step.static_beside_dynamic {
+        let unit = step
+            .fit
+            .parameters
+            .get(&b.parameter)
+            .map_or("", |p| p.unit.as_str());
+        t.push_row([
+            b.parameter.clone(),
+            fmt_value_unc(b.static_value.0, b.static_value.1, unit),
+            fmt_value_unc(
+                b.dynamic_value.0,
+                b.dynamic_value.1.unwrap_or(f64::NAN),
+                unit,
+            ),
+            format!("{:+.2} %", 100.0 * b.relative_difference),
+            format!("{:.1}", b.z.abs()),
+        ]);
+    }
+    t
+}
+
 fn correlation_table(fit: &FitSummary) -> Table {
     let mut headers = vec![String::new()];
     headers.extend(fit.correlation_order.iter().cloned());
@@ -181,8 +210,8 @@ fn comparison_table(inv: &Investigation) -> Table {
             est_chi,
             fitp,
             chi,
-            format!("{:.0}", s.fit.aic),
-            format!("{:.0}", s.fit.bic),
+            format!("{:.0}", s.scoring_aic),
+            format!("{:.0}", s.scoring_bic),
             if s.adequate { "adequate" } else { "inadequate" }.into(),
         ]);
     }
@@ -386,6 +415,16 @@ pub fn render(inv: &Investigation) -> Result<RenderedReport, ReportError> {
         inv.estimation_runs.join(", "),
         if inv.validation_runs.is_empty() { "none".to_string() } else { inv.validation_runs.join(", ") }
     ));
+    if !inv.splits.is_empty() {
+        doc.paragraph(&format!(
+            "One recording is enough: no other run was left to estimate from, so {}.",
+            inv.splits
+                .iter()
+                .map(|s| s.sentence())
+                .collect::<Vec<_>>()
+                .join("; ")
+        ));
+    }
 
     if let Some(step) = final_step {
         doc.section(&format!("Parameters of {}", step.spec.label()));
@@ -399,6 +438,34 @@ pub fn render(inv: &Investigation) -> Result<RenderedReport, ReportError> {
             step.fit.downweighted_samples,
             fmt_sig(step.fit.condition_number, 3)
         ));
+        if !step.overreach.is_empty() {
+            doc.paragraph(&format!(
+                "These are the plain least-squares estimates (sensor drop-outs flagged from the data left out): {}.",
+                step.overreach
+                    .iter()
+                    .map(|o| o.sentence())
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            ));
+        }
+        if let Some(cal) = &step.calibration {
+            doc.subsection("Static and dynamic spring parameters");
+            doc.paragraph(&format!(
+                "Every dynamic fit carries the pull test as a prior: {}. The estimates beside it:",
+                cal.describe()
+            ));
+            doc.table(&calibration_table(step));
+        }
+        if !step.objections.is_empty() {
+            doc.paragraph("Estimates in question:");
+            doc.list(
+                &step
+                    .objections
+                    .iter()
+                    .map(|o| o.sentence())
+                    .collect::<Vec<_>>(),
+            );
+        }
         doc.subsection("Correlations of the physical parameters");
         doc.table(&correlation_table(&step.fit));
         doc.list(&step.fit.warnings);
@@ -422,17 +489,32 @@ pub fn render(inv: &Investigation) -> Result<RenderedReport, ReportError> {
             );
         }
         doc.paragraph(&format!("Verdict: {}", s.verdict));
+        for o in &s.overreach {
+            doc.paragraph(&format!("Robust loss: {}.", o.sentence()));
+        }
         if !s.diagnoses.is_empty() {
             doc.paragraph("What the residuals say is missing:");
             doc.list(&s.diagnoses);
         }
         if !s.candidates.is_empty() {
-            let mut t = Table::new(["relaxation tried", "AIC", "change in AIC"]);
+            let mut t = Table::new(["relaxation tried", "AIC", "change in AIC", "accepted"]);
             for c in &s.candidates {
                 t.push_row([
                     c.relaxation.clone(),
                     format!("{:.0}", c.aic),
                     format!("{:+.0}", c.delta_aic),
+                    if c.refused.is_empty() {
+                        "yes".to_string()
+                    } else {
+                        format!(
+                            "no: {}",
+                            c.refused
+                                .iter()
+                                .map(|o| o.sentence())
+                                .collect::<Vec<_>>()
+                                .join("; ")
+                        )
+                    },
                 ]);
             }
             doc.table(&t);
@@ -672,7 +754,7 @@ pub fn summary_text(inv: &Investigation) -> String {
         s.push_str(&format!(
             "  step {i}: {:<45} AIC {:>12.0}  {}\n",
             step.spec.label(),
-            step.fit.aic,
+            step.scoring_aic,
             if step.adequate {
                 "adequate"
             } else {
@@ -706,6 +788,9 @@ pub fn summary_text(inv: &Investigation) -> String {
                 fmt_value_unc(p.value * 1e3, p.std_err.map_or(f64::NAN, |e| e * 1e3), "ms")
             ));
         }
+    }
+    for split in &inv.splits {
+        s.push_str(&format!("{}\n", split.sentence()));
     }
     s.push_str(&format!("{}\n", inv.conclusion));
     s

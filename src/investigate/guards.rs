@@ -1,0 +1,673 @@
+//! Guards against confident nonsense: what the loop refuses to accept, and
+//! what it names in a verdict.
+//!
+//! - A fitted parameter on a bound of its range (held there by the solver, so
+//!   with no interval), a non-physical estimate (a sensor that reports before
+//!   the event), or an estimate far from an independent measurement of the
+//!   same quantity is an [`Objection`].
+//! - A relaxation of the climb is accepted only if its fit raises no objection
+//!   the current model did not already have ([`step_objections`]): a model
+//!   that fits better only by moving k away from the pull test, or by putting
+//!   a parameter on a bound, has traded physics for fit.
+//! - A robust loss that down-weights a large share of a channel's samples is
+//!   hiding a wrong model, not a few sensor drop-outs ([`overreach`]).
+
+use super::evidence::{beside, Calibration};
+use crate::fit::dynamic::MAX_LATENCY_S;
+use crate::fit::identify::FitSummary;
+use crate::fit::RobustLoss;
+use crate::model::{Model, SpringPendulum};
+use serde::Serialize;
+
+/// Combined standard errors beyond which a dynamic estimate contradicts its
+/// independent measurement.
+pub const MAX_CALIBRATION_Z: f64 = 3.0;
+
+/// How much further (combined standard errors) a relaxation may move an
+/// estimate that already disagrees with its measurement before the move
+/// counts as pulling it away: the comparison's own scatter.
+pub const PULL_TOLERANCE_Z: f64 = 1.0;
+
+/// Largest share of a channel's samples a robust loss may down-weight and
+/// still be read as handling sensor drop-outs.
+pub const MAX_DOWNWEIGHTED_FRACTION: f64 = 0.02;
+
+/// Which end of its range a parameter sits on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundSide {
+    /// The lower bound.
+    Lower,
+    /// The upper bound.
+    Upper,
+}
+
+/// Why an estimate cannot describe a real rig.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NonPhysicalKind {
+    /// A sensor latency below zero: the reading would come before the motion.
+    NegativeLatency,
+}
+
+/// Something wrong with a fit's estimates.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Objection {
+    /// The estimate disagrees with an independent (static) measurement.
+    ContradictsCalibration {
+        /// Parameter.
+        parameter: String,
+        /// Dynamic estimate.
+        estimate: f64,
+        /// Static measurement.
+        measured: f64,
+        /// `(estimate - measured) / combined standard error`.
+        z: f64,
+        /// The same for the model the relaxation started from (`None`: it
+        /// had no such parameter or no measurement of it).
+        previous_z: Option<f64>,
+    },
+    /// A free parameter sits on a bound of its range.
+    OnBound {
+        /// Parameter (or `latency of <channel>`).
+        parameter: String,
+        /// Its value.
+        value: f64,
+        /// Which bound.
+        side: BoundSide,
+    },
+    /// An estimate no real rig can have.
+    NonPhysical {
+        /// Parameter.
+        parameter: String,
+        /// Estimate.
+        value: f64,
+        /// Its standard error.
+        std_err: Option<f64>,
+        /// Why.
+        why: NonPhysicalKind,
+    },
+}
+
+impl Objection {
+    /// The objection in a sentence.
+    pub fn sentence(&self) -> String {
+        match self {
+            Objection::ContradictsCalibration {
+                parameter,
+                estimate,
+                measured,
+                z,
+                previous_z,
+            } => format!(
+                "{parameter} = {} lies {:.1} combined standard errors from the pull test's {}{}",
+                sig(*estimate),
+                z.abs(),
+                sig(*measured),
+                previous_z
+                    .map(|p| format!(" (the model it relaxes: {:.1})", p.abs()))
+                    .unwrap_or_default()
+            ),
+            Objection::OnBound {
+                parameter,
+                value,
+                side,
+            } => format!(
+                "{parameter} = {} sits on its {} bound: the data push it beyond the physical range, and it has no interval",
+                sig(*value),
+                match side {
+                    BoundSide::Lower => "lower",
+                    BoundSide::Upper => "upper",
+                }
+            ),
+            Objection::NonPhysical {
+                parameter,
+                value,
+                std_err,
+                why,
+            } => match why {
+                NonPhysicalKind::NegativeLatency => format!(
+                    "{parameter} = {:.2}{} ms is negative: the sensor would read before the motion happens",
+                    value * 1e3,
+                    std_err
+                        .map(|s| format!(" +- {:.2}", s * 1e3))
+                        .unwrap_or_default()
+                ),
+            },
+        }
+    }
+
+    /// The parameter objected to.
+    pub fn parameter(&self) -> &str {
+        match self {
+            Objection::ContradictsCalibration { parameter, .. }
+            | Objection::OnBound { parameter, .. }
+            | Objection::NonPhysical { parameter, .. } => parameter,
+        }
+    }
+}
+
+/// Four or five significant figures, in the notation a reader expects.
+fn sig(v: f64) -> String {
+    if v == 0.0 || (1e-3..1e5).contains(&v.abs()) {
+        let decimals = (4 - v.abs().log10().floor() as i32).clamp(0, 7) as usize;
+        format!("{v:.decimals$}")
+    } else {
+        format!("{v:.4e}")
+    }
+}
+
+/// Free physical parameters and latencies on a bound of their range.
+pub fn on_bounds(model: &SpringPendulum, fit: &FitSummary) -> Vec<Objection> {
+    let near = |v: f64, b: f64| b.is_finite() && (v - b).abs() <= 1e-12 * b.abs().max(1e-9);
+    let mut out = vec![];
+    for spec in model.parameters() {
+        let Some(p) = fit.parameters.get(spec.name) else {
+            continue;
+        };
+        if !p.free {
+            continue;
+        }
+        let side = if near(p.value, spec.lower) || p.value < spec.lower {
+            Some(BoundSide::Lower)
+        } else if near(p.value, spec.upper) || p.value > spec.upper {
+            Some(BoundSide::Upper)
+        } else {
+            None
+        };
+        if let Some(side) = side {
+            out.push(Objection::OnBound {
+                parameter: spec.name.to_string(),
+                value: p.value,
+                side,
+            });
+        }
+    }
+    for (channel, p) in &fit.latency {
+        let side = if p.value <= -MAX_LATENCY_S * (1.0 - 1e-9) {
+            Some(BoundSide::Lower)
+        } else if p.value >= MAX_LATENCY_S * (1.0 - 1e-9) {
+            Some(BoundSide::Upper)
+        } else {
+            None
+        };
+        if let Some(side) = side {
+            out.push(Objection::OnBound {
+                parameter: format!("latency of {channel}"),
+                value: p.value,
+                side,
+            });
+        }
+    }
+    out
+}
+
+/// Estimates no real rig can have: a latency below zero by more than
+/// [`MAX_CALIBRATION_Z`] standard errors (a latency consistent with zero is
+/// no delay, not a negative one).
+pub fn non_physical(fit: &FitSummary) -> Vec<Objection> {
+    fit.latency
+        .iter()
+        .filter(|(_, p)| p.value < -MAX_CALIBRATION_Z * p.std_err.unwrap_or(0.0))
+        .map(|(channel, p)| Objection::NonPhysical {
+            parameter: format!("latency of {channel}"),
+            value: p.value,
+            std_err: p.std_err,
+            why: NonPhysicalKind::NegativeLatency,
+        })
+        .collect()
+}
+
+/// Estimates that lie more than [`MAX_CALIBRATION_Z`] combined standard
+/// errors from the calibration.
+pub fn contradictions(cal: &Calibration, fit: &FitSummary) -> Vec<Objection> {
+    beside(cal, fit)
+        .into_iter()
+        .filter(|b| b.z.abs() > MAX_CALIBRATION_Z)
+        .map(|b| Objection::ContradictsCalibration {
+            parameter: b.parameter,
+            estimate: b.dynamic_value.0,
+            measured: b.static_value.0,
+            z: b.z,
+            previous_z: None,
+        })
+        .collect()
+}
+
+/// Everything wrong with one fit's estimates, judged on its own.
+pub fn fit_objections(
+    model: &SpringPendulum,
+    fit: &FitSummary,
+    cal: Option<&Calibration>,
+) -> Vec<Objection> {
+    let mut out = on_bounds(model, fit);
+    out.extend(non_physical(fit));
+    if let Some(c) = cal {
+        out.extend(contradictions(c, fit));
+    }
+    out
+}
+
+/// The model a relaxation starts from, or leads to: its model, fit and the
+/// calibration it is compared with.
+#[derive(Clone, Copy)]
+pub struct Judged<'a> {
+    /// The model.
+    pub model: &'a SpringPendulum,
+    /// Its fit.
+    pub fit: &'a FitSummary,
+    /// Its calibration.
+    pub calibration: Option<&'a Calibration>,
+}
+
+/// Objections a relaxation's fit raises that the model it relaxes did not:
+/// a parameter newly on a bound, a newly non-physical estimate, or an estimate
+/// moved beyond [`MAX_CALIBRATION_Z`] from its measurement and further from
+/// it than before by more than [`PULL_TOLERANCE_Z`]. Any of them refuses the step.
+pub fn step_objections(from: Judged<'_>, to: Judged<'_>) -> Vec<Objection> {
+    let before = fit_objections(from.model, from.fit, from.calibration);
+    let had = |o: &Objection| {
+        before.iter().any(|b| {
+            b.parameter() == o.parameter() && std::mem::discriminant(b) == std::mem::discriminant(o)
+        })
+    };
+    let previous_z = |name: &str| -> Option<f64> {
+        let cal = from.calibration?;
+        beside(cal, from.fit)
+            .into_iter()
+            .find(|b| b.parameter == name)
+            .map(|b| b.z)
+    };
+    fit_objections(to.model, to.fit, to.calibration)
+        .into_iter()
+        .filter_map(|o| match o {
+            Objection::ContradictsCalibration {
+                parameter,
+                estimate,
+                measured,
+                z,
+                ..
+            } => {
+                let prev = previous_z(&parameter);
+                let pulled = z.abs() > prev.map_or(0.0, f64::abs) + PULL_TOLERANCE_Z;
+                pulled.then_some(Objection::ContradictsCalibration {
+                    parameter,
+                    estimate,
+                    measured,
+                    z,
+                    previous_z: prev,
+                })
+            }
+            other => (!had(&other)).then_some(other),
+        })
+        .collect()
+}
+
+/// A robust loss that down-weighted more than [`MAX_DOWNWEIGHTED_FRACTION`]
+/// of a run-channel's samples.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Overreach {
+    /// Run.
+    pub run: String,
+    /// Channel.
+    pub channel: String,
+    /// Samples down-weighted.
+    pub downweighted: usize,
+    /// Samples of the channel.
+    pub samples: usize,
+}
+
+impl Overreach {
+    /// Share down-weighted.
+    pub fn fraction(&self) -> f64 {
+        self.downweighted as f64 / self.samples.max(1) as f64
+    }
+
+    /// In a sentence.
+    pub fn sentence(&self) -> String {
+        format!(
+            "the robust loss down-weighted {} of {} samples ({:.1} %) of {} {}, more than the {:.0} % sensor drop-outs explain: the model, not the sensor, is the likely cause, so the fit was repeated by plain least squares",
+            self.downweighted,
+            self.samples,
+            100.0 * self.fraction(),
+            self.run,
+            self.channel,
+            100.0 * MAX_DOWNWEIGHTED_FRACTION
+        )
+    }
+}
+
+/// Samples of a channel the loss down-weights: `|y - y_hat| / sigma` beyond
+/// its scale. `None` when that share is within [`MAX_DOWNWEIGHTED_FRACTION`].
+pub fn overreach(
+    run: &str,
+    channel: &str,
+    measured: &[f64],
+    predicted: &[f64],
+    sigma: f64,
+    loss: RobustLoss,
+) -> Option<Overreach> {
+    let downweighted = measured
+        .iter()
+        .zip(predicted)
+        .filter(|(y, h)| loss.is_downweighted((*y - *h) / sigma))
+        .count();
+    let o = Overreach {
+        run: run.to_string(),
+        channel: channel.to_string(),
+        downweighted,
+        samples: measured.len(),
+    };
+    (o.fraction() > MAX_DOWNWEIGHTED_FRACTION).then_some(o)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fit::identify::{ParamOut, Provenance};
+    use std::collections::BTreeMap;
+
+    /// A fit summary with the given free parameters (value, standard error)
+    /// and stretch latency; everything else empty.
+    fn summary(
+        model: &SpringPendulum,
+        free: &[(&str, f64, Option<f64>)],
+        latency: Option<(f64, f64)>,
+    ) -> FitSummary {
+        let mut parameters = BTreeMap::new();
+        for spec in model.parameters() {
+            let (value, std_err, is_free) = free
+                .iter()
+                .find(|(n, _, _)| *n == spec.name)
+                .map_or((1.0, None, false), |(_, v, e)| (*v, *e, true));
+            parameters.insert(
+                spec.name.to_string(),
+                ParamOut {
+                    value,
+                    std_err,
+                    ci95: None,
+                    unit: spec.unit.to_string(),
+                    free: is_free,
+                },
+            );
+        }
+        let mut lat = BTreeMap::new();
+        if let Some((v, e)) = latency {
+            lat.insert(
+                "stretch_m".to_string(),
+                ParamOut {
+                    value: v,
+                    std_err: Some(e),
+                    ci95: None,
+                    unit: "s".into(),
+                    free: true,
+                },
+            );
+        }
+        FitSummary {
+            dataset: "constructed".into(),
+            model: model.name(),
+            runs: vec![],
+            parameter_order: model
+                .parameters()
+                .iter()
+                .map(|s| s.name.to_string())
+                .collect(),
+            parameters,
+            initial_states: BTreeMap::new(),
+            offsets: BTreeMap::new(),
+            latency: lat,
+            noise: BTreeMap::new(),
+            noise_per_run: BTreeMap::new(),
+            cost: 0.0,
+            chi_square: 0.0,
+            reduced_chi_square: 1.0,
+            objective: 0.0,
+            n_inliers: 0,
+            n_samples: 0,
+            n_estimated: 0,
+            aic: 0.0,
+            bic: 0.0,
+            correlation_order: vec![],
+            correlation: vec![],
+            condition_number: 1.0,
+            warnings: vec![],
+            iterations: 0,
+            evaluations: 0,
+            failed_evaluations: vec![],
+            converged: true,
+            termination: String::new(),
+            downweighted_samples: 0,
+            stages: vec![],
+            bootstrap: None,
+            provenance: Provenance {
+                toolkit_version: String::new(),
+                input_sha256: BTreeMap::new(),
+                options: BTreeMap::new(),
+            },
+        }
+    }
+
+    /// A pull test of k = 100 +- 1 N/m, Ft = 5 +- 0.1 N (uncorrelated).
+    fn pull_test() -> Calibration {
+        Calibration {
+            law: super::super::evidence::CalibrationLaw::Linear,
+            parameters: vec!["Ft".into(), "k".into()],
+            values: vec![5.0, 100.0],
+            covariance: vec![vec![0.01, 0.0], vec![0.0, 1.0]],
+        }
+    }
+
+    fn judged<'a>(m: &'a SpringPendulum, f: &'a FitSummary, c: &'a Calibration) -> Judged<'a> {
+        Judged {
+            model: m,
+            fit: f,
+            calibration: Some(c),
+        }
+    }
+
+    #[test]
+    fn a_relaxation_that_pulls_k_five_standard_errors_from_the_pull_test_is_refused() {
+        let cal = pull_test();
+        let design = SpringPendulum::from_name("design").unwrap();
+        let damped = SpringPendulum::from_name("design+radial-damping").unwrap();
+        let from = summary(
+            &design,
+            &[("k", 100.2, Some(0.3)), ("Ft", 5.0, Some(0.02))],
+            None,
+        );
+        // k = 105.2 +- 0.3 against 100 +- 1: 5.0 combined standard errors.
+        let pulled = summary(
+            &damped,
+            &[
+                ("k", 105.22, Some(0.3)),
+                ("Ft", 5.0, Some(0.02)),
+                ("c_r", 0.1, Some(0.01)),
+            ],
+            None,
+        );
+        let refused = step_objections(judged(&design, &from, &cal), judged(&damped, &pulled, &cal));
+        assert_eq!(refused.len(), 1, "{refused:?}");
+        match &refused[0] {
+            Objection::ContradictsCalibration { parameter, z, .. } => {
+                assert_eq!(parameter, "k");
+                assert!((z - 5.0).abs() < 0.01, "z = {z}");
+            }
+            other => panic!("wrong objection {other:?}"),
+        }
+        assert!(refused[0]
+            .sentence()
+            .contains("5.0 combined standard errors"));
+        // Within 3 combined standard errors: accepted.
+        let near = summary(
+            &damped,
+            &[
+                ("k", 102.5, Some(0.3)),
+                ("Ft", 5.0, Some(0.02)),
+                ("c_r", 0.1, Some(0.01)),
+            ],
+            None,
+        );
+        assert!(
+            step_objections(judged(&design, &from, &cal), judged(&damped, &near, &cal)).is_empty()
+        );
+    }
+
+    #[test]
+    fn a_model_already_far_from_the_pull_test_may_move_closer_but_not_further() {
+        let cal = pull_test();
+        let design = SpringPendulum::from_name("design").unwrap();
+        let damped = SpringPendulum::from_name("design+radial-damping").unwrap();
+        // Design: k 10.0 combined SE low.
+        let from = summary(
+            &design,
+            &[("k", 90.0, Some(0.0)), ("Ft", 5.0, Some(0.02))],
+            None,
+        );
+        let closer = summary(
+            &damped,
+            &[
+                ("k", 94.0, Some(0.0)),
+                ("Ft", 5.0, Some(0.02)),
+                ("c_r", 0.1, None),
+            ],
+            None,
+        );
+        let same = summary(
+            &damped,
+            &[
+                ("k", 89.5, Some(0.0)),
+                ("Ft", 5.0, Some(0.02)),
+                ("c_r", 0.1, None),
+            ],
+            None,
+        );
+        let further = summary(
+            &damped,
+            &[
+                ("k", 88.0, Some(0.0)),
+                ("Ft", 5.0, Some(0.02)),
+                ("c_r", 0.1, None),
+            ],
+            None,
+        );
+        let check = |to: &FitSummary| {
+            step_objections(judged(&design, &from, &cal), judged(&damped, to, &cal))
+        };
+        assert!(check(&closer).is_empty());
+        assert!(
+            check(&same).is_empty(),
+            "0.5 SE further is within the comparison's scatter"
+        );
+        let refused = check(&further);
+        assert!(
+            matches!(&refused[..], [Objection::ContradictsCalibration { previous_z: Some(p), .. }] if (p + 10.0).abs() < 1e-9),
+            "{refused:?}"
+        );
+        // The fit on its own is still named as contradicting the pull test.
+        assert!(fit_objections(&damped, &closer, Some(&cal)).iter().any(
+            |o| matches!(o, Objection::ContradictsCalibration { parameter, .. } if parameter == "k")
+        ));
+    }
+
+    #[test]
+    fn a_parameter_newly_on_its_bound_or_a_negative_latency_refuses_the_step() {
+        let cal = pull_test();
+        let design = SpringPendulum::from_name("design").unwrap();
+        let damped = SpringPendulum::from_name("design+radial-damping").unwrap();
+        let from = summary(
+            &design,
+            &[("k", 100.0, Some(0.3)), ("Ft", 5.0, Some(0.02))],
+            None,
+        );
+        let on_bound = summary(
+            &damped,
+            &[
+                ("k", 100.0, Some(0.3)),
+                ("Ft", 5.0, Some(0.02)),
+                ("c_r", 0.0, None),
+            ],
+            None,
+        );
+        let refused = step_objections(
+            judged(&design, &from, &cal),
+            judged(&damped, &on_bound, &cal),
+        );
+        assert!(
+            matches!(&refused[..], [Objection::OnBound { parameter, side: BoundSide::Lower, .. }] if parameter == "c_r"),
+            "{refused:?}"
+        );
+        // Already on its bound before: the relaxation did not put it there.
+        let both = summary(
+            &damped,
+            &[
+                ("k", 100.0, Some(0.3)),
+                ("Ft", 0.0, None),
+                ("c_r", 0.1, Some(0.01)),
+            ],
+            None,
+        );
+        let from_bound = summary(&design, &[("k", 100.0, Some(0.3)), ("Ft", 0.0, None)], None);
+        assert!(step_objections(
+            judged(&design, &from_bound, &cal),
+            judged(&damped, &both, &cal)
+        )
+        .iter()
+        .all(|o| !matches!(o, Objection::OnBound { .. })));
+        // A latency of -3.8 +- 0.5 ms is non-physical; -0.5 +- 0.5 ms is no delay.
+        let late = summary(
+            &design,
+            &[("k", 100.0, Some(0.3)), ("Ft", 5.0, Some(0.02))],
+            Some((-3.8e-3, 0.5e-3)),
+        );
+        let refused = step_objections(judged(&design, &from, &cal), judged(&design, &late, &cal));
+        assert!(
+            matches!(
+                &refused[..],
+                [Objection::NonPhysical {
+                    why: NonPhysicalKind::NegativeLatency,
+                    ..
+                }]
+            ),
+            "{refused:?}"
+        );
+        assert!(refused[0].sentence().contains("-3.80"));
+        let zero = summary(
+            &design,
+            &[("k", 100.0, Some(0.3)), ("Ft", 5.0, Some(0.02))],
+            Some((-0.5e-3, 0.5e-3)),
+        );
+        assert!(non_physical(&zero).is_empty());
+    }
+
+    #[test]
+    fn overreach_counts_samples_beyond_the_loss_scale() {
+        let loss = RobustLoss::Huber { scale: 3.0 };
+        let predicted = vec![0.0; 1000];
+        let mut measured = vec![0.5; 1000];
+        // 30 samples (3 %) at 10 sigma: beyond what drop-outs explain.
+        for v in measured.iter_mut().take(30) {
+            *v = 10.0;
+        }
+        let o =
+            overreach("run", "stretch_m", &measured, &predicted, 1.0, loss).expect("3 % flagged");
+        assert_eq!((o.downweighted, o.samples), (30, 1000));
+        assert!(o.sentence().contains("the model, not the sensor"));
+        // 15 samples (1.5 %): drop-outs.
+        for v in measured.iter_mut().skip(15).take(15) {
+            *v = 0.5;
+        }
+        assert!(overreach("run", "stretch_m", &measured, &predicted, 1.0, loss).is_none());
+        // Plain least squares down-weights nothing.
+        assert!(overreach(
+            "run",
+            "stretch_m",
+            &vec![10.0; 1000],
+            &predicted,
+            1.0,
+            RobustLoss::Squared
+        )
+        .is_none());
+    }
+}
