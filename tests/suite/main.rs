@@ -18,6 +18,7 @@ mod fit_multistart;
 mod fit_recovery;
 mod fit_wild_start;
 mod investigate_craig;
+mod investigate_guards;
 mod nist_linear;
 mod nist_nonlinear;
 mod report_demo;
