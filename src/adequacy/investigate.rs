@@ -49,12 +49,14 @@ pub enum Relaxation {
 
 impl Relaxation {
     /// Every relaxation the loop may try, in the order of the documents' list.
-    pub const ALL: [Relaxation; 6] = [
+    pub const ALL: [Relaxation; 8] = [
         Relaxation::Switch(Feature::SpringMass),
         Relaxation::Switch(Feature::RadialDamping),
         Relaxation::Switch(Feature::SpringCubic),
         Relaxation::Switch(Feature::PivotViscous),
         Relaxation::Switch(Feature::PivotCoulomb),
+        Relaxation::Switch(Feature::ExtendedBob),
+        Relaxation::Switch(Feature::AirDrag),
         Relaxation::StretchLatency,
     ];
 
@@ -92,6 +94,12 @@ impl Relaxation {
             Relaxation::Switch(Feature::SpringCubic) => {
                 matches!(effect, E::BounceFrequency | E::ExchangePeriod)
             }
+            // A bob of finite size swings as a compound pendulum.
+            Relaxation::Switch(Feature::ExtendedBob) => effect == E::SwingFrequency,
+            // Quadratic drag loses energy in both modes, faster at large amplitude.
+            Relaxation::Switch(Feature::AirDrag) => {
+                matches!(effect, E::MissingBounceDamping | E::MissingSwingDamping)
+            }
             Relaxation::StretchLatency => effect == E::SensorLatency,
         }
     }
@@ -106,6 +114,10 @@ impl Relaxation {
             Relaxation::Switch(Feature::PivotViscous) => "pivot viscous torque -c_theta theta'",
             Relaxation::Switch(Feature::PivotCoulomb) => "pivot Coulomb torque -tau_c sgn(theta')",
             Relaxation::Switch(Feature::SpringCubic) => "cubic spring force k3 r^3",
+            Relaxation::Switch(Feature::ExtendedBob) => {
+                "a bob of finite size: centre of mass d_cm beyond the spring's end, inertia I_cm"
+            }
+            Relaxation::Switch(Feature::AirDrag) => "quadratic air drag -c_d |v| v on the bob",
             Relaxation::StretchLatency => "a delay d of the ultrasonic stretch reading",
         }
     }
@@ -1600,22 +1612,14 @@ fn audit(
         .map(|d| format!("bounce-decay run {}: {}", d.run, d.choice.verdict));
     rows.push(relaxation_row(
         "neglect all material and air damping",
-        &["radial-damping", "pivot-viscous"],
+        &["radial-damping", "pivot-viscous", "air-drag"],
         bounce,
     ));
-    let indirect = if adequate {
-        "not modelled (the rigid-body bob is the next level of the hierarchy); the adequate model's residuals are \
-         white at the noise floor, so its effect is below this data's resolution"
-    } else {
-        "not modelled (the rigid-body bob is the next level of the hierarchy); with no adequate model, the data \
-         cannot clear it"
-    };
-    rows.push(AuditRow {
-        assumption: "point mass (no rotational inertia of the bob)".into(),
-        test: "indirect: residual whiteness of the adequate model".into(),
-        evidence: indirect.into(),
-        outcome: if adequate { "holds" } else { "untested" }.into(),
-    });
+    rows.push(relaxation_row(
+        "point mass (no rotational inertia of the bob)",
+        &["extended-bob"],
+        None,
+    ));
     rows.push(AuditRow {
         assumption: "two degrees of freedom (no out-of-plane motion, no spring bending)".into(),
         test: "cannot be tested: the sensors see only the in-plane angle and the stretch".into(),
