@@ -130,16 +130,24 @@ pub struct ModelSpec {
     pub model: String,
     /// Whether the stretch latency is estimated.
     pub stretch_latency: bool,
+    /// Parameters of a relaxation held on the bound their fit ran onto (the
+    /// data do not resolve them; the rest of the relaxation is what the data
+    /// need): name and value.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub held: Vec<(String, f64)>,
 }
 
 impl ModelSpec {
     /// Name used in tables and file names.
     pub fn label(&self) -> String {
+        let mut label = self.model.clone();
         if self.stretch_latency {
-            format!("{}+stretch-latency", self.model)
-        } else {
-            self.model.clone()
+            label.push_str("+stretch-latency");
         }
+        for (name, _) in &self.held {
+            label.push_str(&format!("+{name}-held"));
+        }
+        label
     }
 }
 
@@ -409,6 +417,7 @@ fn with_relaxation(spec: &ModelSpec, r: Relaxation) -> ModelSpec {
         Relaxation::StretchLatency => ModelSpec {
             model: spec.model.clone(),
             stretch_latency: true,
+            held: spec.held.clone(),
         },
         Relaxation::Switch(f) => {
             let mut m = model_of(spec).features().to_vec();
@@ -416,9 +425,19 @@ fn with_relaxation(spec: &ModelSpec, r: Relaxation) -> ModelSpec {
             ModelSpec {
                 model: SpringPendulum::new(&m).name(),
                 stretch_latency: spec.stretch_latency,
+                held: spec.held.clone(),
             }
         }
     }
+}
+
+/// A candidate's name in the trail: the relaxation, plus what of it is held.
+fn candidate_name(r: Relaxation, from: &ModelSpec, next: &ModelSpec) -> String {
+    let mut name = r.name().to_string();
+    for (p, _) in next.held.iter().filter(|h| !from.held.contains(h)) {
+        name.push_str(&format!(" ({p} held)"));
+    }
+    name
 }
 
 fn has(spec: &ModelSpec, r: Relaxation) -> bool {
@@ -496,11 +515,15 @@ fn request(
             model
                 .parameters()
                 .iter()
-                .filter(|s| !s.rig_constant)
+                .filter(|s| !s.rig_constant && !spec.held.iter().any(|(n, _)| n == s.name))
                 .map(|s| s.name.to_string())
                 .collect(),
         )
     });
+    // Held parameters take their held value whatever the start values say
+    // (the last value given for a name wins).
+    let mut values = values;
+    values.extend(spec.held.iter().cloned());
     IdentifyRequest {
         model,
         runs,
@@ -654,7 +677,9 @@ fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<S
         let (run, t) = (&fr.name, &fr.time_s);
         for fc in &fr.channels {
             let (name, y, y_hat, sigma) = (&fc.name, &fc.measured, &fc.predicted, &fc.sigma);
-            let ch = if name == "stretch_m" {
+            // A camera's vertical coordinate follows the bounce, its
+            // horizontal one the swing.
+            let ch = if name == "stretch_m" || name == "y_m" {
                 Channel::Stretch
             } else {
                 Channel::Angle
@@ -693,7 +718,7 @@ fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<S
             {
                 push(diagnosed(d));
             }
-            if ch == Channel::Stretch && !spec.stretch_latency {
+            if name == "stretch_m" && !spec.stretch_latency {
                 if let Some((d, c)) = latency_from_residual(&tk, &yk, &hk, *sigma) {
                     if c.abs() > 0.3 {
                         push(Symptom::SensorLag {
@@ -940,6 +965,7 @@ pub fn investigate(
     let mut spec = ModelSpec {
         model: "design".into(),
         stretch_latency: false,
+        held: vec![],
     };
     let mut because: Vec<String> = vec![];
     let mut added: Option<String> = None;
@@ -1162,7 +1188,7 @@ pub fn investigate(
         // Score every remaining relaxation from this model (in parallel),
         // starting from the scored fit.
         let mut candidates = vec![];
-        let mut best: Option<(Relaxation, Solved)> = None;
+        let mut best: Option<(Relaxation, ModelSpec, Solved)> = None;
         let mut refused_better: Vec<String> = vec![];
         if !adequate {
             let remaining: Vec<Relaxation> = Relaxation::ALL
@@ -1174,11 +1200,13 @@ pub fn investigate(
                 &format!("try {} relaxations of {}", remaining.len(), spec.label()),
             );
             use rayon::prelude::*;
-            let tried: Vec<(
+            type Tried = (
                 Relaxation,
+                ModelSpec,
                 Option<Calibration>,
                 Result<Solved, InvestigateError>,
-            )> = remaining
+            );
+            let tried: Vec<Tried> = remaining
                 .par_iter()
                 .map(|r| {
                     let next = with_relaxation(&spec, *r);
@@ -1189,7 +1217,39 @@ pub fn investigate(
                     req.options.lm.max_iterations = 60;
                     let cal = calibration_of(&next);
                     let solved = fit_and_predict(ds, &req, cal.as_ref());
-                    (*r, cal, solved)
+                    // Parameters this relaxation adds that run onto a bound are
+                    // not resolved by the data: held there, the rest of the
+                    // relaxation is scored (unless nothing of it would be left).
+                    let next_model = model_of(&next);
+                    let new_on_bound: Vec<(String, f64)> = solved
+                        .as_ref()
+                        .map(|s| {
+                            guards::on_bounds(&next_model, &s.summary)
+                                .into_iter()
+                                .filter_map(|o| match o {
+                                    Objection::OnBound {
+                                        parameter, value, ..
+                                    } if model.param_index(&parameter).is_none()
+                                        && next_model.param_index(&parameter).is_some() =>
+                                    {
+                                        Some((parameter, value))
+                                    }
+                                    _ => None,
+                                })
+                                .collect()
+                        })
+                        .unwrap_or_default();
+                    let added_params = next_model.parameters().len() - model.parameters().len();
+                    if new_on_bound.is_empty() || new_on_bound.len() >= added_params {
+                        return (*r, next, cal, solved);
+                    }
+                    let mut held = next.clone();
+                    held.held.extend(new_on_bound);
+                    let values = start_values(Some(&scored.summary), &seed_values);
+                    let mut req = request(&held, estimation_runs.clone(), values, None, None, opts);
+                    req.options.lm.max_iterations = 60;
+                    let solved = fit_and_predict(ds, &req, cal.as_ref());
+                    (*r, held, cal, solved)
                 })
                 .collect();
             let from = Judged {
@@ -1197,10 +1257,10 @@ pub fn investigate(
                 fit: &scored.summary,
                 calibration: calibration.as_ref(),
             };
-            for (r, cal, res) in tried {
+            for (r, next, cal, res) in tried {
                 match res {
                     Ok(s) => {
-                        let next_model = model_of(&with_relaxation(&spec, r));
+                        let next_model = model_of(&next);
                         let refused = step_objections(
                             from,
                             Judged {
@@ -1210,7 +1270,7 @@ pub fn investigate(
                             },
                         );
                         candidates.push(Candidate {
-                            relaxation: r.name().into(),
+                            relaxation: candidate_name(r, &spec, &next),
                             aic: s.summary.aic,
                             delta_aic: s.summary.aic - scoring_aic,
                             refused: refused.clone(),
@@ -1220,9 +1280,9 @@ pub fn investigate(
                         }
                         let better = best
                             .as_ref()
-                            .is_none_or(|(_, b)| s.summary.aic < b.summary.aic);
+                            .is_none_or(|(_, _, b)| s.summary.aic < b.summary.aic);
                         if better {
-                            best = Some((r, s));
+                            best = Some((r, next, s));
                         }
                     }
                     Err(e) => notes.push(format!("{} + {}: {e}", spec.label(), r.name())),
@@ -1231,7 +1291,7 @@ pub fn investigate(
             // Refused relaxations that would have won: the trail says why not.
             let bar = best
                 .as_ref()
-                .map_or(scoring_aic - opts.min_aic_gain, |(_, b)| b.summary.aic);
+                .map_or(scoring_aic - opts.min_aic_gain, |(_, _, b)| b.summary.aic);
             refused_better = candidates
                 .iter()
                 .filter(|c| !c.refused.is_empty() && c.aic < bar)
@@ -1274,7 +1334,7 @@ pub fn investigate(
             break;
         }
         match best {
-            Some((r, s)) if s.summary.aic < scoring_aic - opts.min_aic_gain => {
+            Some((r, next, s)) if s.summary.aic < scoring_aic - opts.min_aic_gain => {
                 let mut why: Vec<String> = symptoms
                     .iter()
                     .filter(|d| r.answers(d))
@@ -1288,10 +1348,15 @@ pub fn investigate(
                     steps.last().map_or(0, |s| s.candidates.len()),
                     if refused_better.is_empty() { "" } else { " that are accepted" }
                 ));
+                for (name, value) in next.held.iter().filter(|h| !spec.held.contains(h)) {
+                    why.push(format!(
+                        "{name} ran onto its bound {value} when fitted: the data do not resolve it, so it is held there"
+                    ));
+                }
                 why.extend(refused_better);
                 because = why;
                 added = Some(r.name().to_string());
-                spec = with_relaxation(&spec, r);
+                spec = next;
                 current = Some(s);
             }
             _ => {
@@ -1548,7 +1613,7 @@ fn audit(
                 steps
                     .iter()
                     .flat_map(|s| s.candidates.iter())
-                    .filter(|c| c.relaxation == *n)
+                    .filter(|c| c.relaxation.split(' ').next() == Some(*n))
                     .map(|c| c.delta_aic)
                     .reduce(f64::min)
                     .map(|d| format!("{n}: best delta AIC {d:+.0}"))
@@ -1652,4 +1717,87 @@ fn audit(
         ));
     }
     rows
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::adequacy::diagnose::{Diagnosis, Finding};
+
+    fn diagnosed(channel: Channel, finding: Finding) -> Symptom {
+        Symptom::Diagnosed {
+            run: "r".into(),
+            diagnosis: Diagnosis {
+                channel,
+                finding,
+                sentence: String::new(),
+            },
+        }
+    }
+
+    #[test]
+    fn relaxations_answer_the_symptoms_of_the_physics_they_add() {
+        let missing = Finding::MissingDamping {
+            measured_tau_s: 20.0,
+            predicted_tau_s: None,
+            rate_difference_per_s: 0.05,
+        };
+        let offset = Finding::FrequencyOffset {
+            measured_hz: 0.76,
+            predicted_hz: 0.75,
+            relative_offset: 0.013,
+        };
+        let bounce_decay = diagnosed(Channel::Stretch, missing.clone());
+        let swing_decay = diagnosed(Channel::Angle, missing);
+        let swing_freq = diagnosed(Channel::Angle, offset.clone());
+        let bounce_freq = diagnosed(Channel::Stretch, offset);
+        let lag = Symptom::SensorLag {
+            run: "r".into(),
+            channel: "stretch_m".into(),
+            at_least_s: 0.002,
+            correlation: -0.5,
+        };
+        let answers = |r: Relaxation| {
+            [&bounce_decay, &swing_decay, &swing_freq, &bounce_freq, &lag].map(|s| r.answers(s))
+        };
+        use Feature::*;
+        assert_eq!(
+            answers(Relaxation::Switch(RadialDamping)),
+            [true, false, false, false, false]
+        );
+        assert_eq!(
+            answers(Relaxation::Switch(PivotViscous)),
+            [false, true, false, false, false]
+        );
+        assert_eq!(
+            answers(Relaxation::Switch(AirDrag)),
+            [true, true, false, false, false]
+        );
+        assert_eq!(
+            answers(Relaxation::Switch(ExtendedBob)),
+            [false, false, true, false, false]
+        );
+        assert_eq!(
+            answers(Relaxation::Switch(SpringCubic)),
+            [false, false, false, true, false]
+        );
+        assert_eq!(
+            answers(Relaxation::Switch(SpringMass)),
+            [false, false, true, true, false]
+        );
+        assert_eq!(
+            answers(Relaxation::StretchLatency),
+            [false, false, false, false, true]
+        );
+        // An excess of damping is answered by no relaxation (it asks for less of a term).
+        let excess = diagnosed(
+            Channel::Stretch,
+            Finding::ExcessDamping {
+                measured_tau_s: Some(25.0),
+                predicted_tau_s: 19.6,
+                rate_difference_per_s: -0.01,
+            },
+        );
+        assert!(Relaxation::ALL.iter().all(|r| !r.answers(&excess)));
+    }
 }

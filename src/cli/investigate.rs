@@ -113,5 +113,15 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
         reports.display(),
         reports.join("index.html").display()
     );
-    Ok(())
+    // Written, but not a result to trust: the exit code says so too.
+    match inv.steps.iter().find(|s| s.adequate) {
+        None => anyhow::bail!(
+            "no model of the hierarchy is adequate (results written; see the conclusion)"
+        ),
+        Some(s) if !s.objections.is_empty() => anyhow::bail!(
+            "the adequate model {} has estimates in question (results written; see the conclusion)",
+            s.spec.label()
+        ),
+        Some(_) => Ok(()),
+    }
 }

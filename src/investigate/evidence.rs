@@ -131,7 +131,12 @@ impl Calibration {
             .iter()
             .zip(&self.values)
             .enumerate()
-            .map(|(i, (n, v))| format!("{n} = {v:.5} +- {:.2e}", self.covariance[i][i].sqrt()))
+            .map(|(i, (n, v))| {
+                // Two significant figures of the standard error, the value to match.
+                let se = self.covariance[i][i].sqrt();
+                let decimals = (1 - se.log10().floor() as i32).clamp(0, 9) as usize;
+                format!("{n} = {v:.decimals$} +- {se:.decimals$}")
+            })
             .collect();
         format!("{law} ({})", values.join(", "))
     }

@@ -490,7 +490,13 @@ pub fn render(inv: &Investigation) -> Result<RenderedReport, ReportError> {
         }
         doc.paragraph(&format!("Verdict: {}", s.verdict));
         for o in &s.overreach {
-            doc.paragraph(&format!("Robust loss: {}.", o.sentence()));
+            let words = o.sentence();
+            let mut chars = words.chars();
+            let first: String = chars
+                .next()
+                .map(|c| c.to_uppercase().collect())
+                .unwrap_or_default();
+            doc.paragraph(&format!("{first}{}.", chars.as_str()));
         }
         if !s.diagnoses.is_empty() {
             doc.paragraph("What the residuals say is missing:");

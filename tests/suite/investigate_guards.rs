@@ -28,7 +28,9 @@ fn single_run_dataset(dir: &Path, seconds: f64) -> PathBuf {
     ds
 }
 
-fn investigate(ds: &Path, out: &Path, extra: &[&str]) -> Value {
+/// Run `investigate`, expecting exit code `code` (0: an adequate model
+/// without objections; 1: results written but not to be trusted).
+fn investigate(ds: &Path, out: &Path, extra: &[&str], code: i32) -> Value {
     let run = Command::new(env!("CARGO_BIN_EXE_springid"))
         .arg("investigate")
         .arg(ds)
@@ -39,8 +41,9 @@ fn investigate(ds: &Path, out: &Path, extra: &[&str]) -> Value {
         .arg(out.join("reports"))
         .output()
         .unwrap();
-    assert!(
-        run.status.success(),
+    assert_eq!(
+        run.status.code(),
+        Some(code),
         "{}",
         String::from_utf8_lossy(&run.stderr)
     );
@@ -54,7 +57,7 @@ fn investigate(ds: &Path, out: &Path, extra: &[&str]) -> Value {
 fn a_dataset_with_one_recording_is_split_in_time_and_investigated() {
     let dir = tempfile::tempdir().unwrap();
     let ds = single_run_dataset(dir.path(), 30.0);
-    let inv = investigate(&ds, dir.path(), &[]);
+    let inv = investigate(&ds, dir.path(), &[], 0);
     let splits = inv["splits"].as_array().unwrap();
     assert_eq!(splits.len(), 1, "{}", inv["splits"]);
     let s = &splits[0];
@@ -119,6 +122,7 @@ fn with_no_adequate_model_the_conclusion_names_the_closest_its_distance_and_the_
             "--thresholds",
             rule.to_str().unwrap(),
         ],
+        1,
     );
     assert!(inv["chosen"].is_null());
     assert_eq!(inv["splits"][0]["run"], "free-1");
