@@ -71,6 +71,8 @@ impl Both {
 fn unit_of(channel: &str) -> (&'static str, &'static str) {
     match channel {
         "stretch_m" => ("r", "stretch r [m]"),
+        "x_m" => ("x", "marker x [m]"),
+        "y_m" => ("y", "marker y [m]"),
         _ => ("theta", "angle theta [rad]"),
     }
 }
@@ -155,22 +157,44 @@ fn correlation_table(fit: &FitSummary) -> Table {
 }
 
 fn comparison_table(inv: &Investigation) -> Table {
+    // The channels the runs carry, in order of appearance (stretch and angle,
+    // or a camera's x and y).
+    let mut channels: Vec<&str> = vec![];
+    for c in inv
+        .steps
+        .iter()
+        .flat_map(|s| s.runs.iter())
+        .flat_map(|r| r.channels.iter())
+    {
+        if !channels.contains(&c.channel.as_str()) {
+            channels.push(&c.channel);
+        }
+    }
+    let symbols = channels
+        .iter()
+        .map(|c| match *c {
+            "stretch_m" => "r",
+            "angle_rad" => "theta",
+            other => other.trim_end_matches("_m"),
+        })
+        .collect::<Vec<_>>()
+        .join(", ");
     let mut t = Table::new([
-        "step",
-        "model",
-        "relaxes",
-        "estimated",
-        "reduced chi2 (estimation: r, theta)",
-        "fit % (validation: r, theta)",
-        "reduced chi2 (validation: r, theta)",
-        "AIC",
-        "BIC",
-        "verdict",
+        "step".to_string(),
+        "model".to_string(),
+        "relaxes".to_string(),
+        "estimated".to_string(),
+        format!("reduced chi2 (estimation: {symbols})"),
+        format!("fit % (validation: {symbols})"),
+        format!("reduced chi2 (validation: {symbols})"),
+        "AIC".to_string(),
+        "BIC".to_string(),
+        "verdict".to_string(),
     ]);
     for (i, s) in inv.steps.iter().enumerate() {
         let val: Vec<_> = s.runs.iter().filter(|r| r.role == "validate").collect();
         // Mean over the estimation runs, per channel.
-        let est_chi = ["stretch_m", "angle_rad"]
+        let est_chi = channels
             .iter()
             .filter_map(|ch| {
                 let v: Vec<f64> = s
