@@ -13,6 +13,7 @@ pub(crate) mod dd;
 pub mod decay;
 pub mod dist;
 pub mod fit;
+pub mod investigate;
 pub mod io;
 pub mod model;
 pub mod plan;
