@@ -14,6 +14,7 @@ pub mod fit;
 pub mod io;
 pub mod model;
 pub mod report;
+pub mod resonance;
 pub mod signal;
 pub mod sim;
 mod strd;

@@ -6,6 +6,7 @@ mod decay;
 mod fit;
 mod investigate;
 mod nist;
+mod resonance;
 mod simulate;
 mod synth;
 
@@ -46,6 +47,8 @@ enum Command {
     NistNonlinear(nist::NistArgs),
     /// Rebuild a synthetic dataset from its recipe (deterministic: same recipe, same bytes).
     Synth(synth::SynthArgs),
+    /// Why energy moves between bounce and swing: the 2:1 mass with its interval, the unstable mass band per bounce amplitude (exact Floquet), predicted vs measured exchange per run.
+    Resonance(resonance::ResonanceArgs),
 }
 
 /// Run a parsed command line.
@@ -63,6 +66,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Decay(a) => decay::run(&a),
         Command::NistLinear(a) => nist::linear(&a),
         Command::NistNonlinear(a) => nist::nonlinear(&a),
+        Command::Resonance(a) => resonance::run(&a),
     }
 }
 

@@ -1,0 +1,317 @@
+use super::fit::dataset_dir_name;
+use super::investigate::write_all;
+use super::BadInput;
+use springid::data::{load_dataset, load_rig};
+use springid::fit::identify::Provenance;
+use springid::model::params::{parameter_vector, parse_assignments};
+use springid::model::{Model, SpringPendulum};
+use springid::resonance::fitfile::{chosen_model, read_fit};
+use springid::resonance::uncertainty::Covariance;
+use springid::resonance::{analyse, InitialSource, Record, ResonanceInput, RunInput};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Args)]
+pub struct ResonanceArgs {
+    /// Dataset folder (its fitted model is read from fits/<dataset>/).
+    dataset: Option<PathBuf>,
+    /// A rig.toml instead of a dataset: the model from --model and --set, no fit, no records.
+    #[arg(long, conflicts_with = "dataset")]
+    rig: Option<PathBuf>,
+    /// Model: with a dataset, which fit to read (default: the investigation's choice);
+    /// with --rig, the model to build (default design+spring-mass).
+    #[arg(long)]
+    model: Option<String>,
+    /// Parameter values, e.g. m=1.6,k=172.8 (override the fit or rig.toml; an
+    /// overridden parameter loses its interval).
+    #[arg(long, default_value = "")]
+    set: String,
+    /// Bounce amplitudes [m] for the mass band (comma-separated).
+    #[arg(long, value_delimiter = ',', default_value = "0.01,0.02,0.04")]
+    amplitudes: Vec<f64>,
+    /// With --rig: releases to predict, e.g. --release r=0.115,theta=0.021 (repeatable;
+    /// default: one per amplitude, r = rs + a, theta = 0.02 rad, at rest).
+    #[arg(long)]
+    release: Vec<String>,
+    /// With --rig: duration of each predicted release [s].
+    #[arg(long, default_value_t = 60.0)]
+    duration: f64,
+    /// Amplitudes drawn in the mass-amplitude figure.
+    #[arg(long, default_value_t = 14)]
+    tongue_points: usize,
+    /// Print the JSON to stdout.
+    #[arg(long)]
+    json: bool,
+    /// Replace results made from different inputs.
+    #[arg(long)]
+    force: bool,
+    /// Output folder for fits (dataset mode: resonance.json goes to <fits-dir>/<dataset>/).
+    #[arg(long, default_value = "fits")]
+    fits_dir: PathBuf,
+    /// Output folder for reports (dataset mode: figures go to <reports-dir>/<dataset>/).
+    #[arg(long, default_value = "reports")]
+    reports_dir: PathBuf,
+    /// With --rig: write resonance.json and the figures into this folder.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write no figures.
+    #[arg(long)]
+    no_figures: bool,
+}
+
+/// Apply `--set` to a parameter vector; overridden parameters leave the covariance.
+fn apply_overrides(
+    model: &SpringPendulum,
+    params: &mut [f64],
+    cov: &mut Option<Covariance>,
+    set: &str,
+) -> anyhow::Result<Vec<String>> {
+    let overrides = parse_assignments(set)?;
+    springid::model::params::check_names(
+        model,
+        &overrides
+            .iter()
+            .map(|(n, _)| n.as_str())
+            .collect::<Vec<_>>(),
+    )?;
+    let mut names = vec![];
+    for (name, value) in &overrides {
+        let j = model.param_index(name).expect("checked above");
+        params[j] = *value;
+        names.push(name.clone());
+        if let Some(c) = cov.as_mut() {
+            if let Some(k) = c.params.iter().position(|&i| i == j) {
+                c.params.remove(k);
+                c.std_err.remove(k);
+                c.lower.remove(k);
+                c.correlation.remove(k);
+                for row in c.correlation.iter_mut() {
+                    row.remove(k);
+                }
+            }
+        }
+    }
+    if cov.as_ref().is_some_and(|c| c.params.is_empty()) {
+        *cov = None;
+    }
+    Ok(names)
+}
+
+pub fn run(a: &ResonanceArgs) -> anyhow::Result<()> {
+    let mut options = BTreeMap::new();
+    options.insert(
+        "amplitudes_m".to_string(),
+        a.amplitudes
+            .iter()
+            .map(|v| v.to_string())
+            .collect::<Vec<_>>()
+            .join(","),
+    );
+    options.insert("set".into(), a.set.clone());
+    let mut input_sha256 = BTreeMap::new();
+    let (input, name, json_path, fig_dir, mut extra_notes) = if let Some(ds_path) = &a.dataset {
+        let ds = load_dataset(ds_path)?;
+        let dir_name = dataset_dir_name(ds_path);
+        let fits = a.fits_dir.join(&dir_name);
+        let model_name = match &a.model {
+            Some(m) => m.clone(),
+            None => chosen_model(&fits).ok_or_else(|| {
+                BadInput(format!(
+                    "{}: no investigation.json naming a chosen model; run `springid investigate {}` or `springid fit`, or pass --model",
+                    fits.display(),
+                    ds_path.display()
+                ))
+            })?,
+        };
+        let fit_path = fits.join(format!("{model_name}.json"));
+        if !fit_path.exists() {
+            return Err(BadInput(format!(
+                "{}: no fit of model '{model_name}'; run `springid fit {} --model {model_name}` first",
+                fit_path.display(),
+                ds_path.display()
+            ))
+            .into());
+        }
+        let fitted = read_fit(&fit_path).map_err(|e| BadInput(e.to_string()))?;
+        let mut params = fitted.params.clone();
+        let mut cov = fitted.covariance.clone();
+        let overridden = apply_overrides(&fitted.model, &mut params, &mut cov, &a.set)?;
+        input_sha256.insert(
+            fit_path.display().to_string(),
+            springid::io::sha256_hex(&std::fs::read(&fit_path)?),
+        );
+        for (k, v) in &ds.input_sha256 {
+            if k.starts_with("runs/") || k == "rig.toml" {
+                input_sha256.insert(k.clone(), v.clone());
+            }
+        }
+        options.insert("fit".into(), fitted.fit_model_name.clone());
+        let mut notes: Vec<String> = fitted
+            .warnings
+            .iter()
+            .map(|w| format!("the fit behind these numbers warns: {w}"))
+            .collect();
+        if !overridden.is_empty() {
+            notes.push(format!(
+                "set by hand, no interval: {}",
+                overridden.join(", ")
+            ));
+        }
+        let mut runs = vec![];
+        for run in &ds.runs {
+            let Some(angle) = &run.angle_rad else {
+                notes.push(format!(
+                    "run {}: no angle record, so no swing energy",
+                    run.name
+                ));
+                continue;
+            };
+            runs.push(RunInput {
+                name: run.name.clone(),
+                record: Some(Record {
+                    time_s: run.time_s.clone(),
+                    stretch_m: run.stretch_m.clone(),
+                    angle_rad: angle.clone(),
+                }),
+                initial: fitted
+                    .initial_states
+                    .get(&run.name)
+                    .map(|x| (*x, InitialSource::Fit)),
+                declared: {
+                    let i = &run.meta.initial;
+                    [i.r, i.theta, i.r_dot, i.theta_dot]
+                },
+                duration_s: 0.0,
+            });
+        }
+        let input = ResonanceInput {
+            model: fitted.model.clone(),
+            params,
+            covariance: cov,
+            amplitudes_m: a.amplitudes.clone(),
+            runs,
+            tongue_points: if a.no_figures { 0 } else { a.tongue_points },
+        };
+        (
+            input,
+            ds.name.clone(),
+            Some(fits.join("resonance.json")),
+            (!a.no_figures).then(|| a.reports_dir.join(&dir_name)),
+            notes,
+        )
+    } else if let Some(rig_path) = &a.rig {
+        let info = load_rig(rig_path)?;
+        let model = SpringPendulum::from_name(a.model.as_deref().unwrap_or("design+spring-mass"))?;
+        let params = parameter_vector(
+            &model,
+            &info.rig,
+            &info.nominal,
+            &parse_assignments(&a.set)?,
+        )?;
+        input_sha256.insert(
+            rig_path.display().to_string(),
+            springid::io::sha256_hex(&std::fs::read(rig_path)?),
+        );
+        if !(a.duration > 0.0 && a.duration.is_finite()) {
+            return Err(BadInput("--duration must be positive".into()).into());
+        }
+        let rs = model.static_stretch(&params);
+        let mut runs = vec![];
+        if a.release.is_empty() {
+            for &amp in &a.amplitudes {
+                runs.push(RunInput {
+                    name: format!("release-{:.0}mm", amp * 1000.0),
+                    record: None,
+                    initial: Some(([rs + amp, 0.02, 0.0, 0.0], InitialSource::Given)),
+                    declared: [None; 4],
+                    duration_s: a.duration,
+                });
+            }
+        }
+        for (i, text) in a.release.iter().enumerate() {
+            let mut x0 = [rs, 0.0, 0.0, 0.0];
+            for (n, v) in parse_assignments(text)? {
+                let k = model.state_names().iter().position(|s| *s == n).ok_or_else(|| {
+                    BadInput(format!(
+                        "--release '{text}': unknown state '{n}' (expected r, theta, r_dot, theta_dot)"
+                    ))
+                })?;
+                x0[k] = v;
+            }
+            runs.push(RunInput {
+                name: format!("release-{}", i + 1),
+                record: None,
+                initial: Some((x0, InitialSource::Given)),
+                declared: [None; 4],
+                duration_s: a.duration,
+            });
+        }
+        let input = ResonanceInput {
+            model,
+            params,
+            covariance: None,
+            amplitudes_m: a.amplitudes.clone(),
+            runs,
+            tongue_points: if a.no_figures || a.out.is_none() {
+                0
+            } else {
+                a.tongue_points
+            },
+        };
+        (
+            input,
+            info.name.clone(),
+            a.out.as_ref().map(|d| d.join("resonance.json")),
+            a.out.clone().filter(|_| !a.no_figures),
+            vec![],
+        )
+    } else {
+        return Err(BadInput("give a dataset folder or --rig rig.toml".into()).into());
+    };
+
+    let mut result = analyse(&input).map_err(|e| match e {
+        springid::resonance::ResonanceError::BadAmplitude(_)
+        | springid::resonance::ResonanceError::NoResonantMass { .. } => {
+            anyhow::Error::new(BadInput(e.to_string()))
+        }
+        other => other.into(),
+    })?;
+    extra_notes.append(&mut result.report.notes);
+    result.report.notes = extra_notes;
+    let provenance = Provenance {
+        toolkit_version: springid::io::toolkit_version(),
+        input_sha256,
+        options,
+    };
+    let mut value = serde_json::to_value(&result.report)?;
+    value["name"] = serde_json::Value::String(name);
+    value["provenance"] = serde_json::to_value(&provenance)?;
+    let json = serde_json::to_string_pretty(&value)? + "\n";
+
+    let mut files: Vec<(PathBuf, Vec<u8>)> = vec![];
+    if let Some(path) = &json_path {
+        files.push((path.clone(), json.clone().into_bytes()));
+    }
+    if let Some(dir) = &fig_dir {
+        for (stem, fig) in springid::report::resonance::figures(&result) {
+            files.push((
+                dir.join(format!("{stem}.svg")),
+                springid::report::render_svg(&fig)?.into_bytes(),
+            ));
+            files.push((
+                dir.join(format!("{stem}.png")),
+                springid::report::render_png_bytes(&fig)?,
+            ));
+        }
+    }
+    write_all(&files, a.force)?;
+    if a.json {
+        super::emit(&json)?;
+    } else {
+        super::emit(&springid::report::resonance::text(&result.report))?;
+        for (p, _) in &files {
+            eprintln!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,845 @@
+//! Why energy moves between bounce and swing, and for which bob masses: the
+//! autoparametric (2:1) resonance of the spring pendulum, on top of a fitted
+//! (or given) model.
+//!
+//! - the resonance condition: the bob mass at which omega_r = 2 omega_theta,
+//!   the rig's frequency ratio and detuning, each with the fit's covariance
+//!   carried through ([`uncertainty`]);
+//! - the mass band per bounce amplitude from the exact Floquet monodromy of the
+//!   swing along the exact bounce orbit, undamped and with the pivot's viscous
+//!   damping, with the slack-spring limit and the classic formulas beside it
+//!   ([`floquet`]);
+//! - predicted (simulated) and measured exchange per run ([`exchange`]).
+//!
+//! Numbers only: the sentences and figures are in `report::resonance`.
+
+pub mod exchange;
+pub mod fitfile;
+pub mod floquet;
+pub mod uncertainty;
+
+use crate::model::{Model, SpringPendulum};
+use crate::sim::{simulate, IntegrationError, Tolerances};
+use exchange::{ExchangeEvidence, ExchangeOptions, ExchangeTrace, StateSeries};
+use floquet::{Band, Damping};
+use serde::Serialize;
+use std::path::PathBuf;
+use uncertainty::{Covariance, Estimate};
+
+/// Version of the `resonance.json` layout.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// Why the resonance analysis could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum ResonanceError {
+    /// The model has no such parameter (the analysis needs it).
+    #[error("the model has no parameter '{0}'")]
+    MissingParameter(&'static str),
+    /// No bob mass puts the rig at 2:1.
+    #[error("no bob mass brings this spring to omega_r = 2 omega_theta: {reason}")]
+    NoResonantMass {
+        /// Why.
+        reason: String,
+    },
+    /// The bounce orbit could not be followed.
+    #[error("bounce of amplitude {amplitude_m} m: {reason}")]
+    Orbit {
+        /// Amplitude [m].
+        amplitude_m: f64,
+        /// Why.
+        reason: String,
+    },
+    /// An integration failed.
+    #[error(transparent)]
+    Integration(#[from] IntegrationError),
+    /// A fit result file is unreadable or inconsistent.
+    #[error("{path}: {reason}")]
+    FitFile {
+        /// File.
+        path: PathBuf,
+        /// Problem.
+        reason: String,
+    },
+    /// A requested amplitude is not a positive length.
+    #[error("amplitude {0} m: amplitudes must be positive and finite")]
+    BadAmplitude(f64),
+}
+
+/// A recorded run as the analysis reads it (SI units).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Record {
+    /// Sample times [s].
+    pub time_s: Vec<f64>,
+    /// Stretch r [m], when recorded.
+    pub stretch_m: Option<Vec<f64>>,
+    /// Angle theta [rad].
+    pub angle_rad: Vec<f64>,
+}
+
+/// Where a run's initial state came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum InitialSource {
+    /// Estimated by the fit the model comes from.
+    Fit,
+    /// Read off the start of the record (value and rate of a local quadratic).
+    Record,
+    /// Given by the user (a release without a record).
+    Given,
+}
+
+/// One run (or a release to predict) to analyse.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunInput {
+    /// Name.
+    pub name: String,
+    /// The recording, when there is one.
+    pub record: Option<Record>,
+    /// Initial state r, theta, r', theta' at the first time, and where it came from.
+    pub initial: Option<([f64; 4], InitialSource)>,
+    /// Parts of the initial state declared for the run (e.g. released at rest:
+    /// r' = theta' = 0), used where `initial` is absent; the rest is read off the record.
+    pub declared: [Option<f64>; 4],
+    /// Duration of a prediction without a record [s].
+    pub duration_s: f64,
+}
+
+/// Everything the analysis needs.
+#[derive(Debug, Clone)]
+pub struct ResonanceInput {
+    /// The dynamics.
+    pub model: SpringPendulum,
+    /// Parameters in the model's order (fitted or given).
+    pub params: Vec<f64>,
+    /// Covariance of the fitted parameters, when a fit is behind `params`.
+    pub covariance: Option<Covariance>,
+    /// Bounce amplitudes [m] for the mass band.
+    pub amplitudes_m: Vec<f64>,
+    /// Runs and releases.
+    pub runs: Vec<RunInput>,
+    /// Amplitudes of the tongue figure (0: none).
+    pub tongue_points: usize,
+}
+
+/// One amplitude's mass band.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BandOut {
+    /// Bounce amplitude a [m]: released at rest from rs + a.
+    pub amplitude_m: f64,
+    /// Lightest unstable bob mass (Floquet, undamped) [kg].
+    pub lo: Option<Estimate>,
+    /// Heaviest unstable bob mass (Floquet, undamped) [kg].
+    pub hi: Option<Estimate>,
+    /// The lower edge is where the spring goes slack, not an instability edge.
+    pub slack_limited: bool,
+    /// Below this bob mass the bounce reaches zero stretch (the spring goes slack) [kg].
+    pub slack_mass_kg: Option<f64>,
+    /// Largest swing growth rate in the band [1/s] and the mass where it peaks [kg].
+    pub peak_growth_rate_per_s: Option<f64>,
+    /// Mass of the peak growth rate [kg].
+    pub peak_mass_kg: Option<f64>,
+    /// Whether the rig's own bob mass lies in the undamped band.
+    pub rig_mass_inside: bool,
+    /// The band with the fitted pivot viscous damping (`None`: empty, below threshold).
+    pub damped: Option<SimpleBand>,
+    /// The classic first-order band, undamped, and how far its edges are from Floquet's.
+    pub classic: Option<ClassicBand>,
+}
+
+/// A band without intervals.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SimpleBand {
+    /// Lightest unstable mass [kg].
+    pub lo: f64,
+    /// Heaviest unstable mass [kg].
+    pub hi: f64,
+    /// Lower edge is the slack limit.
+    pub slack_limited: bool,
+    /// Whether the rig's bob mass lies inside.
+    pub rig_mass_inside: bool,
+}
+
+/// The classic (Vitt-Gorelik) band beside the exact one.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ClassicBand {
+    /// Lower edge [kg].
+    pub lo: f64,
+    /// Upper edge [kg].
+    pub hi: f64,
+    /// (classic - Floquet)/Floquet of the lower edge [%] (`None` when the
+    /// Floquet edge is the slack limit).
+    pub lo_off_percent: Option<f64>,
+    /// Same for the upper edge [%].
+    pub hi_off_percent: Option<f64>,
+}
+
+/// The damping threshold of the bounce amplitude.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Threshold {
+    /// Pivot viscous damping the threshold is for [N m s/rad].
+    pub c_theta: f64,
+    /// Swing damping ratio zeta_theta at the resonant mass.
+    pub zeta_theta: f64,
+    /// Smallest amplitude with a non-empty damped Floquet band [m] (`None`: none
+    /// below the slack limit).
+    pub floquet_m: Option<f64>,
+    /// Classic threshold x0 = 4 zeta_theta / 3, as an amplitude a = x0 L at the resonant mass [m].
+    pub classic_m: f64,
+    /// (classic - Floquet)/Floquet [%].
+    pub classic_off_percent: Option<f64>,
+}
+
+/// Exchange periods of a run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PeriodOut {
+    /// From the model's simulation of the run (interval from the fit's covariance).
+    pub predicted: Option<Estimate>,
+    /// From the recording (interval from the spread of the maxima spacings).
+    pub measured: Option<Estimate>,
+    /// The classic small-seed formula (8/(3 omega_theta x0)) ln(4 sqrt(2) x0/theta0)
+    /// (`None` where the seed is not small: 4 sqrt(2) x0/theta0 < e).
+    pub classic_small_seed: Option<f64>,
+    /// (classic - predicted)/predicted [%].
+    pub classic_off_percent: Option<f64>,
+    /// (measured - predicted)/predicted [%].
+    pub measured_off_percent: Option<f64>,
+}
+
+/// The largest swing both ways [rad].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SwingRange {
+    /// Most negative angle.
+    pub negative: f64,
+    /// Most positive angle.
+    pub positive: f64,
+}
+
+/// Largest swing, predicted and measured.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct MaxSwingOut {
+    /// From the simulation.
+    pub predicted: Option<SwingRange>,
+    /// From the recording.
+    pub measured: Option<SwingRange>,
+}
+
+/// Release of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ReleaseOut {
+    /// r(0) [m].
+    pub r_m: f64,
+    /// theta(0) [rad].
+    pub theta_rad: f64,
+    /// Bounce amplitude |r(0) - rs| [m] (a release from rest).
+    pub bounce_amplitude_m: f64,
+    /// Swing amplitude sqrt(theta0^2 + (theta0'/omega_theta)^2) [rad].
+    pub swing_amplitude_rad: f64,
+    /// Where the initial state came from.
+    pub source: InitialSource,
+}
+
+/// One run's exchange.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunOut {
+    /// Run name.
+    pub run: String,
+    /// Exchange seen: in the recording when there is one, else in the prediction.
+    pub exchange: bool,
+    /// Exchange in the prediction.
+    pub exchange_predicted: Option<bool>,
+    /// Exchange in the recording.
+    pub exchange_measured: Option<bool>,
+    /// Exchange periods.
+    pub exchange_period_s: PeriodOut,
+    /// Largest swing both ways.
+    pub max_swing_rad: MaxSwingOut,
+    /// The release.
+    pub release: ReleaseOut,
+    /// Number of envelope maxima behind the predicted and measured periods.
+    pub envelope_maxima: [Option<usize>; 2],
+    /// The tests behind the verdicts (predicted, measured).
+    pub evidence_predicted: Option<ExchangeEvidence>,
+    /// See `evidence_predicted`.
+    pub evidence_measured: Option<ExchangeEvidence>,
+    /// What to keep in mind about this run's numbers.
+    pub notes: Vec<String>,
+}
+
+/// `resonance.json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ResonanceReport {
+    /// Layout version.
+    pub schema_version: u32,
+    /// Always "resonance".
+    pub kind: &'static str,
+    /// Model the analysis used.
+    pub model: String,
+    /// Parameter values used, by name.
+    pub parameters: std::collections::BTreeMap<String, f64>,
+    /// The rig's bob mass [kg].
+    pub mass_kg: f64,
+    /// Static stretch at the rig's mass [m].
+    pub static_stretch_m: Estimate,
+    /// Linearised bounce frequency [rad/s].
+    pub omega_r_rad_s: Estimate,
+    /// Linearised swing frequency [rad/s].
+    pub omega_theta_rad_s: Estimate,
+    /// omega_r / omega_theta (2 is exact internal resonance).
+    pub frequency_ratio: Estimate,
+    /// omega_r - 2 omega_theta [rad/s].
+    pub detuning_rad_s: Estimate,
+    /// The bob mass at which omega_r = 2 omega_theta [kg] (the name; it
+    /// is the bob mass m, not the gravitating mass m + m_s/2).
+    pub mu_star_kg: Estimate,
+    /// Linear-spring closed form (k l - Ft)/(3 g) - m_s/2 [kg], for comparison.
+    pub mu_star_closed_form_kg: f64,
+    /// Mass band per amplitude.
+    pub mass_band_kg: Vec<BandOut>,
+    /// Damping threshold of the bounce amplitude (`None`: model without c_theta).
+    pub threshold_amplitude: Option<Threshold>,
+    /// Per run.
+    pub runs: Vec<RunOut>,
+    /// What the numbers rest on and what they leave out.
+    pub notes: Vec<String>,
+}
+
+/// One amplitude of the tongue figure.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TonguePoint {
+    /// Amplitude [m].
+    pub amplitude_m: f64,
+    /// Undamped Floquet band.
+    pub undamped: Option<Band>,
+    /// Damped Floquet band.
+    pub damped: Option<Band>,
+    /// Classic undamped band.
+    pub classic: Option<(f64, f64)>,
+    /// Slack mass [kg].
+    pub slack_mass_kg: Option<f64>,
+}
+
+/// Measured and predicted traces of a run, for the figures.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunTraces {
+    /// Run name.
+    pub run: String,
+    /// From the simulation.
+    pub predicted: Option<ExchangeTrace>,
+    /// From the recording.
+    pub measured: Option<ExchangeTrace>,
+}
+
+/// The analysis: the JSON report plus what the figures draw.
+#[derive(Debug, Clone)]
+pub struct Resonance {
+    /// The numbers.
+    pub report: ResonanceReport,
+    /// The mass-amplitude plane.
+    pub tongue: Vec<TonguePoint>,
+    /// Per run traces.
+    pub traces: Vec<RunTraces>,
+}
+
+fn get(model: &SpringPendulum, p: &[f64], name: &str) -> f64 {
+    model.param_index(name).map_or(0.0, |i| p[i])
+}
+
+/// Tolerances of the run simulations.
+const RUN_TOL: Tolerances = Tolerances {
+    rtol: 1e-10,
+    atol: 1e-13,
+    max_steps: 5_000_000,
+};
+
+/// Simulate a run from its initial state over `times` and return the states.
+pub fn simulate_states(
+    model: &SpringPendulum,
+    p: &[f64],
+    x0: &[f64; 4],
+    times: &[f64],
+) -> Result<StateSeries, IntegrationError> {
+    let traj = simulate(model, p, x0, times[0], times, &RUN_TOL, None)?;
+    Ok(StateSeries {
+        time_s: times.to_vec(),
+        r: traj.series(0),
+        theta: traj.series(1),
+        r_dot: Some(traj.series(2)),
+        theta_dot: traj.series(3),
+    })
+}
+
+/// The state series a recording gives: local quadratics for values and rates
+/// (half-width 1/25 of the swing period), the static stretch where no stretch
+/// was recorded. Also the mean energy the angle noise adds to the swing
+/// energy [J]: a least-squares quadratic through N samples spread over ±h
+/// leaves noise sd 1.5 sigma/sqrt(N) in the value and sigma sqrt(3/N)/h in the
+/// slope (sigma: the record's noise floor).
+pub fn measured_states(
+    model: &SpringPendulum,
+    p: &[f64],
+    record: &Record,
+    omega_theta: f64,
+) -> (StateSeries, f64) {
+    let rs = model.static_stretch(p);
+    let half = std::f64::consts::TAU / omega_theta / 25.0;
+    let (theta, theta_dot) = exchange::local_quadratic(&record.time_s, &record.angle_rad, half);
+    let (r, r_dot) = match &record.stretch_m {
+        Some(s) => {
+            let (v, d) = exchange::local_quadratic(&record.time_s, s, half);
+            (v, Some(d))
+        }
+        None => (vec![rs; record.time_s.len()], None),
+    };
+    let t = &record.time_s;
+    let dt = crate::signal::median(&t.windows(2).map(|w| w[1] - w[0]).collect::<Vec<_>>());
+    let n_window = (2.0 * half / dt).floor() + 1.0;
+    let sigma = crate::signal::noise_floor(t, &record.angle_rad).unwrap_or(0.0);
+    let sd_value = 1.5 * sigma / n_window.sqrt();
+    let sd_rate = sigma * (3.0 / n_window).sqrt() / half;
+    let big_m = get(model, p, "m") + get(model, p, "m_s") / 3.0;
+    let mu = get(model, p, "m") + get(model, p, "m_s") / 2.0;
+    let len = get(model, p, "l") + rs;
+    let noise_energy = 0.5 * big_m * len * len * sd_rate * sd_rate
+        + 0.5 * mu * get(model, p, "g") * len * sd_value * sd_value;
+    (
+        StateSeries {
+            time_s: record.time_s.clone(),
+            r,
+            theta,
+            r_dot,
+            theta_dot,
+        },
+        noise_energy,
+    )
+}
+
+/// Value and rate at the first sample from a harmonic fit c + A cos(w t) +
+/// B sin(w t) over half a period pi/w (after a 5-sample running median against
+/// drop-outs): over half a period the noise averages out, where a short
+/// polynomial at the start would turn it into a large rate, and the amplitude
+/// has little time to change. A known rate is held (B = rate/w).
+pub fn release_from_record(
+    t: &[f64],
+    y: &[f64],
+    omega: f64,
+    known_rate: Option<f64>,
+) -> (f64, f64) {
+    let clean = exchange::running_median(y, 5);
+    let end = t.partition_point(|&s| s - t[0] <= std::f64::consts::PI / omega);
+    let cols = if known_rate.is_some() { 2 } else { 3 };
+    if end < cols + 2 {
+        return crate::fit::identify::start_value_and_rate(t, y);
+    }
+    let b_known = known_rate.map(|v| v / omega);
+    let mut a = nalgebra::DMatrix::<f64>::zeros(end, cols);
+    let mut rhs = nalgebra::DVector::<f64>::zeros(end);
+    for k in 0..end {
+        let tau = t[k] - t[0];
+        let (sn, cs) = (omega * tau).sin_cos();
+        a[(k, 0)] = 1.0;
+        a[(k, 1)] = cs;
+        rhs[k] = clean[k] - b_known.map_or(0.0, |b| b * sn);
+        if cols == 3 {
+            a[(k, 2)] = sn;
+        }
+    }
+    match a.svd(true, true).solve(&rhs, 1e-12) {
+        Ok(c) => {
+            let b = b_known.unwrap_or_else(|| c[2]);
+            (c[0] + c[1], omega * b)
+        }
+        Err(_) => crate::fit::identify::start_value_and_rate(t, y),
+    }
+}
+
+fn percent_off(value: f64, reference: f64) -> f64 {
+    100.0 * (value - reference) / reference
+}
+
+/// Run the whole analysis.
+pub fn analyse(input: &ResonanceInput) -> Result<Resonance, ResonanceError> {
+    let model = &input.model;
+    let p = &input.params;
+    let cov = input.covariance.as_ref();
+    for &a in &input.amplitudes_m {
+        if !(a > 0.0 && a.is_finite()) {
+            return Err(ResonanceError::BadAmplitude(a));
+        }
+    }
+    let im = floquet::mass_index(model)?;
+    let mass = p[im];
+    let mut notes = vec![];
+
+    let est = |unit: &str, f: &dyn Fn(&[f64]) -> Option<f64>| {
+        Covariance::estimate(cov, p, unit, f).unwrap_or_else(|| Estimate::new(f64::NAN, None, unit))
+    };
+    let rs = est("m", &|q| Some(model.static_stretch(q)));
+    let omega_r = est("rad/s", &|q| Some(model.linear_frequencies(q).0));
+    let omega_theta = est("rad/s", &|q| Some(model.linear_frequencies(q).1));
+    let ratio = est("", &|q| {
+        let (a, b) = model.linear_frequencies(q);
+        Some(a / b)
+    });
+    let detuning = est("rad/s", &|q| {
+        let (a, b) = model.linear_frequencies(q);
+        Some(a - 2.0 * b)
+    });
+    // Fails with the reason when no mass reaches 2:1.
+    floquet::resonant_mass(model, p)?;
+    let mu_star = est("kg", &|q| floquet::resonant_mass(model, q).ok());
+
+    // Mass bands at the requested amplitudes.
+    let undamped_p = floquet::band_parameters(model, p, Damping::Undamped);
+    let mut bands = vec![];
+    for &a in &input.amplitudes_m {
+        bands.push(band_out(model, p, cov, a, mass)?);
+    }
+    let has_ct = model.param_index("c_theta").is_some();
+    let threshold = if has_ct {
+        let q = floquet::band_parameters(model, p, Damping::PivotViscous);
+        let m_star = floquet::resonant_mass(model, &q)?;
+        let at_star = floquet::with_mass(model, &q, m_star);
+        let zeta = floquet::swing_damping_ratio(model, &at_star);
+        let len = get(model, &q, "l") + model.static_stretch(&at_star);
+        let classic = 4.0 * zeta / 3.0 * len;
+        let floquet_m = floquet::threshold_amplitude(model, p)?;
+        Some(Threshold {
+            c_theta: get(model, p, "c_theta"),
+            zeta_theta: zeta,
+            floquet_m,
+            classic_m: classic,
+            classic_off_percent: floquet_m
+                .filter(|v| *v > 0.0)
+                .map(|v| percent_off(classic, v)),
+        })
+    } else {
+        None
+    };
+    if has_ct {
+        notes.push("The damped band carries the pivot's viscous torque c_theta only: dry friction tau_c has no linearisation at rest (it holds an infinitesimal swing still), and the bounce is held at its amplitude (c_r off) so that its orbit is periodic.".into());
+    }
+    if model.param_index("c_r").is_some() || model.param_index("tau_c").is_some() {
+        notes.push("Predicted runs are simulated with every fitted term, damping and dry friction included.".into());
+    }
+    if model.param_index("k3").is_some() {
+        notes.push("The spring's cubic term k3 is kept everywhere: in the bounce orbit (no longer harmonic) and in the resonant mass (tangent stiffness).".into());
+    }
+    notes.push("Precession of the swing plane is not observable: the hinged potentiometer keeps the rig planar.".into());
+
+    // Tongue figure: amplitudes up to the largest asked for or released.
+    let mut tongue = vec![];
+    if input.tongue_points > 0 {
+        let m_star = floquet::resonant_mass(model, &undamped_p)?;
+        let rs_star = model.static_stretch(&floquet::with_mass(model, &undamped_p, m_star));
+        let mut a_max = input.amplitudes_m.iter().copied().fold(0.0, f64::max);
+        for run in &input.runs {
+            if let Some((x0, _)) = run.initial {
+                let rs_run = model.static_stretch(p);
+                a_max = a_max.max((x0[0] - rs_run).abs());
+            }
+        }
+        let a_max = (1.1 * a_max).min(0.95 * rs_star).max(1e-4);
+        for i in 1..=input.tongue_points {
+            let a = a_max * i as f64 / input.tongue_points as f64;
+            tongue.push(TonguePoint {
+                amplitude_m: a,
+                undamped: floquet::mass_band(model, p, a, Damping::Undamped)?,
+                damped: if has_ct {
+                    floquet::mass_band(model, p, a, Damping::PivotViscous)?
+                } else {
+                    None
+                },
+                classic: floquet::classic_band(model, p, a, Damping::Undamped)?,
+                slack_mass_kg: floquet::slack_mass(model, &undamped_p, a),
+            });
+        }
+    }
+
+    // Runs.
+    let mut runs = vec![];
+    let mut traces = vec![];
+    for run in &input.runs {
+        match run_out(model, p, cov, run, omega_theta.value) {
+            Ok((out, tr)) => {
+                runs.push(out);
+                traces.push(tr);
+            }
+            Err(e) => notes.push(format!("run {}: not analysed ({e})", run.name)),
+        }
+    }
+    if cov.is_some() {
+        notes.push("Intervals: the fit's covariance of its free parameters carried through by the delta method (central differences of one standard error); the fitted initial states' uncertainty is not in the fit file and is left out.".into());
+    } else {
+        notes.push("No fit behind these parameters: values only, no intervals.".into());
+    }
+
+    let specs = model.parameters();
+    let report = ResonanceReport {
+        schema_version: SCHEMA_VERSION,
+        kind: "resonance",
+        model: model.name(),
+        parameters: specs
+            .iter()
+            .zip(p)
+            .map(|(s, v)| (s.name.to_string(), *v))
+            .collect(),
+        mass_kg: mass,
+        static_stretch_m: rs,
+        omega_r_rad_s: omega_r,
+        omega_theta_rad_s: omega_theta,
+        frequency_ratio: ratio,
+        detuning_rad_s: detuning,
+        mu_star_kg: mu_star,
+        mu_star_closed_form_kg: floquet::resonant_mass_closed_form(model, p),
+        mass_band_kg: bands,
+        threshold_amplitude: threshold,
+        runs,
+        notes,
+    };
+    Ok(Resonance {
+        report,
+        tongue,
+        traces,
+    })
+}
+
+/// The band at one amplitude with delta-method intervals on its edges.
+fn band_out(
+    model: &SpringPendulum,
+    p: &[f64],
+    cov: Option<&Covariance>,
+    a: f64,
+    mass: f64,
+) -> Result<BandOut, ResonanceError> {
+    let undamped = floquet::mass_band(model, p, a, Damping::Undamped)?;
+    let slack = floquet::slack_mass(
+        model,
+        &floquet::band_parameters(model, p, Damping::Undamped),
+        a,
+    );
+    let damped = if model.param_index("c_theta").is_some() {
+        floquet::mass_band(model, p, a, Damping::PivotViscous)?
+    } else {
+        None
+    };
+    let classic = floquet::classic_band(model, p, a, Damping::Undamped)?;
+    let inside = |b: &Band| mass >= b.lo && mass <= b.hi;
+    // Edge intervals: an instability edge m_e solves margin(m_e, p) = 0, so
+    // dm_e/dp = -(d margin/dp)/(d margin/dm) (implicit function theorem); one
+    // Newton step from m_e at perturbed parameters is that linearisation.
+    let margin = |q: &[f64], m: f64| -> Option<f64> {
+        let qq = floquet::band_parameters(model, q, Damping::Undamped);
+        floquet::swing_monodromy(model, &floquet::with_mass(model, &qq, m), a)
+            .ok()
+            .map(|mono| mono.margin())
+    };
+    let edge = |m_e: f64, slack_edge: bool| -> Option<Estimate> {
+        if slack_edge {
+            return Covariance::estimate(cov, p, "kg", |q| {
+                floquet::slack_mass(
+                    model,
+                    &floquet::band_parameters(model, q, Damping::Undamped),
+                    a,
+                )
+            });
+        }
+        let h = 1e-5 * m_e;
+        let slope = (margin(p, m_e + h)? - margin(p, m_e - h)?) / (2.0 * h);
+        Covariance::estimate(cov, p, "kg", |q| Some(m_e - margin(q, m_e)? / slope)).map(|mut e| {
+            // The Newton step at p itself returns m_e up to the root's tolerance.
+            e.value = m_e;
+            if let (Some(se), Some(ci)) = (e.std_err, e.ci95.as_mut()) {
+                *ci = [m_e - 1.96 * se, m_e + 1.96 * se];
+            }
+            e
+        })
+    };
+    let (lo, hi) = match &undamped {
+        Some(b) => (edge(b.lo, b.slack_limited), edge(b.hi, false)),
+        None => (None, None),
+    };
+    Ok(BandOut {
+        amplitude_m: a,
+        lo,
+        hi,
+        slack_limited: undamped.is_some_and(|b| b.slack_limited),
+        slack_mass_kg: slack,
+        peak_growth_rate_per_s: undamped.map(|b| b.peak_growth_rate_per_s),
+        peak_mass_kg: undamped.map(|b| b.peak_mass_kg),
+        rig_mass_inside: undamped.as_ref().is_some_and(inside),
+        damped: damped.map(|b| SimpleBand {
+            lo: b.lo,
+            hi: b.hi,
+            slack_limited: b.slack_limited,
+            rig_mass_inside: inside(&b),
+        }),
+        classic: classic.map(|(lo, hi)| ClassicBand {
+            lo,
+            hi,
+            lo_off_percent: undamped
+                .filter(|b| !b.slack_limited)
+                .map(|b| percent_off(lo, b.lo)),
+            hi_off_percent: undamped.map(|b| percent_off(hi, b.hi)),
+        }),
+    })
+}
+
+/// Predicted and measured exchange of one run.
+fn run_out(
+    model: &SpringPendulum,
+    p: &[f64],
+    cov: Option<&Covariance>,
+    run: &RunInput,
+    omega_theta: f64,
+) -> Result<(RunOut, RunTraces), ResonanceError> {
+    let rs = model.static_stretch(p);
+    let (x0, source) = match (&run.initial, &run.record) {
+        (Some(init), _) => *init,
+        (None, Some(rec)) => {
+            let (wr, wt) = model.linear_frequencies(p);
+            let d = run.declared;
+            let (th, thd) = release_from_record(&rec.time_s, &rec.angle_rad, wt, d[3]);
+            let (r, rd) = rec
+                .stretch_m
+                .as_ref()
+                .map_or((rs, 0.0), |s| release_from_record(&rec.time_s, s, wr, d[2]));
+            (
+                [
+                    d[0].unwrap_or(r),
+                    d[1].unwrap_or(th),
+                    d[2].unwrap_or(rd),
+                    d[3].unwrap_or(thd),
+                ],
+                InitialSource::Record,
+            )
+        }
+        (None, None) => {
+            return Err(ResonanceError::Orbit {
+                amplitude_m: f64::NAN,
+                reason: "a release without a record needs an initial state".into(),
+            })
+        }
+    };
+    let times: Vec<f64> = match &run.record {
+        Some(rec) => rec.time_s.clone(),
+        None => {
+            let n = (run.duration_s * 100.0).round().max(2.0) as usize;
+            (0..=n).map(|i| i as f64 / 100.0).collect()
+        }
+    };
+    let options = |q: &[f64], noise_energy_j: f64| ExchangeOptions {
+        omega_theta: model.linear_frequencies(q).1,
+        c_r: get(model, q, "c_r"),
+        big_m: get(model, q, "m") + get(model, q, "m_s") / 3.0,
+        release: x0,
+        noise_energy_j,
+    };
+    let predict = |q: &[f64]| -> Result<ExchangeTrace, IntegrationError> {
+        let states = simulate_states(model, q, &x0, &times)?;
+        Ok(exchange::analyse(model, q, &states, &options(q, 0.0)))
+    };
+    let predicted = predict(p)?;
+    let mut run_notes = vec![];
+    if let Ok(states) = simulate_states(model, p, &x0, &times) {
+        let r_min = states.r.iter().copied().fold(f64::INFINITY, f64::min);
+        if r_min < 0.0 {
+            run_notes.push(format!(
+                "run {}: the predicted stretch reaches {:.1} mm, below zero: the spring would go slack, which the model's spring law does not describe",
+                run.name,
+                r_min * 1000.0
+            ));
+        }
+    }
+    let measured = run.record.as_ref().map(|rec| {
+        let (states, noise) = measured_states(model, p, rec, omega_theta);
+        exchange::analyse(model, p, &states, &options(p, noise))
+    });
+
+    let predicted_period = predicted.period.map(|(value, _, count)| {
+        // The delta method needs the same maxima at the perturbed parameters.
+        let se = cov.and_then(|c| {
+            c.propagate(p, |q| {
+                let tr = predict(q).ok()?;
+                let (v, _, n) = tr.period?;
+                (n == count).then_some(v)
+            })
+        });
+        Estimate::new(value, se, "s")
+    });
+    let measured_period = measured.as_ref().and_then(|m| {
+        m.period.map(|(value, se, n)| {
+            let mut e = Estimate::new(value, se, "s");
+            if let (Some(se), Some(ci)) = (se, e.ci95.as_mut()) {
+                // Few spacings: Student's t, not the normal quantile.
+                let t = crate::fit::identify::t95(n - 1);
+                *ci = [value - t * se, value + t * se];
+            }
+            e
+        })
+    });
+    let a0 = (x0[0] - rs).abs();
+    let len = get(model, p, "l") + rs;
+    let x_rel = a0 / len;
+    let seed = predicted.release_swing_rad;
+    let arg = 4.0 * std::f64::consts::SQRT_2 * x_rel / seed;
+    let classic = (seed > 0.0 && arg > std::f64::consts::E)
+        .then(|| 8.0 / (3.0 * omega_theta * x_rel) * arg.ln());
+    let range = |tr: &ExchangeTrace| SwingRange {
+        negative: tr.theta_range_rad.0,
+        positive: tr.theta_range_rad.1,
+    };
+    let pv = predicted_period.as_ref().map(|e| e.value);
+    // Without a stretch record only a growing swing shows an exchange: a
+    // record that shows none cannot tell, so the verdict is the model's.
+    let exchange_measured = measured.as_ref().and_then(|m| {
+        (m.bounce_energy_j.is_some() || m.evidence.exchange).then_some(m.evidence.exchange)
+    });
+    if measured.is_some() && exchange_measured.is_none() {
+        run_notes.push(format!(
+            "run {}: no stretch record and the swing did not grow, so the record cannot show an exchange; the verdict is the model's",
+            run.name
+        ));
+    }
+    let out = RunOut {
+        run: run.name.clone(),
+        exchange: exchange_measured.unwrap_or(predicted.evidence.exchange),
+        exchange_predicted: Some(predicted.evidence.exchange),
+        exchange_measured,
+        exchange_period_s: PeriodOut {
+            classic_off_percent: classic.zip(pv).map(|(c, v)| percent_off(c, v)),
+            measured_off_percent: measured_period
+                .as_ref()
+                .zip(pv)
+                .map(|(m, v)| percent_off(m.value, v)),
+            predicted: predicted_period,
+            measured: measured_period,
+            classic_small_seed: classic,
+        },
+        max_swing_rad: MaxSwingOut {
+            predicted: Some(range(&predicted)),
+            measured: measured.as_ref().map(range),
+        },
+        release: ReleaseOut {
+            r_m: x0[0],
+            theta_rad: x0[1],
+            bounce_amplitude_m: a0,
+            swing_amplitude_rad: seed,
+            source,
+        },
+        envelope_maxima: [
+            Some(predicted.maxima_s.len()),
+            measured.as_ref().map(|m| m.maxima_s.len()),
+        ],
+        evidence_predicted: Some(predicted.evidence),
+        evidence_measured: measured.as_ref().map(|m| m.evidence),
+        notes: run_notes,
+    };
+    Ok((
+        out,
+        RunTraces {
+            run: run.name.clone(),
+            predicted: Some(predicted),
+            measured,
+        },
+    ))
+}
