@@ -18,6 +18,7 @@ pub mod io;
 pub mod model;
 pub mod plan;
 pub mod report;
+pub mod resonance;
 pub mod signal;
 pub mod sim;
 mod strd;

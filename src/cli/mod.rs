@@ -7,6 +7,7 @@ mod fit;
 mod investigate;
 mod nist;
 mod plan;
+mod resonance;
 mod simulate;
 mod synth;
 
@@ -49,6 +50,8 @@ enum Command {
     Plan(plan::PlanArgs),
     /// Rebuild a synthetic dataset from its recipe (deterministic: same recipe, same bytes).
     Synth(synth::SynthArgs),
+    /// Why energy moves between bounce and swing: the 2:1 mass with its interval, the unstable mass band per bounce amplitude (exact Floquet), predicted vs measured exchange per run.
+    Resonance(resonance::ResonanceArgs),
 }
 
 /// Run a parsed command line.
@@ -67,6 +70,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Plan(a) => plan::run(&a),
         Command::NistLinear(a) => nist::linear(&a),
         Command::NistNonlinear(a) => nist::nonlinear(&a),
+        Command::Resonance(a) => resonance::run(&a),
     }
 }
 
