@@ -275,6 +275,67 @@ fn frequency_offset_is_diagnosed() {
     assert!(d.is_none(), "{d:?}");
 }
 
+/// A stretch record carries the bounce line and the swing's line at twice the
+/// swing frequency. When the prediction's strongest line is the other one, a
+/// comparison of the two dominant lines would set the measured bounce (1.22 Hz)
+/// against twice the swing (1.92 Hz); given the model's modes it compares the
+/// bounce lines (1.22 against 1.20 Hz).
+#[test]
+fn frequency_offset_compares_lines_of_the_same_mode() {
+    let t = times();
+    let measured = noisy(&t, 0.0005, 15, |t| {
+        0.05 * (2.0 * PI * 1.22 * t).cos() + 0.02 * (2.0 * PI * 1.92 * t).cos()
+    });
+    let predicted: Vec<f64> = t
+        .iter()
+        .map(|t| 0.01 * (2.0 * PI * 1.20 * t).cos() + 0.05 * (2.0 * PI * 1.92 * t).cos())
+        .collect();
+    let freqs = |d: &Diagnosis| match d.finding {
+        Finding::FrequencyOffset {
+            measured_hz,
+            predicted_hz,
+            ..
+        } => (measured_hz, predicted_hz),
+        ref other => panic!("{other:?}"),
+    };
+    let blind = diagnose_frequency_offset(
+        &t,
+        &measured,
+        &predicted,
+        Channel::Stretch,
+        &FrequencyOffsetOptions::default(),
+    )
+    .unwrap()
+    .expect("an offset");
+    let (m, p) = freqs(&blind);
+    assert!(
+        (m - 1.22).abs() < 0.01 && (p - 1.92).abs() < 0.01,
+        "{blind:?}"
+    );
+    let by_mode = diagnose_frequency_offset(
+        &t,
+        &measured,
+        &predicted,
+        Channel::Stretch,
+        &FrequencyOffsetOptions {
+            mode_hz: Some((1.20, 0.96)),
+            ..FrequencyOffsetOptions::default()
+        },
+    )
+    .unwrap()
+    .expect("an offset");
+    let (m, p) = freqs(&by_mode);
+    assert!(
+        (m - 1.22).abs() < 0.005 && (p - 1.20).abs() < 0.005,
+        "{by_mode:?}"
+    );
+    assert!(
+        by_mode.sentence.contains("bounce frequency is 1.6"),
+        "{}",
+        by_mode.sentence
+    );
+}
+
 #[test]
 fn exchange_period_offset_is_diagnosed() {
     let m = EnergyExchange {
@@ -290,4 +351,52 @@ fn exchange_period_offset_is_diagnosed() {
     let d = diagnose_exchange_period(&m, &p, 0.05).unwrap().unwrap();
     assert!(d.sentence.contains("slower"), "{}", d.sentence);
     assert!(diagnose_exchange_period(&m, &m, 0.05).unwrap().is_none());
+}
+
+/// x'' + 2 zeta w x' + q |x'| x' + w^2 x = 0 from x(0) = a0, by RK4 at DT/10.
+fn oscillator(t: &[f64], w: f64, zeta: f64, q: f64, a0: f64) -> Vec<f64> {
+    let f = |x: f64, v: f64| -2.0 * zeta * w * v - q * v.abs() * v - w * w * x;
+    let h = DT / 10.0;
+    let (mut x, mut v) = (a0, 0.0);
+    let mut out = Vec::with_capacity(t.len());
+    for _ in t {
+        out.push(x);
+        for _ in 0..10 {
+            let (k1x, k1v) = (v, f(x, v));
+            let (k2x, k2v) = (v + 0.5 * h * k1v, f(x + 0.5 * h * k1x, v + 0.5 * h * k1v));
+            let (k3x, k3v) = (v + 0.5 * h * k2v, f(x + 0.5 * h * k2x, v + 0.5 * h * k2v));
+            let (k4x, k4v) = (v + h * k3v, f(x + h * k3x, v + h * k3v));
+            x += h / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+            v += h / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        }
+    }
+    out
+}
+
+/// Air drag (a loss per cycle growing with amplitude) is named from the peak
+/// map against a viscous model with the same mean decay; a viscous
+/// measurement against that model is not.
+#[test]
+fn amplitude_dependent_damping_is_named_air_drag() {
+    let t = times();
+    let w = 2.0 * PI * 1.5;
+    let drag = oscillator(&t, w, 0.0, 0.5, 0.05);
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let noise = Normal::new(0.0, 2e-4).unwrap();
+    let measured: Vec<f64> = drag.iter().map(|x| x + noise.sample(&mut rng)).collect();
+    let viscous = oscillator(&t, w, 0.004, 0.0, 0.05);
+    let d = diagnose_amplitude_dependent_damping(&t, &measured, &viscous, Channel::Stretch, 4.0)
+        .unwrap()
+        .expect("air drag");
+    assert!(d.sentence.contains("air resistance"), "{}", d.sentence);
+    let measured_viscous: Vec<f64> = viscous.iter().map(|x| x + noise.sample(&mut rng)).collect();
+    let none = diagnose_amplitude_dependent_damping(
+        &t,
+        &measured_viscous,
+        &viscous,
+        Channel::Stretch,
+        4.0,
+    )
+    .unwrap();
+    assert!(none.is_none(), "{none:?}");
 }

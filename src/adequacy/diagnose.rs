@@ -68,6 +68,19 @@ pub enum Finding {
         /// `(measured - predicted) / predicted` (dimensionless).
         relative_offset: f64,
     },
+    /// The measured loss per cycle grows with amplitude faster than the
+    /// model's: an amplitude-dependent (quadratic, air) drag.
+    AmplitudeDependentDamping {
+        /// Slope of (measured - predicted) log decrement per half cycle
+        /// against amplitude [1 per channel unit].
+        slope: f64,
+        /// Its t statistic.
+        t_statistic: f64,
+        /// Excess log decrement per half cycle at the largest amplitude [-].
+        excess_at_largest: f64,
+        /// Largest amplitude of the peak map, channel unit.
+        largest_amplitude: f64,
+    },
     /// The energy-exchange period differs between measurement and model.
     ExchangePeriodOffset {
         /// Measured exchange period [s].
@@ -291,6 +304,104 @@ pub fn diagnose_constant_step(
     }))
 }
 
+/// The peak map of measured and predicted signals: for each half cycle the
+/// log decrement `ln(A_k / A_k+1)` of consecutive peak-to-peak amplitudes
+/// ([`peak_envelope`]). Viscous damping gives a decrement independent of the
+/// amplitude, Coulomb friction one that falls with it, and quadratic (air)
+/// drag one that grows with it, in proportion. The measured minus predicted
+/// decrement is regressed on the amplitude (the prediction's own decrement
+/// removes what the model already explains, including the modulation of an
+/// energy exchange between the modes); a positive slope at `min_t` standard
+/// errors (default 4) is reported as amplitude-dependent damping, named as
+/// air drag.
+pub fn diagnose_amplitude_dependent_damping(
+    t: &[f64],
+    measured: &[f64],
+    predicted: &[f64],
+    channel: Channel,
+    min_t: f64,
+) -> Result<Option<Diagnosis>, AdequacyError> {
+    check_same_len("measured vs predicted", measured, predicted)?;
+    check_positive("minimum t statistic", min_t)?;
+    let opts = PeakEnvelopeOptions::default();
+    let em = peak_envelope(t, measured, &opts)?;
+    let ep = peak_envelope(t, predicted, &opts)?;
+    if em.amplitude.len() < 8 || ep.amplitude.len() < 8 {
+        return Ok(None);
+    }
+    // The predicted decrement at the measured half cycle's time (linear
+    // interpolation of the predicted peak map).
+    let dec = |e: &super::envelope::Envelope| -> Vec<(f64, f64, f64)> {
+        e.amplitude
+            .windows(2)
+            .zip(e.t.windows(2))
+            .filter(|(a, _)| a[0] > 0.0 && a[1] > 0.0)
+            .map(|(a, tt)| {
+                (
+                    0.5 * (tt[0] + tt[1]),
+                    0.5 * (a[0] + a[1]),
+                    (a[0] / a[1]).ln(),
+                )
+            })
+            .collect()
+    };
+    let dm = dec(&em);
+    let dp = dec(&ep);
+    if dm.len() < 6 || dp.len() < 2 {
+        return Ok(None);
+    }
+    let pt: Vec<f64> = dp.iter().map(|d| d.0).collect();
+    let pv: Vec<f64> = dp.iter().map(|d| d.2).collect();
+    let pred_at = super::spectrum::interpolate_linear(&pt, &pv, dm.iter().map(|d| d.0));
+    let x: Vec<f64> = dm.iter().map(|d| d.1).collect();
+    let y: Vec<f64> = dm.iter().zip(&pred_at).map(|(d, p)| d.2 - p).collect();
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxx: f64 = x.iter().map(|v| (v - mx).powi(2)).sum();
+    if sxx <= 0.0 {
+        return Ok(None);
+    }
+    let slope = x
+        .iter()
+        .zip(&y)
+        .map(|(a, b)| (a - mx) * (b - my))
+        .sum::<f64>()
+        / sxx;
+    let intercept = my - slope * mx;
+    let rss: f64 = x
+        .iter()
+        .zip(&y)
+        .map(|(a, b)| (b - intercept - slope * a).powi(2))
+        .sum();
+    let se = (rss / (n - 2.0) / sxx).sqrt();
+    let t_statistic = if se > 0.0 { slope / se } else { 0.0 };
+    let largest = x.iter().cloned().fold(0.0, f64::max);
+    let excess = intercept + slope * largest;
+    if !(t_statistic >= min_t && excess > 0.0) {
+        return Ok(None);
+    }
+    let unit = channel.unit();
+    Ok(Some(Diagnosis {
+        channel,
+        finding: Finding::AmplitudeDependentDamping {
+            slope,
+            t_statistic,
+            excess_at_largest: excess,
+            largest_amplitude: largest,
+        },
+        sentence: format!(
+            "the {} decays faster at large amplitude than the model allows: the peak map's excess log decrement per half \
+             cycle grows with amplitude ({} per {unit}, {} standard errors), reaching {} at {} {unit}; a loss that grows \
+             with amplitude is quadratic drag (air resistance), which no model of the hierarchy includes",
+            channel.mode(),
+            fmt_num(slope),
+            fmt_num(t_statistic),
+            fmt_num(excess),
+            fmt_num(largest),
+        ),
+    }))
+}
+
 /// Options of [`diagnose_frequency_offset`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -302,6 +413,13 @@ pub struct FrequencyOffsetOptions {
     /// well above the peak-location precision of a 60 s record (about 0.01 %
     /// for a clean line with 4x zero padding).
     pub min_relative_offset: f64,
+    /// The model's linearised frequencies [Hz] of (this channel's own mode,
+    /// the other mode): bounce and swing for the stretch, swing and bounce
+    /// for the angle. When set (and `band` is not), both spectra are searched
+    /// only near the own mode, so that a measured bounce line is compared with
+    /// the model's bounce line and never with its line at twice the swing
+    /// frequency (which the stretch also carries); see [`mode_band`].
+    pub mode_hz: Option<(f64, f64)>,
 }
 
 impl Default for FrequencyOffsetOptions {
@@ -309,8 +427,37 @@ impl Default for FrequencyOffsetOptions {
         Self {
             band: None,
             min_relative_offset: 0.005,
+            mode_hz: None,
         }
     }
+}
+
+/// Search band [Hz] of a mode at `own_hz` whose channel also carries the
+/// lines of the other mode at `other_hz` (the stretch carries the swing at
+/// twice its frequency through the centripetal term; the angle the bounce at
+/// the sum and difference frequencies): +-20 % of `own_hz`, narrowed to
+/// stop half-way to the nearest other line (the other mode, twice it, half
+/// it, and the sum and difference), but never below +-2 % (lines closer than
+/// that are one line at a 60 s record's resolution, the 2:1 resonance).
+pub fn mode_band(own_hz: f64, other_hz: f64) -> (f64, f64) {
+    let others = [
+        other_hz,
+        2.0 * other_hz,
+        0.5 * other_hz,
+        own_hz + other_hz,
+        (own_hz - other_hz).abs(),
+    ];
+    let mut lo = 0.8 * own_hz;
+    let mut hi = 1.2 * own_hz;
+    for f in others.into_iter().filter(|f| f.is_finite() && *f > 0.0) {
+        let mid = 0.5 * (f + own_hz);
+        if f < own_hz {
+            lo = lo.max(mid);
+        } else if f > own_hz {
+            hi = hi.min(mid);
+        }
+    }
+    (lo.min(0.98 * own_hz), hi.max(1.02 * own_hz))
 }
 
 /// Compare the dominant frequency of measured and predicted signals of one
@@ -329,10 +476,10 @@ pub fn diagnose_frequency_offset(
     let so = SpectrumOptions::default();
     let sm = amplitude_spectrum(t, measured, &so)?;
     let sp = amplitude_spectrum(t, predicted, &so)?;
-    let (Some(pm), Some(pp)) = (
-        dominant_peak(&sm, options.band),
-        dominant_peak(&sp, options.band),
-    ) else {
+    let band = options
+        .band
+        .or_else(|| options.mode_hz.map(|(own, other)| mode_band(own, other)));
+    let (Some(pm), Some(pp)) = (dominant_peak(&sm, band), dominant_peak(&sp, band)) else {
         return Ok(None);
     };
     let rel = (pm.frequency_hz - pp.frequency_hz) / pp.frequency_hz;

@@ -551,6 +551,15 @@ fn latency_from_residual(t: &[f64], y: &[f64], y_hat: &[f64], sigma: f64) -> Opt
 /// Physical diagnoses of a model's misfit on the estimation runs.
 fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<String> {
     let mut out = vec![];
+    // Each channel's line is compared with the model's line of the same mode.
+    let fit = &solved.summary;
+    let params: Vec<f64> = fit
+        .parameter_order
+        .iter()
+        .map(|n| fit.parameters[n].value)
+        .collect();
+    let (wr, wt) = model_of(spec).linear_frequencies(&params);
+    let (bounce_hz, swing_hz) = (wr / std::f64::consts::TAU, wt / std::f64::consts::TAU);
     for fr in &solved.runs {
         let (run, t) = (&fr.name, &fr.time_s);
         for fc in &fr.channels {
@@ -587,8 +596,18 @@ fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<S
                 }
             }
             if let Ok(Some(d)) =
-                diagnose_frequency_offset(&tk, &yk, &hk, ch, &FrequencyOffsetOptions::default())
+                super::diagnose::diagnose_amplitude_dependent_damping(&tk, &yk, &hk, ch, 4.0)
             {
+                push(d.sentence);
+            }
+            let offset_opts = FrequencyOffsetOptions {
+                mode_hz: Some(match ch {
+                    Channel::Stretch => (bounce_hz, swing_hz),
+                    Channel::Angle => (swing_hz, bounce_hz),
+                }),
+                ..FrequencyOffsetOptions::default()
+            };
+            if let Ok(Some(d)) = diagnose_frequency_offset(&tk, &yk, &hk, ch, &offset_opts) {
                 push(d.sentence);
             }
             if ch == Channel::Stretch && !spec.stretch_latency {

@@ -17,6 +17,15 @@ pub fn run(a: &CheckArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&summary)?);
     } else {
         print!("{}", summary.render_text());
+        let slips = springid::data::unit_slips(&ds);
+        for slip in &slips {
+            println!("  unit slip: {}", slip.sentence);
+        }
+        if !slips.is_empty() {
+            println!(
+                "  fit and investigate stop on unit slips (exit 2) unless given --accept-units"
+            );
+        }
         println!(
             "ok: every file of {} loads and validates",
             a.dataset.display()

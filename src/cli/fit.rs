@@ -58,6 +58,9 @@ pub struct FitArgs {
     /// Replace an existing result from different inputs.
     #[arg(long)]
     force: bool,
+    /// Fit even when a channel looks like the wrong unit (see `check`).
+    #[arg(long)]
+    accept_units: bool,
     /// Output folder for fits (default: fits/ beside the working directory).
     #[arg(long, default_value = "fits")]
     fits_dir: PathBuf,
@@ -108,8 +111,24 @@ pub fn dataset_dir_name(path: &Path) -> String {
         .unwrap_or_else(|| "dataset".into())
 }
 
+/// Unit slips stop `fit` and `investigate` (exit 2) unless accepted.
+pub fn stop_on_unit_slips(ds: &springid::data::Dataset, accept: bool) -> anyhow::Result<()> {
+    let slips = springid::data::unit_slips(ds);
+    if slips.is_empty() {
+        return Ok(());
+    }
+    if accept {
+        for s in &slips {
+            eprintln!("warning (accepted with --accept-units): {}", s.sentence);
+        }
+        return Ok(());
+    }
+    Err(BadInput(springid::data::unit_slip_message(&slips)).into())
+}
+
 pub fn run(a: &FitArgs) -> anyhow::Result<()> {
     let ds = load_dataset(&a.dataset)?;
+    stop_on_unit_slips(&ds, a.accept_units)?;
     let model = SpringPendulum::from_name(&a.model)?;
     let fixed = parse_assignments(&a.fix)?;
     let mut values = parse_assignments(&a.start)?;

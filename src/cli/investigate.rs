@@ -1,4 +1,4 @@
-use super::fit::dataset_dir_name;
+use super::fit::{dataset_dir_name, stop_on_unit_slips};
 use super::BadInput;
 use springid::adequacy::investigate::{investigate, InvestigateOptions};
 use springid::adequacy::verdict::AdequacyThresholds;
@@ -20,6 +20,9 @@ pub struct InvestigateArgs {
     /// Replace earlier results made from different inputs or options.
     #[arg(long)]
     force: bool,
+    /// Go on even when a channel looks like the wrong unit (see `check`).
+    #[arg(long)]
+    accept_units: bool,
     /// Output folder for fits.
     #[arg(long, default_value = "fits")]
     fits_dir: PathBuf,
@@ -68,6 +71,7 @@ fn load_thresholds(path: &Path) -> anyhow::Result<AdequacyThresholds> {
 
 pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
     let ds = load_dataset(&a.dataset)?;
+    stop_on_unit_slips(&ds, a.accept_units)?;
     let mut opts = InvestigateOptions {
         validate: a.validate.clone(),
         ..InvestigateOptions::default()

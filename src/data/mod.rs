@@ -4,6 +4,7 @@ mod error;
 mod load;
 mod summary;
 mod types;
+mod units;
 mod write;
 pub use error::{DataError, DatasetErrors};
 pub use load::{
@@ -11,4 +12,5 @@ pub use load::{
 };
 pub use summary::{summarise, DatasetSummary, RunSummary};
 pub use types::*;
+pub use units::{unit_slip_message, unit_slips, UnitSlip, UnitSlipKind};
 pub use write::run_csv;

@@ -30,6 +30,30 @@ pub enum NotIdentifiable {
     },
 }
 
+impl NotIdentifiable {
+    /// The reason in words, to follow "cannot be identified from these data".
+    pub fn sentence(&self) -> String {
+        match self {
+            NotIdentifiable::NoSensitivity => {
+                "the residuals do not depend on it at all (its column of the Jacobian is zero)".into()
+            }
+            NotIdentifiable::SingularDirection {
+                relative_singular_value,
+            } => format!(
+                "it moves along a direction the data do not resolve (singular value {relative_singular_value:.1e} of the largest), \
+                 so a change in it is compensated by the others"
+            ),
+            NotIdentifiable::LargeRelativeError { relative_se } => {
+                if relative_se.is_finite() {
+                    format!("its standard error is {relative_se:.3e} times its value")
+                } else {
+                    "its value is zero within a non-zero standard error".into()
+                }
+            }
+        }
+    }
+}
+
 /// Uncertainty of the fitted parameters at the solution.
 #[derive(Debug, Clone, Serialize)]
 pub struct Uncertainty {

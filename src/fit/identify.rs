@@ -634,21 +634,22 @@ pub fn summarise(
     if let Some(u) = &r.uncertainty {
         for (c, why) in &u.not_identifiable {
             warnings.push(format!(
-                "{} cannot be identified from these data ({why:?})",
-                col_name(*c)
+                "{} cannot be identified from these data: {}.",
+                col_name(*c),
+                why.sentence()
             ));
         }
     }
     for (c, side) in r.at_bound.iter().enumerate() {
         if let Some(side) = side {
-            warnings.push(
-                format!(
-                    "{} sits on its {side:?} bound: held there, no interval",
-                    col_name(c)
-                )
-                .replace("Lower", "lower")
-                .replace("Upper", "upper"),
-            );
+            let side = match side {
+                super::BoundSide::Lower => "lower",
+                super::BoundSide::Upper => "upper",
+            };
+            warnings.push(format!(
+                "{} sits on its {side} bound: held there, so it has no Wald interval (a profile interval, when computed, is one-sided there).",
+                col_name(c)
+            ));
         }
     }
     if !r.converged {
@@ -717,7 +718,7 @@ pub fn summarise(
         failed_evaluations: r
             .failed_evaluations
             .iter()
-            .map(|f| format!("{f:?}"))
+            .map(|f| format!("evaluation {}: {}", f.evaluation, f.reason))
             .collect(),
         converged: r.converged,
         termination: r.termination.text().to_string(),
