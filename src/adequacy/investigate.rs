@@ -311,6 +311,9 @@ pub enum InvestigateError {
     /// A fit could not start.
     #[error(transparent)]
     Identify(#[from] crate::fit::identify::IdentifyError),
+    /// The estimation runs carry no information (pure noise, no motion).
+    #[error("{0}")]
+    NotIdentifiable(String),
 }
 
 fn progress(opts: &InvestigateOptions, what: &str) {
@@ -815,6 +818,29 @@ pub fn investigate(
         _ => None,
     };
     let seed_values = seeds(pull_test.as_ref(), &decays);
+
+    // Before any fit: do the estimation runs carry anything to identify?
+    {
+        let design = ModelSpec {
+            model: "design".into(),
+            stretch_latency: false,
+        };
+        let req = request(
+            &design,
+            estimation_runs.clone(),
+            seed_values.clone(),
+            None,
+            None,
+            opts,
+        );
+        let prepared = prepare(ds, &req)?;
+        let pre = crate::fit::prefit::prefit(&req.model, &prepared.setup, &req.options.tol);
+        if !pre.identifiable() {
+            return Err(InvestigateError::NotIdentifiable(
+                pre.sentences.first().cloned().unwrap_or_default(),
+            ));
+        }
+    }
 
     // 5. The climb.
     let mut steps: Vec<ModelStep> = vec![];

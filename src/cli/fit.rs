@@ -58,6 +58,9 @@ pub struct FitArgs {
     /// Replace an existing result from different inputs.
     #[arg(long)]
     force: bool,
+    /// Skip the profile-likelihood intervals (they cost a few fit times).
+    #[arg(long)]
+    no_profile: bool,
     /// Fit even when a channel looks like the wrong unit (see `check`).
     #[arg(long)]
     accept_units: bool,
@@ -171,8 +174,47 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
         options,
     };
     let prepared = prepare(&ds, &req)?;
+    let pre = springid::fit::prefit::prefit(&req.model, &prepared.setup, &req.options.tol);
+    if !pre.identifiable() {
+        if a.json {
+            super::emit(&(serde_json::to_string_pretty(&pre)? + "\n"))?;
+        }
+        anyhow::bail!(
+            "{}",
+            pre.sentences
+                .first()
+                .map_or("not identifiable from these data", |s| s.as_str())
+        );
+    }
+    for s in &pre.sentences {
+        eprintln!("before fitting: {s}");
+    }
+    let started = std::time::Instant::now();
     let fit = solve(&req.model, &prepared, &req)?;
+    let fit_seconds = started.elapsed().as_secs_f64();
     let mut summary = summarise(&ds, &req, &prepared, &fit);
+    summary.warnings.extend(
+        pre.sentences
+            .iter()
+            .map(|s| format!("before fitting: {s}.")),
+    );
+    summary.prefit = Some(pre);
+    if !a.no_profile {
+        let started = std::time::Instant::now();
+        let mut options = req.options.clone();
+        options.lm.loss = req.loss;
+        if let Some(p) = springid::fit::profile::profile_all(&req.model, &fit, &options) {
+            let seconds = started.elapsed().as_secs_f64();
+            eprintln!(
+                "profiles of {} parameters: {} refits, {} simulations, {seconds:.1} s against {fit_seconds:.1} s for the fit ({:.1} fit times)",
+                p.profiles.len(),
+                p.refits,
+                p.evaluations,
+                seconds / fit_seconds.max(1e-9)
+            );
+            summary.attach_profiles(p);
+        }
+    }
     if a.bootstrap > 0 {
         let boot = BootstrapOptions {
             replicates: a.bootstrap,
@@ -183,6 +225,7 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
             bootstrap(&req.model, &prepared.setup, &fit, &req.options, &boot)
                 .map_err(|e| anyhow::anyhow!("bootstrap: {}", e.reason))?,
         );
+        summary.refresh_interval_warnings();
         summary.provenance.options.insert(
             "bootstrap".into(),
             format!("{} replicates, seed {}", a.bootstrap, a.seed),

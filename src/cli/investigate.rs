@@ -85,7 +85,13 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
         let _ = BAR.set(bar);
         opts.progress = Some(show_progress);
     }
-    let inv = investigate(&ds, &opts).map_err(|e| BadInput(e.to_string()))?;
+    let inv = investigate(&ds, &opts).map_err(|e| match e {
+        // Data without information are not bad input: the analysis cannot give a result (exit 1).
+        springid::adequacy::investigate::InvestigateError::NotIdentifiable(why) => {
+            anyhow::anyhow!(why)
+        }
+        other => BadInput(other.to_string()).into(),
+    })?;
     if let Some(bar) = BAR.get() {
         bar.finish_and_clear();
     }

@@ -99,6 +99,14 @@ pub struct ParamOut {
     pub unit: String,
     /// Whether it was fitted.
     pub free: bool,
+    /// 95 % profile-likelihood interval ([`super::profile`]): `[lo, hi]`,
+    /// `null` for an open side; a side on a physical bound ends at the bound.
+    /// `None` (absent) when profiles were not computed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ci95_profile: Option<[Option<f64>; 2]>,
+    /// Classification from the profile.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub identifiability: Option<super::profile::Identifiability>,
 }
 
 /// Initial state in the JSON output.
@@ -195,8 +203,75 @@ pub struct FitSummary {
     /// Bootstrap percentile intervals, when asked for.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bootstrap: Option<super::bootstrap::BootstrapSummary>,
+    /// Identifiability judged at the start point, before fitting, when checked.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prefit: Option<super::prefit::PreFit>,
+    /// Profile-likelihood intervals of every free parameter, when computed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub profiles: Option<super::profile::Profiles>,
     /// Where the inputs came from.
     pub provenance: Provenance,
+}
+
+impl FitSummary {
+    /// Put profiles into the summary: each profiled parameter's
+    /// `ci95_profile` and `identifiability`, a parameter without a two-sided
+    /// profile interval loses its Wald interval (it would be presented as
+    /// valid), and warnings where the interval kinds disagree.
+    pub fn attach_profiles(&mut self, profiles: super::profile::Profiles) {
+        for p in &profiles.profiles {
+            let out = match p.name.strip_prefix("latency of ") {
+                Some(channel) => self.latency.get_mut(channel),
+                None => self.parameters.get_mut(&p.name),
+            };
+            if let Some(out) = out {
+                out.ci95_profile = Some(p.ci95);
+                out.identifiability = Some(p.identifiability);
+                if p.identifiability != super::profile::Identifiability::Identifiable {
+                    out.ci95 = None;
+                }
+            }
+        }
+        if let Some(b) = profiles.better_minimum {
+            self.warnings.push(format!(
+                "a profile found a lower objective ({b:.6e}) than the fit's ({:.6e}): the fit stopped short of its \
+                 minimum; the profile deltas are measured from the lower one",
+                self.objective
+            ));
+        }
+        self.profiles = Some(profiles);
+        self.refresh_interval_warnings();
+    }
+
+    /// Warnings where Wald, profile and bootstrap widths disagree (call again
+    /// after attaching a bootstrap); earlier such warnings are replaced.
+    pub fn refresh_interval_warnings(&mut self) {
+        let marker = |w: &String| w.starts_with("interval: ");
+        self.warnings.retain(|w| !marker(w));
+        let mut names: Vec<String> = self.parameter_order.clone();
+        names.extend(self.latency.keys().map(|c| format!("latency of {c}")));
+        for name in names {
+            let out = match name.strip_prefix("latency of ") {
+                Some(c) => self.latency.get(c),
+                None => self.parameters.get(&name),
+            };
+            let Some(out) = out.filter(|o| o.free) else {
+                continue;
+            };
+            let profile = self
+                .profiles
+                .as_ref()
+                .and_then(|ps| ps.profiles.iter().find(|p| p.name == name));
+            let boot = self
+                .bootstrap
+                .as_ref()
+                .and_then(|b| b.intervals.get(&name))
+                .map(|i| [i.lo, i.hi]);
+            for w in super::profile::width_warnings(&name, out.ci95, profile, boot) {
+                self.warnings.push(format!("interval: {w}"));
+            }
+        }
+    }
 }
 
 /// A prepared fit: model, setup and options, before solving.
@@ -534,6 +609,8 @@ pub fn summarise(
                 ci95: std_err.map(|s| [fit.params[j] - t * s, fit.params[j] + t * s]),
                 unit: spec.unit.to_string(),
                 free: col.is_some(),
+                ci95_profile: None,
+                identifiability: None,
             },
         );
     }
@@ -593,6 +670,8 @@ pub fn summarise(
                 ci95: std_err.map(|s| [value - t * s, value + t * s]),
                 unit: "s".into(),
                 free: true,
+                ci95_profile: None,
+                identifiability: None,
             },
         );
     }
@@ -725,6 +804,8 @@ pub fn summarise(
         downweighted_samples: r.downweighted,
         stages: fit.stages.clone(),
         bootstrap: None,
+        prefit: None,
+        profiles: None,
         provenance: Provenance {
             toolkit_version: crate::io::toolkit_version(),
             input_sha256: ds.input_sha256.clone(),

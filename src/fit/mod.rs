@@ -16,6 +16,8 @@ mod linalg;
 pub mod lm;
 pub mod nist;
 pub mod observe;
+pub mod prefit;
+pub mod profile;
 
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;

@@ -57,6 +57,26 @@ pub fn fit_table(s: &FitSummary) -> String {
             )),
         }
     }
+    if let Some(ps) = &s.profiles {
+        out.push_str(&format!(
+            "[[Profiles]] 95% profile-likelihood intervals (objective rise 3.84 s^2; open side: none; a bound closes a side), {} refits\n",
+            ps.refits
+        ));
+        let end = |v: Option<f64>| v.map_or("open".to_string(), |x| format!("{x:.6e}"));
+        for p in &ps.profiles {
+            out.push_str(&format!(
+                "    {:<8} 95% [{}, {}]  {}{}\n",
+                p.name,
+                end(p.ci95[0]),
+                end(p.ci95[1]),
+                p.identifiability.as_str(),
+                p.compensating
+                    .as_ref()
+                    .map(|(n, r)| format!("; compensated by {n} ({r:+.2} SE per SE)"))
+                    .unwrap_or_default()
+            ));
+        }
+    }
     if let Some(b) = &s.bootstrap {
         out.push_str(&format!(
             "[[Bootstrap]] {} replicates ({} converged), seed {}, blocks of {} samples\n",

@@ -1,0 +1,488 @@
+//! Profile-likelihood intervals (Raue et al. 2009, Bioinformatics 25(15)):
+//! for each free parameter `p_j`, `PL(p_j) = min over the others of the
+//! objective`, and the 95 % interval is where `(PL - min) / s^2 <= 3.84`
+//! (chi-square, one degree of freedom; `s^2` the residual variance the Wald
+//! interval is scaled by, so the two agree for a linear model).
+//!
+//! Unlike the Wald interval `p +- t SE`, a profile follows the model's
+//! nonlinearity and respects the parameters' physical bounds: a profile that
+//! reaches a bound below the threshold ends there (a one-sided interval at
+//! `tau_c = 0`, never a negative friction). Each side ends in one of three
+//! ways: the profile crosses the threshold (closed), reaches a bound below it
+//! (closed by physics), or stays below it as far as the search goes (open:
+//! `null` in the JSON). The parameter is then
+//! - identifiable: both sides closed and at least one crossed;
+//! - practically non-identifiable: a side open, or both sides end on bounds
+//!   without crossing (the data do not narrow the physical range);
+//! - structurally non-identifiable: flat — the objective changes by less
+//!   than a tenth of the threshold over the whole search, on both sides.
+//!
+//! Every profile point is a refit of all other decision variables (initial
+//! states and offsets included), warm-started from its neighbour and moved
+//! along the local covariance's regression of the others on `p_j`
+//! (`Sigma_oj / Sigma_jj` times the step), so a refit takes a few iterations.
+//! Which other parameter moves most along the profile, in its own standard
+//! errors per standard error of `p_j`, names the compensating pair.
+
+use super::dynamic::{fit_dynamic, DynamicFit, DynamicOptions, DynamicProblem, FitSetup};
+use super::LeastSquaresProblem;
+use crate::model::Model;
+use nalgebra::DVector;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// chi-square quantile, 1 degree of freedom, 95 %.
+pub const CHI2_1_95: f64 = 3.841_458_820_694_124;
+
+/// Step multiples (of the parameter's scale) tried on each side, growing so
+/// that a flat profile is followed far (89 standard errors) in ten refits.
+const STEPS: [f64; 10] = [1.0, 2.0, 3.0, 5.0, 8.0, 13.0, 21.0, 34.0, 55.0, 89.0];
+
+/// How a parameter's profile classifies it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Identifiability {
+    /// Both sides of the profile are closed (a crossing or a bound), at least one by a crossing.
+    Identifiable,
+    /// A side stays under the threshold as far as searched, or only bounds close it.
+    PracticallyNonIdentifiable,
+    /// The profile is flat: the data do not depend on the parameter once the others adjust.
+    StructurallyNonIdentifiable,
+}
+
+impl Identifiability {
+    /// The classification as written in the JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Identifiability::Identifiable => "identifiable",
+            Identifiability::PracticallyNonIdentifiable => "practically-non-identifiable",
+            Identifiability::StructurallyNonIdentifiable => "structurally-non-identifiable",
+        }
+    }
+}
+
+/// How one side of a profile ends.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SideEnd {
+    /// The profile crosses the threshold: the interval ends at the crossing.
+    Crossed,
+    /// The profile reaches the parameter's bound below the threshold: the interval ends at the bound.
+    Bound,
+    /// The profile stays below the threshold as far as searched: the side is open.
+    Open,
+    /// A refit failed (the model could not be simulated there): the side is open.
+    Failed,
+}
+
+/// One point of a profile.
+#[derive(Debug, Clone, Serialize)]
+pub struct ProfilePoint {
+    /// The profiled parameter's value (its unit).
+    pub value: f64,
+    /// `(objective - minimum) / s^2` (dimensionless; compare with 3.84).
+    pub delta: f64,
+    /// Values of the other free parameters at this point, in `others` order.
+    pub others: Vec<f64>,
+}
+
+/// The profile of one parameter.
+#[derive(Debug, Clone, Serialize)]
+pub struct ParameterProfile {
+    /// Parameter name (a model parameter, or `latency of <channel>`).
+    pub name: String,
+    /// Its estimate.
+    pub estimate: f64,
+    /// Threshold on `delta` (3.84).
+    pub threshold: f64,
+    /// 95 % interval: `[lo, hi]`, `None` for an open side.
+    pub ci95: [Option<f64>; 2],
+    /// How each side ended (lower, upper).
+    pub ends: [SideEnd; 2],
+    /// Classification.
+    pub identifiability: Identifiability,
+    /// Points, ascending in value (the estimate included, delta 0).
+    pub points: Vec<ProfilePoint>,
+    /// Names of the other free parameters, the order of `ProfilePoint::others`.
+    pub others: Vec<String>,
+    /// The other parameter that moves most along the profile, and by how
+    /// many of its standard errors per standard error of this one.
+    pub compensating: Option<(String, f64)>,
+}
+
+/// Profiles of every free physical parameter and latency of a fit.
+#[derive(Debug, Clone, Serialize)]
+pub struct Profiles {
+    /// One per profiled parameter.
+    pub profiles: Vec<ParameterProfile>,
+    /// Residual variance the deltas are scaled by.
+    pub residual_variance: f64,
+    /// Refits (solver runs) spent.
+    pub refits: usize,
+    /// Residual evaluations (simulations) spent over all refits.
+    pub evaluations: usize,
+    /// Best objective found on a profile below the fit's own, when one was
+    /// (the fit had not reached its minimum; deltas are against the best).
+    pub better_minimum: Option<f64>,
+}
+
+/// What a profile pins.
+#[derive(Debug, Clone, Copy)]
+enum Target {
+    /// A model parameter (index in the model's vector), at decision column `col`.
+    Param { index: usize, col: usize },
+    /// A latency (index into `FitSetup::latency`), at decision column `col`.
+    Latency { index: usize, col: usize },
+}
+
+impl Target {
+    fn col(self) -> usize {
+        match self {
+            Target::Param { col, .. } | Target::Latency { col, .. } => col,
+        }
+    }
+}
+
+/// Result of a refit at one pinned value: objective, full decision vector, evaluations.
+type Refit = Option<(f64, DVector<f64>, usize)>;
+
+/// Profile every free physical parameter and estimated latency of `fit`
+/// (solved from `fit.solved` with `options`). `None` when the fit has no
+/// uncertainty analysis (no degrees of freedom), which scales the deltas.
+pub fn profile_all(
+    model: &dyn Model,
+    fit: &DynamicFit,
+    options: &DynamicOptions,
+) -> Option<Profiles> {
+    let u = fit.result.uncertainty.as_ref()?;
+    let s2 = u.residual_variance;
+    if !(s2.is_finite() && s2 > 0.0) {
+        return None;
+    }
+    let specs = model.parameters();
+    let full = DynamicProblem::new(model, &fit.solved, f64::INFINITY, options.tol);
+    let bounds = full.bounds();
+    let v_hat = DVector::from_column_slice(&fit.result.parameters);
+    let obj_hat = 2.0 * fit.result.robust_cost;
+    let mut targets: Vec<(String, Target)> = fit
+        .layout
+        .free
+        .iter()
+        .enumerate()
+        .map(|(col, &index)| (specs[index].name.to_string(), Target::Param { index, col }))
+        .collect();
+    for &(index, col) in &fit.layout.latency {
+        targets.push((
+            format!("latency of {}", fit.solved.latency[index].channel),
+            Target::Latency { index, col },
+        ));
+    }
+    let target_cols: Vec<usize> = targets.iter().map(|(_, t)| t.col()).collect();
+    // Marginal standard error sqrt(s2) / |W J_j|: the scale where the Wald
+    // error is missing (at a bound, or in a singular direction).
+    let jac = fit.result.jacobian.to_dense();
+    let scale_of = |c: usize| -> f64 {
+        let wald = u.standard_errors[c].filter(|s| *s > 0.0 && s.is_finite());
+        let norm = jac.column(c).norm();
+        let marginal = if norm > 0.0 {
+            s2.sqrt() / norm
+        } else {
+            f64::NAN
+        };
+        let v = wald.unwrap_or(marginal);
+        if v.is_finite() && v > 0.0 {
+            v
+        } else {
+            0.1 * v_hat[c].abs().max(1e-6)
+        }
+    };
+    let refit_options = DynamicOptions {
+        first_window_s: None,
+        lm: super::LmOptions {
+            analyze: false,
+            max_iterations: 100,
+            ..options.lm.clone()
+        },
+        ..options.clone()
+    };
+    let refit = |target: Target, v_start: &DVector<f64>| -> Refit {
+        let (p, x0s, offs) = full.unpack(v_start);
+        let delays = full.latencies(v_start);
+        let mut setup: FitSetup = fit.solved.clone();
+        setup.params = p;
+        for ((run, x0), off) in setup.runs.iter_mut().zip(x0s).zip(offs) {
+            run.initial = x0;
+            run.offsets = off;
+        }
+        for (l, d) in setup.latency.iter_mut().zip(&delays) {
+            l.seconds = *d;
+        }
+        match target {
+            Target::Param { index, .. } => setup.free.retain(|&f| f != index),
+            Target::Latency { index, .. } => setup.latency[index].free = false,
+        }
+        let solved = fit_dynamic(model, &setup, &refit_options).ok()?;
+        if !solved.result.parameters.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        let mut restored = solved.solved.clone();
+        restored.free = fit.solved.free.clone();
+        for (l, orig) in restored.latency.iter_mut().zip(&fit.solved.latency) {
+            l.free = orig.free;
+        }
+        let v = DynamicProblem::new(model, &restored, f64::INFINITY, options.tol).start();
+        Some((2.0 * solved.result.robust_cost, v, solved.total_evaluations))
+    };
+    // One side of one profile: raw objectives, not yet scaled.
+    struct Side {
+        points: Vec<(f64, f64, DVector<f64>)>,
+        end: SideEnd,
+        refits: usize,
+        evaluations: usize,
+    }
+    let side = |target: Target, direction: f64| -> Side {
+        let c = target.col();
+        let h = scale_of(c);
+        let bound = if direction < 0.0 {
+            bounds.lower[c]
+        } else {
+            bounds.upper[c]
+        };
+        let mut out = Side {
+            points: vec![],
+            end: SideEnd::Open,
+            refits: 0,
+            evaluations: 0,
+        };
+        if (v_hat[c] - bound).abs() <= 0.0 {
+            out.end = SideEnd::Bound;
+            return out;
+        }
+        let cjj = u.covariance[c][c];
+        let mut v_prev = v_hat.clone();
+        let mut prev_value = v_hat[c];
+        for &m in &STEPS {
+            let mut value = v_hat[c] + direction * m * h;
+            let at_bound =
+                (direction < 0.0 && value <= bound) || (direction > 0.0 && value >= bound);
+            if at_bound {
+                value = bound;
+            }
+            // Predictor: the others follow their regression on p_j.
+            let mut v0 = v_prev.clone();
+            if cjj > 0.0 {
+                for i in 0..v0.len() {
+                    v0[i] += u.covariance[i][c] / cjj * (value - prev_value);
+                }
+            }
+            v0[c] = value;
+            for i in 0..v0.len() {
+                v0[i] = v0[i].clamp(bounds.lower[i], bounds.upper[i]);
+            }
+            out.refits += 1;
+            let Some((obj, v, evals)) = refit(target, &v0) else {
+                out.end = SideEnd::Failed;
+                return out;
+            };
+            out.evaluations += evals;
+            out.points.push((value, obj, v.clone()));
+            if (obj - obj_hat) / s2 > CHI2_1_95 {
+                out.end = SideEnd::Crossed;
+                return out;
+            }
+            if at_bound {
+                out.end = SideEnd::Bound;
+                return out;
+            }
+            v_prev = v;
+            prev_value = value;
+        }
+        out
+    };
+    let sides: Vec<(Side, Side)> = targets
+        .par_iter()
+        .map(|(_, t)| {
+            let (lo, hi) = rayon::join(|| side(*t, -1.0), || side(*t, 1.0));
+            (lo, hi)
+        })
+        .collect();
+    // Deltas against the best objective seen (the fit's, unless a profile found lower).
+    let best = sides
+        .iter()
+        .flat_map(|(a, b)| a.points.iter().chain(&b.points).map(|p| p.1))
+        .fold(obj_hat, f64::min);
+    let better_minimum = (best < obj_hat - 0.1 * s2).then_some(best);
+    let names: Vec<String> = targets.iter().map(|(n, _)| n.clone()).collect();
+    let mut refits = 0;
+    let mut evaluations = 0;
+    let profiles = targets
+        .iter()
+        .zip(sides)
+        .map(|((name, target), (lo, hi))| {
+            refits += lo.refits + hi.refits;
+            evaluations += lo.evaluations + hi.evaluations;
+            let c = target.col();
+            let other_cols: Vec<usize> = target_cols.iter().copied().filter(|&o| o != c).collect();
+            let mk = |value: f64, obj: f64, v: &DVector<f64>| ProfilePoint {
+                value,
+                delta: (obj - best) / s2,
+                others: other_cols.iter().map(|&o| v[o]).collect(),
+            };
+            let mut points: Vec<ProfilePoint> = lo
+                .points
+                .iter()
+                .rev()
+                .map(|(x, o, v)| mk(*x, *o, v))
+                .collect();
+            points.push(mk(v_hat[c], obj_hat, &v_hat));
+            points.extend(hi.points.iter().map(|(x, o, v)| mk(*x, *o, v)));
+            let end_value = |s: &Side, dir: f64| -> Option<f64> {
+                match s.end {
+                    SideEnd::Open | SideEnd::Failed => None,
+                    SideEnd::Bound => Some(if dir < 0.0 {
+                        bounds.lower[c]
+                    } else {
+                        bounds.upper[c]
+                    }),
+                    SideEnd::Crossed => {
+                        // Interpolate the signed root sqrt(delta), linear in the
+                        // value for a quadratic profile, between the last two points.
+                        let n = s.points.len();
+                        let (x1, o1) = (s.points[n - 1].0, s.points[n - 1].1);
+                        let (x0, o0) = if n >= 2 {
+                            (s.points[n - 2].0, s.points[n - 2].1)
+                        } else {
+                            (v_hat[c], obj_hat)
+                        };
+                        let z = |o: f64| ((o - best) / s2).max(0.0).sqrt();
+                        let (z0, z1, zt) = (z(o0), z(o1), CHI2_1_95.sqrt());
+                        let f = if z1 > z0 {
+                            ((zt - z0) / (z1 - z0)).clamp(0.0, 1.0)
+                        } else {
+                            1.0
+                        };
+                        Some(x0 + f * (x1 - x0))
+                    }
+                }
+            };
+            let ci95 = [end_value(&lo, -1.0), end_value(&hi, 1.0)];
+            let ends = [lo.end, hi.end];
+            let max_delta = points.iter().map(|p| p.delta).fold(0.0, f64::max);
+            let crossed = ends.contains(&SideEnd::Crossed);
+            let open = ends
+                .iter()
+                .any(|e| matches!(e, SideEnd::Open | SideEnd::Failed));
+            let identifiability = if max_delta < 0.1 * CHI2_1_95 && !crossed {
+                Identifiability::StructurallyNonIdentifiable
+            } else if crossed && !open {
+                Identifiability::Identifiable
+            } else {
+                Identifiability::PracticallyNonIdentifiable
+            };
+            // Compensation: largest |d p_i / SE_i| per |d p_j / SE_j| between
+            // the profile's extreme points.
+            let compensating = (points.len() >= 2)
+                .then(|| {
+                    let (a, b) = (&points[0], &points[points.len() - 1]);
+                    let dj = (b.value - a.value) / scale_of(c);
+                    other_cols
+                        .iter()
+                        .enumerate()
+                        .map(|(k, &o)| {
+                            let di = (b.others[k] - a.others[k]) / scale_of(o);
+                            (
+                                names[target_cols.iter().position(|&t| t == o).expect("listed")]
+                                    .clone(),
+                                di / dj,
+                            )
+                        })
+                        .filter(|(_, r)| r.is_finite())
+                        .max_by(|x, y| x.1.abs().total_cmp(&y.1.abs()))
+                })
+                .flatten()
+                .filter(|(_, r)| r.abs() >= 0.5);
+            ParameterProfile {
+                name: name.clone(),
+                estimate: v_hat[c],
+                threshold: CHI2_1_95,
+                ci95,
+                ends,
+                identifiability,
+                points,
+                others: names.iter().filter(|n| *n != name).cloned().collect(),
+                compensating,
+            }
+        })
+        .collect();
+    let _ = full.n_params();
+    Some(Profiles {
+        profiles,
+        residual_variance: s2,
+        refits,
+        evaluations,
+        better_minimum,
+    })
+}
+
+/// Width of an interval, `None` when a side is open.
+fn width(ci: [Option<f64>; 2]) -> Option<f64> {
+    Some(ci[1]? - ci[0]?)
+}
+
+/// Sentences where the Wald, profile and bootstrap widths of a parameter
+/// disagree by more than 30 % (of the larger), saying which to believe.
+pub fn width_warnings(
+    name: &str,
+    wald: Option<[f64; 2]>,
+    profile: Option<&ParameterProfile>,
+    bootstrap: Option<[f64; 2]>,
+) -> Vec<String> {
+    let mut out = vec![];
+    let wald_w = wald.map(|w| w[1] - w[0]);
+    let prof_w = profile.and_then(|p| width(p.ci95));
+    let boot_w = bootstrap.map(|b| b[1] - b[0]);
+    let differs = |a: f64, b: f64| (a - b).abs() > 0.3 * a.max(b);
+    let at_bound = profile.is_some_and(|p| p.ends.contains(&SideEnd::Bound));
+    if let (Some(w), Some(p)) = (wald_w, prof_w) {
+        if differs(w, p) {
+            let why = if at_bound {
+                "the profile respects the parameter's physical bound, which the symmetric Wald interval ignores"
+            } else {
+                "the profile follows the model's nonlinearity, which the Wald interval replaces by a straight line at the estimate"
+            };
+            out.push(format!(
+                "{name}: the Wald interval is {:.0} % the width of the profile interval; believe the profile: {why}.",
+                100.0 * w / p
+            ));
+        }
+    }
+    if let (Some(b), Some(reference)) = (boot_w, prof_w.or(wald_w)) {
+        if differs(b, reference) {
+            let which = if prof_w.is_some() { "profile" } else { "Wald" };
+            let belief = if b > reference {
+                "believe the bootstrap: it resamples the residuals as they are (correlated or heavy-tailed), \
+                 which both likelihood intervals assume away"
+            } else {
+                "believe the wider likelihood interval: a bootstrap from one record understates the spread when its \
+                 replicates share the record's structure"
+            };
+            out.push(format!(
+                "{name}: the bootstrap interval is {:.0} % the width of the {which} interval; {belief}.",
+                100.0 * b / reference
+            ));
+        }
+    }
+    if profile.is_some_and(|p| p.identifiability != Identifiability::Identifiable) {
+        let p = profile.expect("checked");
+        out.push(format!(
+            "{name} is {} from these data: its profile {}; no two-sided interval is valid.",
+            p.identifiability.as_str().replace('-', " "),
+            match p.identifiability {
+                Identifiability::StructurallyNonIdentifiable =>
+                    "is flat: the other parameters compensate any change".to_string(),
+                _ => "stays under the threshold on an open side".to_string(),
+            }
+        ));
+    }
+    out
+}
