@@ -455,6 +455,8 @@ struct FittedRun {
 struct Solved {
     summary: FitSummary,
     runs: Vec<FittedRun>,
+    /// The solver's result (covariance, sensitivities) for the held-out test.
+    fit: crate::fit::dynamic::DynamicFit,
 }
 
 fn fit_and_predict(ds: &Dataset, req: &IdentifyRequest) -> Result<Solved, InvestigateError> {
@@ -484,7 +486,7 @@ fn fit_and_predict(ds: &Dataset, req: &IdentifyRequest) -> Result<Solved, Invest
                 .collect(),
         })
         .collect();
-    Ok(Solved { summary, runs })
+    Ok(Solved { summary, runs, fit })
 }
 
 /// Residual analysis of one run-channel.
@@ -935,13 +937,46 @@ pub fn investigate(
             );
             match fit_and_predict(ds, &req) {
                 Ok(vs) => {
-                    for fr in &vs.runs {
+                    // Judged on the residual whitened against the estimation's
+                    // parameter uncertainty (see `heldout`); figures show the plain prediction.
+                    let whitened = super::heldout::whitened_residuals(
+                        &req.model,
+                        &solved.fit,
+                        &vs.fit,
+                        &req.options.tol,
+                        opts.dropout_sigmas,
+                    );
+                    if whitened.is_none() {
+                        notes.push(format!(
+                            "{}: validation run {v} judged without the parameter uncertainty (no covariance or sensitivities)",
+                            spec.label()
+                        ));
+                    }
+                    for (ri, fr) in vs.runs.iter().enumerate() {
                         keep_series(fr, "validate");
+                        let judged_channels: Vec<FittedChannel> = fr
+                            .channels
+                            .iter()
+                            .enumerate()
+                            .map(|(ci, c)| FittedChannel {
+                                name: c.name.clone(),
+                                measured: c.measured.clone(),
+                                predicted: match &whitened {
+                                    Some(w) => c
+                                        .measured
+                                        .iter()
+                                        .zip(&w[ri][ci])
+                                        .map(|(y, wk)| y - wk)
+                                        .collect(),
+                                    None => c.predicted.clone(),
+                                },
+                                sigma: c.sigma,
+                            })
+                            .collect();
                         runs.push(RunReport {
                             run: fr.name.clone(),
                             role: "validate".into(),
-                            channels: fr
-                                .channels
+                            channels: judged_channels
                                 .iter()
                                 .filter_map(|c| {
                                     analyse_channel(
@@ -1278,4 +1313,104 @@ fn audit(
         ));
     }
     rows
+}
+
+/// The held-out verdict of one model, exactly as the climb judges it.
+#[derive(Debug, Clone, Serialize)]
+pub struct HeldOutVerdict {
+    /// Adequate on every channel of every validation run.
+    pub adequate: bool,
+    /// Why not, per failing run-channel.
+    pub reasons: Vec<String>,
+    /// Whether the estimation fit converged.
+    pub converged: bool,
+}
+
+/// Fit `spec` to `estimation_runs` from `start` and judge every validation
+/// run as [`investigate`] does (parameters held, initial state fitted,
+/// residual whitened against the parameter uncertainty, the rule of `opts`).
+pub fn held_out_verdict(
+    ds: &Dataset,
+    spec: &ModelSpec,
+    estimation_runs: &[String],
+    validation_runs: &[String],
+    start: &[(String, f64)],
+    opts: &InvestigateOptions,
+) -> Result<HeldOutVerdict, InvestigateError> {
+    let solved = fit_and_predict(
+        ds,
+        &request(
+            spec,
+            estimation_runs.to_vec(),
+            start.to_vec(),
+            None,
+            None,
+            opts,
+        ),
+    )?;
+    let fit = &solved.summary;
+    let model = model_of(spec);
+    let params: Vec<f64> = fit
+        .parameter_order
+        .iter()
+        .map(|n| fit.parameters[n].value)
+        .collect();
+    let (wr, wt) = model.linear_frequencies(&params);
+    let freqs = (wr / std::f64::consts::TAU, wt / std::f64::consts::TAU);
+    let held: Vec<(String, f64)> = fit
+        .parameter_order
+        .iter()
+        .map(|n| (n.clone(), fit.parameters[n].value))
+        .collect();
+    let latency_value = fit.latency.get("stretch_m").map(|p| p.value);
+    let mut reasons = vec![];
+    for v in validation_runs {
+        let req = request(
+            spec,
+            vec![v.clone()],
+            held.clone(),
+            Some(vec![]),
+            Some(latency_value.unwrap_or(0.0)),
+            opts,
+        );
+        let vs = fit_and_predict(ds, &req)?;
+        let whitened = super::heldout::whitened_residuals(
+            &req.model,
+            &solved.fit,
+            &vs.fit,
+            &req.options.tol,
+            opts.dropout_sigmas,
+        )
+        .ok_or_else(|| InvestigateError::Setup("no covariance for the held-out test".into()))?;
+        for (ri, fr) in vs.runs.iter().enumerate() {
+            for (ci, c) in fr.channels.iter().enumerate() {
+                let judged = FittedChannel {
+                    name: c.name.clone(),
+                    measured: c.measured.clone(),
+                    predicted: c
+                        .measured
+                        .iter()
+                        .zip(&whitened[ri][ci])
+                        .map(|(y, w)| y - w)
+                        .collect(),
+                    sigma: c.sigma,
+                };
+                match analyse_channel(&fr.time_s, &judged, vs.summary.n_estimated, freqs, opts) {
+                    Some(r) if r.assessment.verdict.adequate => {}
+                    Some(r) => reasons.push(format!(
+                        "{} {}: {}",
+                        fr.name,
+                        c.name,
+                        r.assessment.verdict.reasons.join("; ")
+                    )),
+                    None => reasons.push(format!("{} {}: could not be judged", fr.name, c.name)),
+                }
+            }
+        }
+    }
+    Ok(HeldOutVerdict {
+        adequate: reasons.is_empty(),
+        reasons,
+        converged: fit.converged,
+    })
 }

@@ -22,10 +22,12 @@
 
 pub mod diagnose;
 pub mod envelope;
+pub mod heldout;
 pub mod investigate;
 pub mod spectrum;
 pub mod stats;
 pub mod verdict;
+pub mod verdict_check;
 
 pub use diagnose::*;
 pub use envelope::*;

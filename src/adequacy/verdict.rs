@@ -124,6 +124,37 @@ impl AdequacyThresholds {
         Ok(())
     }
 
+    /// Probability that a correct model fails one channel (white Gaussian
+    /// residuals at the stated sigma), a union bound over the rules: the
+    /// Ljung-Box level, plus the chance that more than `max_lags_outside` of
+    /// the `max_lag` (nearly independent) autocorrelations leave their bounds
+    /// (binomial), plus the chi-square tails (the reduced chi-square's tail
+    /// above its maximum is below 1e-6 for N >= 400 at 1.5 and is left out;
+    /// the p-value rule's tail is its level).
+    pub fn nominal_false_rejection(&self) -> f64 {
+        let mut alpha = 0.0;
+        if let Some(p) = self.min_ljung_box_p {
+            alpha += p;
+        }
+        if let Some(p) = self.min_chi_square_p {
+            alpha += p;
+        }
+        if let Some(k) = self.max_lags_outside {
+            let n = self.whiteness.max_lag as i32;
+            let q = 1.0 - self.whiteness.confidence;
+            let mut at_most = 0.0;
+            let mut binom = 1.0;
+            for j in 0..=(k as i32).min(n) {
+                if j > 0 {
+                    binom *= (n - j + 1) as f64 / j as f64;
+                }
+                at_most += binom * q.powi(j) * (1.0 - q).powi(n - j);
+            }
+            alpha += (1.0 - at_most).max(0.0);
+        }
+        alpha.min(1.0)
+    }
+
     /// The rule in words, for the report.
     pub fn describe(&self) -> String {
         let mut rules = Vec::new();
@@ -174,10 +205,43 @@ impl AdequacyThresholds {
             "The fit percentage 100 (1 - ||y - y_hat|| / ||y - mean(y)||) is reported but does \
              not decide adequacy."
         };
+        let alpha = self.nominal_false_rejection();
         format!(
-            "A model is adequate for a channel of a run when all of these hold: {}. {fit_note}",
-            list.join("; ")
+            "A model is adequate for a channel of a run when all of these hold: {}. {fit_note} A held-out run is \
+             re-simulated with the parameters estimated from the other runs; their uncertainty (covariance Sigma) is \
+             carried into its prediction through the run's exact sensitivities J (covariance I + J Sigma J^T of the \
+             weighted residuals), and the rules are applied to the residual whitened by it. So a correct model fails \
+             a channel with probability at most {} % (nominal false-rejection rate: {}), and a run of c channels with \
+             at most c times that.",
+            list.join("; "),
+            fmt_set(100.0 * alpha),
+            self.rates_text()
         )
+    }
+}
+
+impl AdequacyThresholds {
+    /// The parts of [`Self::nominal_false_rejection`] in words.
+    fn rates_text(&self) -> String {
+        let mut parts = vec![];
+        if let Some(p) = self.min_ljung_box_p {
+            parts.push(format!("Ljung-Box {} %", fmt_set(100.0 * p)));
+        }
+        if self.max_lags_outside.is_some() {
+            let lags = AdequacyThresholds {
+                min_ljung_box_p: None,
+                min_chi_square_p: None,
+                ..self.clone()
+            };
+            parts.push(format!(
+                "lags outside {} %",
+                fmt_num(100.0 * lags.nominal_false_rejection())
+            ));
+        }
+        if let Some(p) = self.min_chi_square_p {
+            parts.push(format!("chi-square p-value {} %", fmt_set(100.0 * p)));
+        }
+        parts.join(", ")
     }
 }
 

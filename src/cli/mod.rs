@@ -8,6 +8,7 @@ mod investigate;
 mod nist;
 mod simulate;
 mod synth;
+mod verdict_check;
 
 use clap::{Parser, Subcommand};
 
@@ -46,6 +47,8 @@ enum Command {
     NistNonlinear(nist::NistArgs),
     /// Rebuild a synthetic dataset from its recipe (deterministic: same recipe, same bytes).
     Synth(synth::SynthArgs),
+    /// Size and power of the adequacy verdict over noise realisations of a synthetic recipe.
+    VerdictCheck(verdict_check::VerdictCheckArgs),
 }
 
 /// Run a parsed command line.
@@ -63,6 +66,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Decay(a) => decay::run(&a),
         Command::NistLinear(a) => nist::linear(&a),
         Command::NistNonlinear(a) => nist::nonlinear(&a),
+        Command::VerdictCheck(a) => verdict_check::run(&a),
     }
 }
 

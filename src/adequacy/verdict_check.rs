@@ -1,0 +1,253 @@
+//! The verdict rule's size and power, measured: noise realisations of a
+//! synthetic recipe, each judged with the true model (how often it is
+//! adequate: the size) and with each of the recipe's effects removed in turn
+//! (how often that model is inadequate: the power), by the held-out test of
+//! [`super::investigate::held_out_verdict`]. Every fit starts from the
+//! recipe's truth: this measures the rule, not the fitter's basin.
+
+use super::investigate::{held_out_verdict, InvestigateOptions, ModelSpec};
+use crate::data::load_dataset;
+use crate::model::{Feature, Model, SpringPendulum};
+use crate::synth::{generate, truth_model, truth_parameters, Recipe, RunRecipe};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// One row of the table: a model judged over the realisations.
+#[derive(Debug, Clone, Serialize)]
+pub struct VerdictRow {
+    /// `true model` or `without <effect>`.
+    pub model: String,
+    /// Model label fitted.
+    pub label: String,
+    /// Realisations judged as expected (adequate for the true model, inadequate otherwise).
+    pub expected: usize,
+    /// Realisations judged.
+    pub judged: usize,
+    /// Realisations whose fit failed (counted as not as expected).
+    pub failed: usize,
+    /// `expected / judged`.
+    pub rate: f64,
+    /// One-sided 95 % Clopper-Pearson lower bound of the rate.
+    pub rate_lower95: f64,
+}
+
+/// The whole measurement.
+#[derive(Debug, Clone, Serialize)]
+pub struct VerdictCheck {
+    /// Recipe name.
+    pub recipe: String,
+    /// Realisations (seeds `first_seed..first_seed + n`).
+    pub n: usize,
+    /// First seed.
+    pub first_seed: u64,
+    /// The rule's nominal false-rejection rate per channel.
+    pub nominal_false_rejection_per_channel: f64,
+    /// Size first, then one row per removed effect.
+    pub rows: Vec<VerdictRow>,
+    /// Wall time [s].
+    pub seconds: f64,
+}
+
+/// The effects a recipe's truth contains, as (name, relaxation to remove).
+fn effects(r: &Recipe) -> Vec<(&'static str, Option<Feature>)> {
+    let t = &r.truth;
+    let mut e = vec![];
+    if r.rig.spring_mass_kg > 0.0 {
+        e.push(("spring mass", Some(Feature::SpringMass)));
+    }
+    if t.c_r_N_s_per_m > 0.0 {
+        e.push(("radial damping", Some(Feature::RadialDamping)));
+    }
+    if t.c_theta_N_m_s_per_rad > 0.0 {
+        e.push(("pivot viscous", Some(Feature::PivotViscous)));
+    }
+    if t.tau_c_N_m > 0.0 {
+        e.push(("pivot Coulomb", Some(Feature::PivotCoulomb)));
+    }
+    if t.k3_N_per_m3 != 0.0 {
+        e.push(("spring stiffening", Some(Feature::SpringCubic)));
+    }
+    if r.sensors.stretch.latency_s > 0.0 {
+        e.push(("sensor latency", None));
+    }
+    e
+}
+
+/// Lower one-sided 95 % Clopper-Pearson bound of a binomial proportion.
+pub fn clopper_pearson_lower95(successes: usize, n: usize) -> f64 {
+    use statrs::distribution::{Beta, ContinuousCDF};
+    if successes == 0 || n == 0 {
+        return 0.0;
+    }
+    Beta::new(successes as f64, (n - successes + 1) as f64)
+        .map(|b| b.inverse_cdf(0.05))
+        .unwrap_or(0.0)
+}
+
+/// Run the check: `n` realisations from seed `first_seed`, in parallel.
+pub fn verdict_check(
+    recipe: &Recipe,
+    recipe_text: &str,
+    n: usize,
+    first_seed: u64,
+    opts: &InvestigateOptions,
+    progress: Option<&(dyn Fn(usize) + Sync)>,
+) -> Result<VerdictCheck, String> {
+    let started = std::time::Instant::now();
+    let effects = effects(recipe);
+    let all: Vec<Feature> = effects.iter().filter_map(|e| e.1).collect();
+    let latency = effects.iter().any(|e| e.1.is_none());
+    let spec_without = |drop: Option<Option<Feature>>| -> ModelSpec {
+        let features: Vec<Feature> = all
+            .iter()
+            .copied()
+            .filter(|f| drop != Some(Some(*f)))
+            .collect();
+        ModelSpec {
+            model: SpringPendulum::new(&features).name(),
+            stretch_latency: latency && drop != Some(None),
+        }
+    };
+    let mut specs = vec![("true model".to_string(), spec_without(None))];
+    for (name, f) in &effects {
+        specs.push((format!("without {name}"), spec_without(Some(*f))));
+    }
+    let names: Vec<String> = truth_model()
+        .parameters()
+        .iter()
+        .map(|s| s.name.to_string())
+        .collect();
+    let start: Vec<(String, f64)> = names.into_iter().zip(truth_parameters(recipe)).collect();
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let outcomes: Vec<Vec<Option<bool>>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let mut r = recipe.clone();
+            r.seed = first_seed + i as u64;
+            let out = realisation(&r, recipe_text, &specs, &start, opts);
+            let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            if let Some(p) = progress {
+                p(k);
+            }
+            out
+        })
+        .collect::<Result<_, String>>()?;
+    let rows = specs
+        .iter()
+        .enumerate()
+        .map(|(k, (model, spec))| {
+            let want = k != 0;
+            let failed = outcomes.iter().filter(|o| o[k].is_none()).count();
+            // Expected: the true model adequate; a model missing an effect inadequate.
+            let expected = outcomes
+                .iter()
+                .filter(|o| o[k].is_some_and(|adequate| adequate != want))
+                .count();
+            VerdictRow {
+                model: model.clone(),
+                label: spec.label(),
+                expected,
+                judged: n,
+                failed,
+                rate: expected as f64 / n.max(1) as f64,
+                rate_lower95: clopper_pearson_lower95(expected, n),
+            }
+        })
+        .collect();
+    Ok(VerdictCheck {
+        recipe: recipe.name.clone(),
+        n,
+        first_seed,
+        nominal_false_rejection_per_channel: opts.thresholds.nominal_false_rejection(),
+        rows,
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// One realisation: `Some(adequate)` per spec, `None` where the fit failed.
+fn realisation(
+    r: &Recipe,
+    recipe_text: &str,
+    specs: &[(String, ModelSpec)],
+    start: &[(String, f64)],
+    opts: &InvestigateOptions,
+) -> Result<Vec<Option<bool>>, String> {
+    let generated = generate(r, recipe_text).map_err(|e| e.to_string())?;
+    let dir = std::env::temp_dir().join(format!(
+        "springid-verdict-check-{}-{}",
+        std::process::id(),
+        r.seed
+    ));
+    for f in &generated.files {
+        let path = dir.join(&f.path);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent).map_err(|e| e.to_string())?;
+        }
+        std::fs::write(&path, &f.contents).map_err(|e| e.to_string())?;
+    }
+    let ds = load_dataset(&dir).map_err(|e| e.to_string());
+    let _ = std::fs::remove_dir_all(&dir);
+    let ds = ds?;
+    let free: Vec<&RunRecipe> = r.runs.iter().filter(|x| x.kind == "free").collect();
+    let role = |x: &RunRecipe, want: &str| x.role.as_deref() == Some(want);
+    let mut validation: Vec<String> = free
+        .iter()
+        .filter(|x| role(x, "validate"))
+        .map(|x| x.name.clone())
+        .collect();
+    if validation.is_empty() {
+        validation = free
+            .last()
+            .map(|x| vec![x.name.clone()])
+            .unwrap_or_default();
+    }
+    let estimation: Vec<String> = free
+        .iter()
+        .filter(|x| !validation.contains(&x.name))
+        .map(|x| x.name.clone())
+        .collect();
+    Ok(specs
+        .iter()
+        .map(|(_, spec)| {
+            held_out_verdict(&ds, spec, &estimation, &validation, start, opts)
+                .ok()
+                .map(|v| v.adequate)
+        })
+        .collect())
+}
+
+impl VerdictCheck {
+    /// The table as Markdown.
+    pub fn render_markdown(&self) -> String {
+        let mut s = format!(
+            "Verdict check of `{}`: {} noise realisations (seeds {}..{}), {:.0} s. Nominal false-rejection rate {:.2} % per channel.\n\n\
+             | model | judged as expected | rate | 95 % lower bound |\n|---|---|---|---|\n",
+            self.recipe,
+            self.n,
+            self.first_seed,
+            self.first_seed + self.n as u64 - 1,
+            self.seconds,
+            100.0 * self.nominal_false_rejection_per_channel
+        );
+        for r in &self.rows {
+            let what = if r.model == "true model" {
+                "true model adequate (size)".to_string()
+            } else {
+                format!("{} judged inadequate (power)", r.model)
+            };
+            s.push_str(&format!(
+                "| {what} | {}/{}{} | {:.1} % | {:.1} % |\n",
+                r.expected,
+                r.judged,
+                if r.failed > 0 {
+                    format!(" ({} fits failed)", r.failed)
+                } else {
+                    String::new()
+                },
+                100.0 * r.rate,
+                100.0 * r.rate_lower95
+            ));
+        }
+        s
+    }
+}

@@ -1,0 +1,45 @@
+use super::BadInput;
+use springid::adequacy::investigate::InvestigateOptions;
+use springid::adequacy::verdict_check::verdict_check;
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Args)]
+pub struct VerdictCheckArgs {
+    /// Synthetic recipe, e.g. datasets/craig-2017/recipe.toml.
+    recipe: PathBuf,
+    /// Noise realisations.
+    #[arg(long, default_value_t = 20)]
+    n: usize,
+    /// First seed (realisation i uses seed + i).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Print the result as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(a: &VerdictCheckArgs) -> anyhow::Result<()> {
+    if a.n == 0 {
+        return Err(BadInput("--n must be at least 1".into()).into());
+    }
+    let text = std::fs::read_to_string(&a.recipe)
+        .map_err(|e| BadInput(format!("{}: cannot read: {e}", a.recipe.display())))?;
+    let recipe =
+        springid::synth::parse_recipe(&text, &a.recipe).map_err(|e| BadInput(e.to_string()))?;
+    let n = a.n;
+    let progress = move |k: usize| eprintln!("realisation {k} of {n} judged");
+    let result = verdict_check(
+        &recipe,
+        &text,
+        a.n,
+        a.seed,
+        &InvestigateOptions::default(),
+        Some(&progress),
+    )
+    .map_err(|e| anyhow::anyhow!("verdict check: {e}"))?;
+    if a.json {
+        super::emit(&(serde_json::to_string_pretty(&result)? + "\n"))
+    } else {
+        super::emit(&result.render_markdown())
+    }
+}
