@@ -98,7 +98,10 @@ impl Relaxation {
             Relaxation::Switch(Feature::ExtendedBob) => effect == E::SwingFrequency,
             // Quadratic drag loses energy in both modes, faster at large amplitude.
             Relaxation::Switch(Feature::AirDrag) => {
-                matches!(effect, E::MissingBounceDamping | E::MissingSwingDamping)
+                matches!(
+                    effect,
+                    E::MissingBounceDamping | E::MissingSwingDamping | E::AmplitudeDependentDamping
+                )
             }
             Relaxation::StretchLatency => effect == E::SensorLatency,
         }
@@ -400,6 +403,9 @@ pub enum InvestigateError {
     /// A fit could not start.
     #[error(transparent)]
     Identify(#[from] crate::fit::identify::IdentifyError),
+    /// The estimation runs carry no information (pure noise, no motion).
+    #[error("{0}")]
+    NotIdentifiable(String),
 }
 
 fn progress(opts: &InvestigateOptions, what: &str) {
@@ -556,6 +562,8 @@ struct FittedRun {
 struct Solved {
     summary: FitSummary,
     runs: Vec<FittedRun>,
+    /// The solver's result (covariance, sensitivities) for the held-out test.
+    fit: crate::fit::dynamic::DynamicFit,
 }
 
 /// Fit a request and re-simulate its runs. With a calibration, the pull test
@@ -603,7 +611,7 @@ fn fit_and_predict(
                 .collect(),
         })
         .collect();
-    Ok(Solved { summary, runs })
+    Ok(Solved { summary, runs, fit })
 }
 
 /// Residual analysis of one run-channel.
@@ -673,6 +681,15 @@ fn latency_from_residual(t: &[f64], y: &[f64], y_hat: &[f64], sigma: f64) -> Opt
 /// Physical diagnoses of a model's misfit on the estimation runs.
 fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<Symptom> {
     let mut out: Vec<Symptom> = vec![];
+    // Each channel's line is compared with the model's line of the same mode.
+    let fit = &solved.summary;
+    let params: Vec<f64> = fit
+        .parameter_order
+        .iter()
+        .map(|n| fit.parameters[n].value)
+        .collect();
+    let (wr, wt) = model_of(spec).linear_frequencies(&params);
+    let (bounce_hz, swing_hz) = (wr / std::f64::consts::TAU, wt / std::f64::consts::TAU);
     for fr in &solved.runs {
         let (run, t) = (&fr.name, &fr.time_s);
         for fc in &fr.channels {
@@ -714,8 +731,18 @@ fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<S
                 }
             }
             if let Ok(Some(d)) =
-                diagnose_frequency_offset(&tk, &yk, &hk, ch, &FrequencyOffsetOptions::default())
+                super::diagnose::diagnose_amplitude_dependent_damping(&tk, &yk, &hk, ch, 4.0)
             {
+                push(diagnosed(d));
+            }
+            let offset_opts = FrequencyOffsetOptions {
+                mode_hz: Some(match ch {
+                    Channel::Stretch => (bounce_hz, swing_hz),
+                    Channel::Angle => (swing_hz, bounce_hz),
+                }),
+                ..FrequencyOffsetOptions::default()
+            };
+            if let Ok(Some(d)) = diagnose_frequency_offset(&tk, &yk, &hk, ch, &offset_opts) {
                 push(diagnosed(d));
             }
             if name == "stretch_m" && !spec.stretch_latency {
@@ -960,6 +987,30 @@ pub fn investigate(
             .and_then(|p| Calibration::for_model(p, &model_of(spec), weight_n))
     };
 
+    // Before any fit: do the estimation runs carry anything to identify?
+    {
+        let design = ModelSpec {
+            model: "design".into(),
+            stretch_latency: false,
+            held: vec![],
+        };
+        let req = request(
+            &design,
+            estimation_runs.clone(),
+            seed_values.clone(),
+            None,
+            None,
+            opts,
+        );
+        let prepared = prepare(ds, &req)?;
+        let pre = crate::fit::prefit::prefit(&req.model, &prepared.setup, &req.options.tol);
+        if !pre.identifiable() {
+            return Err(InvestigateError::NotIdentifiable(
+                pre.sentences.first().cloned().unwrap_or_default(),
+            ));
+        }
+    }
+
     // 5. The climb.
     let mut steps: Vec<ModelStep> = vec![];
     let mut spec = ModelSpec {
@@ -1106,13 +1157,46 @@ pub fn investigate(
             );
             match fit_and_predict(ds, &req, None) {
                 Ok(vs) => {
-                    for fr in &vs.runs {
+                    // Judged on the residual whitened against the estimation's
+                    // parameter uncertainty (see `heldout`); figures show the plain prediction.
+                    let whitened = super::heldout::whitened_residuals(
+                        &req.model,
+                        &solved.fit,
+                        &vs.fit,
+                        &req.options.tol,
+                        opts.dropout_sigmas,
+                    );
+                    if whitened.is_none() {
+                        notes.push(format!(
+                            "{}: validation run {v} judged without the parameter uncertainty (no covariance or sensitivities)",
+                            spec.label()
+                        ));
+                    }
+                    for (ri, fr) in vs.runs.iter().enumerate() {
                         keep_series(fr, "validate");
+                        let judged_channels: Vec<FittedChannel> = fr
+                            .channels
+                            .iter()
+                            .enumerate()
+                            .map(|(ci, c)| FittedChannel {
+                                name: c.name.clone(),
+                                measured: c.measured.clone(),
+                                predicted: match &whitened {
+                                    Some(w) => c
+                                        .measured
+                                        .iter()
+                                        .zip(&w[ri][ci])
+                                        .map(|(y, wk)| y - wk)
+                                        .collect(),
+                                    None => c.predicted.clone(),
+                                },
+                                sigma: c.sigma,
+                            })
+                            .collect();
                         runs.push(RunReport {
                             run: fr.name.clone(),
                             role: "validate".into(),
-                            channels: fr
-                                .channels
+                            channels: judged_channels
                                 .iter()
                                 .filter_map(|c| {
                                     analyse_channel(
@@ -1717,6 +1801,107 @@ fn audit(
         ));
     }
     rows
+}
+
+/// The held-out verdict of one model, exactly as the climb judges it.
+#[derive(Debug, Clone, Serialize)]
+pub struct HeldOutVerdict {
+    /// Adequate on every channel of every validation run.
+    pub adequate: bool,
+    /// Why not, per failing run-channel.
+    pub reasons: Vec<String>,
+    /// Whether the estimation fit converged.
+    pub converged: bool,
+}
+
+/// Fit `spec` to `estimation_runs` from `start` and judge every validation
+/// run as [`investigate`] does (parameters held, initial state fitted,
+/// residual whitened against the parameter uncertainty, the rule of `opts`).
+pub fn held_out_verdict(
+    ds: &Dataset,
+    spec: &ModelSpec,
+    estimation_runs: &[String],
+    validation_runs: &[String],
+    start: &[(String, f64)],
+    opts: &InvestigateOptions,
+) -> Result<HeldOutVerdict, InvestigateError> {
+    let solved = fit_and_predict(
+        ds,
+        &request(
+            spec,
+            estimation_runs.to_vec(),
+            start.to_vec(),
+            None,
+            None,
+            opts,
+        ),
+        None,
+    )?;
+    let fit = &solved.summary;
+    let model = model_of(spec);
+    let params: Vec<f64> = fit
+        .parameter_order
+        .iter()
+        .map(|n| fit.parameters[n].value)
+        .collect();
+    let (wr, wt) = model.linear_frequencies(&params);
+    let freqs = (wr / std::f64::consts::TAU, wt / std::f64::consts::TAU);
+    let held: Vec<(String, f64)> = fit
+        .parameter_order
+        .iter()
+        .map(|n| (n.clone(), fit.parameters[n].value))
+        .collect();
+    let latency_value = fit.latency.get("stretch_m").map(|p| p.value);
+    let mut reasons = vec![];
+    for v in validation_runs {
+        let req = request(
+            spec,
+            vec![v.clone()],
+            held.clone(),
+            Some(vec![]),
+            Some(latency_value.unwrap_or(0.0)),
+            opts,
+        );
+        let vs = fit_and_predict(ds, &req, None)?;
+        let whitened = super::heldout::whitened_residuals(
+            &req.model,
+            &solved.fit,
+            &vs.fit,
+            &req.options.tol,
+            opts.dropout_sigmas,
+        )
+        .ok_or_else(|| InvestigateError::Setup("no covariance for the held-out test".into()))?;
+        for (ri, fr) in vs.runs.iter().enumerate() {
+            for (ci, c) in fr.channels.iter().enumerate() {
+                let judged = FittedChannel {
+                    name: c.name.clone(),
+                    measured: c.measured.clone(),
+                    predicted: c
+                        .measured
+                        .iter()
+                        .zip(&whitened[ri][ci])
+                        .map(|(y, w)| y - w)
+                        .collect(),
+                    sigma: c.sigma,
+                };
+                match analyse_channel(&fr.time_s, &judged, vs.summary.n_estimated, freqs, opts) {
+                    Some(r) if r.assessment.verdict.adequate => {}
+                    Some(r) => reasons.push(format!(
+                        "{} {}: {}",
+                        fr.name,
+                        c.name,
+                        r.assessment.verdict.reasons.join("; ")
+                    )),
+                    None => reasons.push(format!("{} {}: could not be judged", fr.name, c.name)),
+                }
+            }
+        }
+    }
+    Ok(HeldOutVerdict {
+        adequate: reasons.is_empty(),
+        reasons,
+        converged: fit.converged,
+    })
 }
 
 #[cfg(test)]

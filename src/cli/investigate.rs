@@ -1,4 +1,4 @@
-use super::fit::dataset_dir_name;
+use super::fit::{dataset_dir_name, stop_on_unit_slips};
 use super::BadInput;
 use springid::adequacy::investigate::{investigate, InvestigateOptions};
 use springid::adequacy::verdict::AdequacyThresholds;
@@ -20,6 +20,9 @@ pub struct InvestigateArgs {
     /// Replace earlier results made from different inputs or options.
     #[arg(long)]
     force: bool,
+    /// Go on even when a channel looks like the wrong unit (see `check`).
+    #[arg(long)]
+    accept_units: bool,
     /// Output folder for fits.
     #[arg(long, default_value = "fits")]
     fits_dir: PathBuf,
@@ -68,6 +71,7 @@ fn load_thresholds(path: &Path) -> anyhow::Result<AdequacyThresholds> {
 
 pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
     let ds = load_dataset(&a.dataset)?;
+    stop_on_unit_slips(&ds, a.accept_units)?;
     let mut opts = InvestigateOptions {
         validate: a.validate.clone(),
         ..InvestigateOptions::default()
@@ -81,7 +85,13 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
         let _ = BAR.set(bar);
         opts.progress = Some(show_progress);
     }
-    let inv = investigate(&ds, &opts).map_err(|e| BadInput(e.to_string()))?;
+    let inv = investigate(&ds, &opts).map_err(|e| match e {
+        // Data without information are not bad input: the analysis cannot give a result (exit 1).
+        springid::adequacy::investigate::InvestigateError::NotIdentifiable(why) => {
+            anyhow::anyhow!(why)
+        }
+        other => BadInput(other.to_string()).into(),
+    })?;
     if let Some(bar) = BAR.get() {
         bar.finish_and_clear();
     }

@@ -10,6 +10,7 @@ mod plan;
 mod resonance;
 mod simulate;
 mod synth;
+mod verdict_check;
 
 use clap::{Parser, Subcommand};
 
@@ -52,6 +53,8 @@ enum Command {
     Synth(synth::SynthArgs),
     /// Why energy moves between bounce and swing: the 2:1 mass with its interval, the unstable mass band per bounce amplitude (exact Floquet), predicted vs measured exchange per run.
     Resonance(resonance::ResonanceArgs),
+    /// Size and power of the adequacy verdict over noise realisations of a synthetic recipe.
+    VerdictCheck(verdict_check::VerdictCheckArgs),
 }
 
 /// Run a parsed command line.
@@ -71,6 +74,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::NistLinear(a) => nist::linear(&a),
         Command::NistNonlinear(a) => nist::nonlinear(&a),
         Command::Resonance(a) => resonance::run(&a),
+        Command::VerdictCheck(a) => verdict_check::run(&a),
     }
 }
 

@@ -389,6 +389,8 @@ mod tests {
                     ci95: None,
                     unit: spec.unit.to_string(),
                     free: is_free,
+                    ci95_profile: None,
+                    identifiability: None,
                 },
             );
         }
@@ -402,6 +404,8 @@ mod tests {
                     ci95: None,
                     unit: "s".into(),
                     free: true,
+                    ci95_profile: None,
+                    identifiability: None,
                 },
             );
         }
@@ -421,6 +425,8 @@ mod tests {
             marker_m: None,
             fitted_rig_constants: vec![],
             limits: vec![],
+            prefit: None,
+            profiles: None,
             noise: BTreeMap::new(),
             noise_per_run: BTreeMap::new(),
             cost: 0.0,

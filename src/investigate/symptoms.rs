@@ -27,6 +27,8 @@ pub enum PhysicalEffect {
     ExchangePeriod,
     /// A sensor reports late.
     SensorLatency,
+    /// The decay rate grows with amplitude faster than the model's (quadratic air drag).
+    AmplitudeDependentDamping,
 }
 
 impl PhysicalEffect {
@@ -46,6 +48,9 @@ impl PhysicalEffect {
             }
             PhysicalEffect::ExchangePeriod => "a different bounce-swing energy-exchange period (detuning)",
             PhysicalEffect::SensorLatency => "a sensor that reports late",
+            PhysicalEffect::AmplitudeDependentDamping => {
+                "damping that grows with amplitude (quadratic air drag on the bob)"
+            }
         }
     }
 }
@@ -110,6 +115,9 @@ impl Symptom {
                     Finding::FrequencyOffset { .. } if bounce => PhysicalEffect::BounceFrequency,
                     Finding::FrequencyOffset { .. } => PhysicalEffect::SwingFrequency,
                     Finding::ExchangePeriodOffset { .. } => PhysicalEffect::ExchangePeriod,
+                    Finding::AmplitudeDependentDamping { .. } => {
+                        PhysicalEffect::AmplitudeDependentDamping
+                    }
                 }
             }
         }

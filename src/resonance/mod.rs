@@ -771,7 +771,7 @@ fn run_out(
             let mut e = Estimate::new(value, se, "s");
             if let (Some(se), Some(ci)) = (se, e.ci95.as_mut()) {
                 // Few spacings: Student's t, not the normal quantile.
-                let t = crate::fit::identify::t95(n - 1);
+                let t = crate::dist::t975(n.saturating_sub(1));
                 *ci = [value - t * se, value + t * se];
             }
             e
