@@ -10,6 +10,7 @@ pub mod bench;
 pub mod calib;
 pub mod data;
 pub mod decay;
+pub mod entry;
 pub mod fit;
 pub mod io;
 pub mod model;

@@ -1,0 +1,546 @@
+//! One-call entry points for programs that embed the library (the Python
+//! package in `python/` is the first): data held in memory become the same
+//! validated [`Run`]s, [`Dataset`]s and pull tests the file loaders produce, and
+//! each analysis the CLI runs in several steps is one call here that returns
+//! the document the CLI writes as JSON.
+//!
+//! Nothing here adds physics or numerics: every check mirrors the file loader's
+//! (so an array is refused for the same reasons a CSV column is), and every
+//! analysis is the library's own.
+
+use crate::calib::pull::{fit_pull_test, PullError, PullFit, PullOptions};
+use crate::data::{
+    DataError, Dataset, DatasetErrors, Direction, Nominal, PullPoint, RigConstants, Run, RunMeta,
+    Sensors, MIN_RUN_SAMPLES,
+};
+use crate::decay::refine::{refine, DecayReport, RefineError, RefineOptions};
+use crate::decay::{analyse_run, choose_channel, Channel, DecayError, DecayOptions, DecayRig};
+use crate::fit::bootstrap::{bootstrap, BootstrapOptions};
+use crate::fit::dynamic::predictions;
+use crate::fit::identify::{prepare, solve, summarise, FitSummary, IdentifyError, IdentifyRequest};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// A run given as arrays: the columns of a run CSV, in SI units.
+#[derive(Debug, Clone, Default)]
+pub struct RunArrays {
+    /// Run name (unique within a dataset).
+    pub name: String,
+    /// Sample times [s].
+    pub time_s: Vec<f64>,
+    /// Spring stretch r [m], when recorded.
+    pub stretch_m: Option<Vec<f64>>,
+    /// Angle theta from the downward vertical [rad], when recorded.
+    pub angle_rad: Option<Vec<f64>>,
+    /// What `runs/<run>.toml` would say.
+    pub meta: RunMeta,
+}
+
+/// Where arrays came from, as the `file` of their errors (`<arrays: run-1>`).
+fn origin(name: &str) -> PathBuf {
+    PathBuf::from(format!("<arrays: {name}>"))
+}
+
+fn problem(name: &str, column: Option<&str>, message: String) -> DataError {
+    DataError {
+        file: origin(name),
+        line: None,
+        column: column.map(str::to_string),
+        message,
+    }
+}
+
+/// Validate arrays as the loader validates a run CSV (lengths, finite values,
+/// strictly increasing time, at least [`MIN_RUN_SAMPLES`] samples, at least
+/// one channel). Positions are 0-based indices into the arrays. Returns the
+/// run and the loader's warnings (angles that look like degrees, stretches
+/// that look like millimetres).
+pub fn run_from_arrays(arrays: RunArrays) -> Result<(Run, Vec<String>), DatasetErrors> {
+    let name = arrays.name.as_str();
+    let mut errors = vec![];
+    let mut warnings = vec![];
+    if name.is_empty() {
+        errors.push(problem("run", None, "a run needs a non-empty name".into()));
+    }
+    if arrays.stretch_m.is_none() && arrays.angle_rad.is_none() {
+        errors.push(problem(
+            name,
+            None,
+            "no measurement: give stretch_m and/or angle_rad".into(),
+        ));
+    }
+    let n = arrays.time_s.len();
+    let columns = [
+        ("time_s", Some(&arrays.time_s)),
+        ("stretch_m", arrays.stretch_m.as_ref()),
+        ("angle_rad", arrays.angle_rad.as_ref()),
+    ];
+    for (column, values) in columns {
+        let Some(values) = values else { continue };
+        if values.len() != n {
+            errors.push(problem(
+                name,
+                Some(column),
+                format!("{} samples but time_s has {n}", values.len()),
+            ));
+        }
+        if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+            let bad = values.iter().filter(|v| !v.is_finite()).count();
+            errors.push(problem(
+                name,
+                Some(column),
+                format!(
+                    "{column}[{i}] = {} is not a finite number ({bad} such value{} in all; nothing is dropped silently: remove or fill them)",
+                    values[i],
+                    if bad == 1 { "" } else { "s" }
+                ),
+            ));
+        }
+    }
+    let t = &arrays.time_s;
+    for k in 1..n {
+        if !(t[k].is_finite() && t[k - 1].is_finite()) {
+            continue;
+        }
+        if t[k] == t[k - 1] {
+            errors.push(problem(
+                name,
+                Some("time_s"),
+                format!(
+                    "duplicate time stamp time_s[{k}] = time_s[{}] = {} s",
+                    k - 1,
+                    t[k]
+                ),
+            ));
+        } else if t[k] < t[k - 1] {
+            errors.push(problem(
+                name,
+                Some("time_s"),
+                format!(
+                    "time goes backwards: time_s[{k}] = {} s after time_s[{}] = {} s",
+                    t[k],
+                    k - 1,
+                    t[k - 1]
+                ),
+            ));
+        }
+    }
+    if n < MIN_RUN_SAMPLES {
+        errors.push(problem(
+            name,
+            None,
+            format!("only {n} samples; a run needs at least {MIN_RUN_SAMPLES}"),
+        ));
+    }
+    if !errors.is_empty() {
+        return Err(DatasetErrors(errors));
+    }
+    if let Some(a) = &arrays.angle_rad {
+        let max = a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+        if max > std::f64::consts::PI {
+            warnings.push(format!(
+                "{}: angle_rad reaches {max:.3}, beyond pi: the values look like degrees",
+                origin(name).display()
+            ));
+        }
+    }
+    if let Some(s) = &arrays.stretch_m {
+        if let Some(k) = s.iter().position(|v| *v < -1.0 || *v > 10.0) {
+            warnings.push(format!(
+                "{}: stretch_m[{k}] reads {} m: the values look like millimetres or a faulty channel",
+                origin(name).display(),
+                s[k]
+            ));
+        }
+    }
+    Ok((
+        Run {
+            name: arrays.name.clone(),
+            path: origin(name),
+            time_s: arrays.time_s,
+            stretch_m: arrays.stretch_m,
+            angle_rad: arrays.angle_rad,
+            from_volts: false,
+            meta: arrays.meta,
+        },
+        warnings,
+    ))
+}
+
+/// Check rig constants as the loader checks `[rig]` (finite; positive, the
+/// spring mass zero or positive). `source` names them in errors.
+pub fn check_rig_constants(source: &str, rig: &RigConstants) -> Result<(), DatasetErrors> {
+    let mut errors = vec![];
+    let entries = [
+        ("mass_kg", rig.mass_kg, false),
+        ("spring_mass_kg", rig.spring_mass_kg, true),
+        ("unstretched_length_m", rig.unstretched_length_m, false),
+        ("gravity_m_s2", rig.gravity_m_s2, false),
+    ];
+    for (key, value, allow_zero) in entries {
+        let Some(x) = value else { continue };
+        if !x.is_finite() || x < 0.0 || (x == 0.0 && !allow_zero) {
+            errors.push(DataError {
+                file: PathBuf::from(source),
+                line: None,
+                column: Some(format!("rig.{key}")),
+                message: format!(
+                    "must be {} (got {x})",
+                    if allow_zero {
+                        "zero or positive"
+                    } else {
+                        "positive"
+                    }
+                ),
+            });
+        }
+    }
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(DatasetErrors(errors))
+    }
+}
+
+/// A dataset held in memory: a rig and runs given as arrays, validated
+/// (every problem of every run reported together, run names unique).
+pub fn dataset_from_arrays(
+    name: &str,
+    rig: RigConstants,
+    nominal: Nominal,
+    runs: Vec<RunArrays>,
+) -> Result<Dataset, DatasetErrors> {
+    let mut errors = vec![];
+    if let Err(DatasetErrors(e)) = check_rig_constants(&format!("<rig of {name}>"), &rig) {
+        errors.extend(e);
+    }
+    let mut seen: Vec<String> = vec![];
+    let mut out = vec![];
+    let mut warnings = vec![];
+    for arrays in runs {
+        if seen.contains(&arrays.name) {
+            errors.push(problem(
+                &arrays.name,
+                None,
+                "two runs share this name".into(),
+            ));
+            continue;
+        }
+        seen.push(arrays.name.clone());
+        match run_from_arrays(arrays) {
+            Ok((run, w)) => {
+                out.push(run);
+                warnings.extend(w);
+            }
+            Err(DatasetErrors(e)) => errors.extend(e),
+        }
+    }
+    if out.is_empty() && errors.is_empty() {
+        errors.push(problem(name, None, "no runs given".into()));
+    }
+    if !errors.is_empty() {
+        return Err(DatasetErrors(errors));
+    }
+    Ok(Dataset {
+        root: PathBuf::from(format!("<arrays: {name}>")),
+        name: name.to_string(),
+        description: String::new(),
+        rig,
+        nominal,
+        sensors: Sensors::default(),
+        pull_test: None,
+        sensor_tables: vec![],
+        runs: out,
+        warnings,
+        input_sha256: BTreeMap::new(),
+    })
+}
+
+/// Pull-test points from arrays, validated as the loader validates
+/// `pull-test.csv` (equal lengths, finite, non-negative force and extension,
+/// at least 2 points). A point's `line` is its 1-based row (index + 1), so
+/// messages that name lines name rows.
+pub fn pull_points_from_arrays(
+    force_n: &[f64],
+    extension_m: &[f64],
+    direction: Option<&[Direction]>,
+) -> Result<Vec<PullPoint>, DatasetErrors> {
+    let name = "pull test";
+    let mut errors = vec![];
+    if force_n.len() != extension_m.len() {
+        errors.push(problem(
+            name,
+            Some("extension_m"),
+            format!(
+                "{} extensions but {} forces",
+                extension_m.len(),
+                force_n.len()
+            ),
+        ));
+    }
+    if let Some(d) = direction {
+        if d.len() != force_n.len() {
+            errors.push(problem(
+                name,
+                Some("direction"),
+                format!("{} directions but {} forces", d.len(), force_n.len()),
+            ));
+        }
+    }
+    for (column, values) in [("force_N", force_n), ("extension_m", extension_m)] {
+        for (i, v) in values.iter().enumerate() {
+            if !v.is_finite() {
+                errors.push(problem(
+                    name,
+                    Some(column),
+                    format!("{column}[{i}] = {v} is not a finite number"),
+                ));
+            } else if *v < 0.0 {
+                errors.push(problem(
+                    name,
+                    Some(column),
+                    if column == "force_N" {
+                        format!("{column}[{i}]: negative force {v} N (a spring under test pulls, it does not push)")
+                    } else {
+                        format!("{column}[{i}]: negative extension {v} m (a coil spring cannot be shorter than unstretched)")
+                    },
+                ));
+            }
+        }
+    }
+    if force_n.len() < 2 {
+        errors.push(problem(
+            name,
+            None,
+            "a pull test needs at least 2 points".into(),
+        ));
+    }
+    if !errors.is_empty() {
+        return Err(DatasetErrors(errors));
+    }
+    Ok((0..force_n.len())
+        .map(|i| PullPoint {
+            force_n: force_n[i],
+            extension_m: extension_m[i],
+            direction: direction.map(|d| d[i]),
+            line: i + 1,
+        })
+        .collect())
+}
+
+/// Why an entry-point analysis could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum CallError {
+    /// The data were refused (file, line or index, column, problem).
+    #[error(transparent)]
+    Data(#[from] DatasetErrors),
+    /// The fit could not start or the solver refused the setup.
+    #[error(transparent)]
+    Identify(#[from] IdentifyError),
+    /// The bootstrap failed.
+    #[error("bootstrap: {0}")]
+    Bootstrap(String),
+    /// The decay analysis refused the run.
+    #[error("{0}")]
+    Decay(#[from] DecayError),
+    /// The pull-test fit refused the points.
+    #[error("{0}")]
+    Pull(#[from] PullError),
+    /// The analysis needs something the input lacks.
+    #[error("{0}")]
+    Missing(String),
+}
+
+/// The model's prediction of one recorded channel of a fitted run.
+#[derive(Debug, Clone)]
+pub struct ChannelPrediction {
+    /// Channel name (`stretch_m`, `angle_rad`).
+    pub channel: String,
+    /// Recorded values (channel unit).
+    pub measured: Vec<f64>,
+    /// Model values at the same samples, offsets and latency applied as in the fit.
+    pub predicted: Vec<f64>,
+}
+
+/// The model's prediction of a fitted run.
+#[derive(Debug, Clone)]
+pub struct RunPrediction {
+    /// Run name.
+    pub run: String,
+    /// Sample times [s].
+    pub time_s: Vec<f64>,
+    /// One entry per recorded channel that was fitted.
+    pub channels: Vec<ChannelPrediction>,
+}
+
+/// A finished fit: the document `springid fit` writes, and the model's
+/// predictions of every fitted channel (for residual plots).
+#[derive(Debug, Clone)]
+pub struct FitOutcome {
+    /// What `fits/<dataset>/<model>.json` holds.
+    pub summary: FitSummary,
+    /// Predictions at the solution; `None` (and a warning in the summary) when
+    /// the solution could not be re-simulated.
+    pub predictions: Option<Vec<RunPrediction>>,
+}
+
+/// `springid fit` as one call: prepare, solve, summarise, and (with
+/// `bootstrap`) percentile intervals, recorded in the provenance as the CLI does.
+pub fn fit(
+    ds: &Dataset,
+    req: &IdentifyRequest,
+    bootstrap_options: Option<&BootstrapOptions>,
+) -> Result<FitOutcome, CallError> {
+    let prepared = prepare(ds, req)?;
+    let fitted = solve(&req.model, &prepared, req)?;
+    let mut summary = summarise(ds, req, &prepared, &fitted);
+    if let Some(boot) = bootstrap_options.filter(|b| b.replicates > 0) {
+        summary.bootstrap = Some(
+            bootstrap(&req.model, &prepared.setup, &fitted, &req.options, boot)
+                .map_err(|e| CallError::Bootstrap(e.reason))?,
+        );
+        summary.provenance.options.insert(
+            "bootstrap".into(),
+            format!("{} replicates, seed {}", boot.replicates, boot.seed),
+        );
+    }
+    let predictions = match predictions(&req.model, &fitted.solved, &req.options.tol) {
+        Ok(pred) => Some(
+            fitted
+                .solved
+                .runs
+                .iter()
+                .zip(pred)
+                .map(|(run, channels)| RunPrediction {
+                    run: run.name.clone(),
+                    time_s: run.time_s.clone(),
+                    channels: run
+                        .channels
+                        .iter()
+                        .zip(channels)
+                        .map(|(ch, predicted)| ChannelPrediction {
+                            channel: ch.name.clone(),
+                            measured: ch.values.clone(),
+                            predicted,
+                        })
+                        .collect(),
+                })
+                .collect(),
+        ),
+        Err(e) => {
+            summary.warnings.push(format!(
+                "the solution could not be re-simulated for predictions: {}",
+                e.reason
+            ));
+            None
+        }
+    };
+    Ok(FitOutcome {
+        summary,
+        predictions,
+    })
+}
+
+/// A finished decay analysis: the document `springid decay` writes, and the
+/// refined model's prediction of the analysed channel (when refined).
+#[derive(Debug, Clone)]
+pub struct DecayOutcome {
+    /// What `fits/<dataset>/decay-<run>.json` holds.
+    pub report: DecayReport,
+    /// The analysed channel.
+    pub channel: Channel,
+    /// The refined model's prediction at the run's samples, when refined.
+    pub prediction: Option<Vec<f64>>,
+}
+
+/// `springid decay` as one call. `ds` is the dataset the run belongs to (its
+/// rig constants allow the ODE refinement); without one the results are
+/// normalised only, as for a bare run CSV. `dataset` names the result and
+/// `input_sha256` records what it was made from.
+pub fn decay(
+    ds: Option<&Dataset>,
+    run: &Run,
+    channel: Option<Channel>,
+    refine_with_ode: bool,
+    dataset: &str,
+    input_sha256: BTreeMap<String, String>,
+) -> Result<DecayOutcome, CallError> {
+    let opts = DecayOptions {
+        rig: ds.map(|d| DecayRig::from_dataset(&d.rig, &d.nominal)),
+        ..DecayOptions::default()
+    };
+    let (channel, why) = match channel {
+        Some(c) => (c, "given with --channel".to_string()),
+        None => choose_channel(run, &opts)?,
+    };
+    let mut result = analyse_run(run, Some(channel), &opts)?;
+    let mut prediction = None;
+    let mut report = DecayReport {
+        dataset: dataset.to_string(),
+        run: run.name.clone(),
+        channel_choice: format!("{} ({why})", channel.as_str()),
+        toolkit_version: crate::io::toolkit_version(),
+        input_sha256,
+        decay: result.clone(),
+        refinement_case: None,
+        refinement_skipped: None,
+        refinement_fit: None,
+    };
+    match (ds, refine_with_ode) {
+        (_, false) => report.refinement_skipped = Some("--no-refine given".into()),
+        (None, true) => {
+            report.refinement_skipped =
+                Some("bare run CSV: no rig constants, normalised results only".into())
+        }
+        (Some(ds), true) => match refine(ds, run, &result, &RefineOptions::default()) {
+            Ok(r) => {
+                result.refinement = Some(r.refinement);
+                report.refinement_case = Some(r.case);
+                report.refinement_fit = Some(r.summary);
+                prediction = r.prediction;
+            }
+            Err(e @ RefineError::MissingRig(_)) => {
+                report.refinement_skipped = Some(format!("{e}; normalised results only"))
+            }
+            Err(e) => report.refinement_skipped = Some(e.to_string()),
+        },
+    }
+    report.decay = result;
+    Ok(DecayOutcome {
+        report,
+        channel,
+        prediction,
+    })
+}
+
+/// A finished pull-test calibration: the fit and the document `springid
+/// calibrate` writes.
+#[derive(Debug, Clone)]
+pub struct CalibrationOutcome {
+    /// The fit.
+    pub fit: PullFit,
+    /// What `fits/<dataset>/calibration.json` holds.
+    pub document: serde_json::Value,
+}
+
+/// `springid calibrate` as one call on a dataset's pull test, or on points
+/// given directly (`dataset` then names them, `input_sha256` may be `None`).
+/// `opts` carries robust, Deming ratio, rig mass and gravity.
+pub fn calibrate(
+    dataset: &str,
+    points: &[PullPoint],
+    opts: &PullOptions,
+    input_sha256: Option<&str>,
+) -> Result<CalibrationOutcome, CallError> {
+    let fit = fit_pull_test(points, opts)?;
+    let document = serde_json::json!({
+        "dataset": dataset,
+        "pull_test": fit,
+        "provenance": {
+            "toolkit_version": crate::io::toolkit_version(),
+            "input_sha256": input_sha256,
+            "options": { "robust": opts.robust, "deming": opts.deming_lambda },
+        }
+    });
+    Ok(CalibrationOutcome { fit, document })
+}
