@@ -274,8 +274,11 @@ fn run_columns(
         time_s,
         stretch_m,
         angle_rad,
+        // Runs handed over as arrays are the runs to fit: none is held out
+        // (the dataset rule "every free run but the last" is for folders).
         meta: springid::data::RunMeta {
             initial: initial.clone(),
+            role: Some("estimate".into()),
             ..Default::default()
         },
     })

@@ -21,7 +21,7 @@ def cli() -> str:
     """The CLI built from the same sources (SPRINGID_CLI, else target/release/springid, built if missing)."""
     given = os.environ.get("SPRINGID_CLI")
     if given:
-        return given
+        return str((REPO / given).resolve())
     path = REPO / "target" / "release" / "springid"
     if not path.exists():
         cargo = shutil.which("cargo")
