@@ -544,3 +544,65 @@ pub fn calibrate(
     });
     Ok(CalibrationOutcome { fit, document })
 }
+
+/// Why outputs were not written.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteError {
+    /// Files exist from different inputs or options; nothing was written.
+    #[error("these results exist from different inputs or options and would be replaced: {}; rerun with force (nothing was written)", .0.join(", "))]
+    WouldReplace(Vec<String>),
+    /// The report could not be rendered.
+    #[error("report: {0}")]
+    Report(#[from] crate::report::ReportError),
+    /// A file could not be written.
+    #[error(transparent)]
+    Output(#[from] crate::io::OutputError),
+    /// A result could not be serialised.
+    #[error("cannot serialise: {0}")]
+    Serialise(#[from] serde_json::Error),
+}
+
+/// The files `springid investigate` writes for `inv`: one JSON per model and
+/// `investigation.json` under `fits`, the report under `reports`.
+pub fn investigation_files(
+    inv: &crate::adequacy::investigate::Investigation,
+    fits: &std::path::Path,
+    reports: &std::path::Path,
+) -> Result<(Vec<(PathBuf, Vec<u8>)>, String), WriteError> {
+    let mut files = vec![];
+    for step in &inv.steps {
+        let json = serde_json::to_string_pretty(&step.fit)? + "\n";
+        files.push((
+            fits.join(format!("{}.json", step.spec.label())),
+            json.into_bytes(),
+        ));
+    }
+    files.push((
+        fits.join("investigation.json"),
+        (serde_json::to_string_pretty(inv)? + "\n").into_bytes(),
+    ));
+    let report = crate::report::investigation::render(inv)?;
+    for (file, bytes) in report.files {
+        files.push((reports.join(file), bytes));
+    }
+    Ok((files, report.summary_text))
+}
+
+/// Write every file or none: without `force`, a file that exists with other
+/// content stops the whole write before anything is written.
+pub fn write_all_or_nothing(files: &[(PathBuf, Vec<u8>)], force: bool) -> Result<(), WriteError> {
+    if !force {
+        let refused: Vec<String> = files
+            .iter()
+            .filter(|(p, bytes)| std::fs::read(p).is_ok_and(|old| &old != bytes))
+            .map(|(p, _)| p.display().to_string())
+            .collect();
+        if !refused.is_empty() {
+            return Err(WriteError::WouldReplace(refused));
+        }
+    }
+    for (p, bytes) in files {
+        crate::io::write_output(p, bytes, force)?;
+    }
+    Ok(())
+}

@@ -12,7 +12,7 @@ use convert::{
 };
 use errors::{analysis_error, call_error, data_error, input_error, model_error};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyList, PyString, PyTuple};
+use pyo3::types::{PyDict, PyString, PyTuple};
 use results::{
     PyCalibration, PyDataset, PyDecayResult, PyFitResult, PyInvestigation, PyParameter, PyRun,
     PySimulation,
@@ -99,6 +99,15 @@ fn simulate(
         rhs_evals: traj.stats.rhs_evals,
         time_s: times,
     })
+}
+
+/// Folder name of a dataset, as the CLI names fits/<folder>/ and reports/<folder>/.
+fn folder_name(ds: &springid::data::Dataset) -> String {
+    ds.root
+        .canonicalize()
+        .ok()
+        .and_then(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .unwrap_or_else(|| "dataset".into())
 }
 
 /// `huber`, `huber:2.5`, `("huber", 2.5)`, `cauchy`, or None.
@@ -280,7 +289,16 @@ fn fit(
     let outcome = py
         .detach(|| springid::entry::fit(&ds, &req, Some(&boot)))
         .map_err(|e| call_error(py, &e, None))?;
-    convert::warn_all(py, &[])?;
+    if !outcome.summary.converged {
+        // Never confident on garbage: a notebook shows warnings, not only fields.
+        convert::warn_all(
+            py,
+            &[format!(
+                "springid.fit: the solver did not converge ({}); the values are not an optimum",
+                outcome.summary.termination
+            )],
+        )?;
+    }
     Ok(PyFitResult::new(outcome))
 }
 
@@ -336,12 +354,7 @@ fn decay(
                 .find(|r| r.name == name)
                 .cloned()
                 .ok_or_else(|| input_error(py, None, format!("dataset has no run '{name}'")))?;
-            let folder = ds
-                .root
-                .canonicalize()
-                .ok()
-                .and_then(|p| p.file_name().map(|n| n.to_string_lossy().into_owned()))
-                .unwrap_or_else(|| "dataset".into());
+            let folder = folder_name(&ds);
             let hashes = ds.input_sha256.clone();
             (Some(ds), the_run, folder, hashes)
         }
@@ -548,7 +561,10 @@ fn investigate(
     let inv = py
         .detach(|| springid::adequacy::investigate::investigate(&ds, &opts))
         .map_err(|e| input_error(py, None, e))?;
-    Ok(PyInvestigation { inner: inv })
+    Ok(PyInvestigation {
+        inner: inv,
+        folder: folder_name(&ds),
+    })
 }
 
 /// The names of the model switches (`design+<switch>+...`).
@@ -586,6 +602,5 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyInvestigation>()?;
     m.add_class::<PySimulation>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
-    let _ = PyList::empty(m.py());
     Ok(())
 }

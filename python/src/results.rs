@@ -292,22 +292,17 @@ impl PyParameter {
         } else {
             format!(" {}", self.unit)
         };
+        let held = if self.free { "" } else { " (held)" };
         match (self.std_err, self.ci95) {
-            (Some(se), Some((lo, hi))) => format!(
-                "<Parameter {} = {:.6e} +/- {:.2e}{unit}, 95% CI [{:.6e}, {:.6e}]{}>",
-                self.name,
-                self.value,
-                se,
-                lo,
-                hi,
-                if self.free { "" } else { " (held)" }
-            ),
-            _ => format!(
-                "<Parameter {} = {:.6e}{unit}{}>",
-                self.name,
-                self.value,
-                if self.free { "" } else { " (held)" }
-            ),
+            (Some(se), Some((lo, hi))) if se > 0.0 && se.is_finite() => {
+                // Two significant digits of the standard error fix the decimals shown.
+                let d = (1.0 - se.log10().floor()).clamp(0.0, 15.0) as usize;
+                format!(
+                    "<Parameter {} = {:.d$} ± {:.d$}{unit}, 95% CI [{:.d$}, {:.d$}]{held}>",
+                    self.name, self.value, se, lo, hi
+                )
+            }
+            _ => format!("<Parameter {} = {}{unit}{held}>", self.name, self.value),
         }
     }
 }
@@ -394,7 +389,7 @@ impl PyFitResult {
         Ok(d)
     }
     /// One parameter by name: `result["k"]`.
-    fn __getitem__(&self, py: Python<'_>, name: &str) -> PyResult<PyParameter> {
+    fn __getitem__(&self, name: &str) -> PyResult<PyParameter> {
         self.summary
             .parameters
             .get(name)
@@ -404,9 +399,6 @@ impl PyFitResult {
                     "{name} (parameters: {})",
                     self.summary.parameter_order.join(", ")
                 ))
-            })
-            .inspect_err(|_| {
-                let _ = py;
             })
     }
     /// Whether the solver met its convergence test.
@@ -698,6 +690,8 @@ impl PyCalibration {
 #[pyclass(name = "Investigation", module = "springid", frozen)]
 pub struct PyInvestigation {
     pub inner: Investigation,
+    /// Folder name of the dataset (fits/<folder>/, reports/<folder>/ as the CLI names them).
+    pub folder: String,
 }
 
 #[pymethods]
@@ -749,6 +743,31 @@ impl PyInvestigation {
             d.set_item(s.spec.label(), s.adequate)?;
         }
         Ok(d)
+    }
+    /// Write the files `springid investigate` writes (one JSON per model and
+    /// investigation.json under `fits_dir/<dataset>/`, the report under
+    /// `reports_dir/<dataset>/`), all or none: without `force`, results that
+    /// exist from other inputs stop the write before anything is written.
+    /// Returns the paths.
+    #[pyo3(signature = (fits_dir=std::path::PathBuf::from("fits"), reports_dir=std::path::PathBuf::from("reports"), *, force=false))]
+    fn write(
+        &self,
+        py: Python<'_>,
+        fits_dir: std::path::PathBuf,
+        reports_dir: std::path::PathBuf,
+        force: bool,
+    ) -> PyResult<Vec<String>> {
+        let (files, _summary) = springid::entry::investigation_files(
+            &self.inner,
+            &fits_dir.join(&self.folder),
+            &reports_dir.join(&self.folder),
+        )
+        .map_err(|e| crate::errors::analysis_error(py, e))?;
+        springid::entry::write_all_or_nothing(&files, force).map_err(|e| match e {
+            springid::entry::WriteError::WouldReplace(_) => crate::errors::input_error(py, None, e),
+            other => crate::errors::analysis_error(py, other),
+        })?;
+        Ok(files.iter().map(|(p, _)| p.display().to_string()).collect())
     }
     /// The document `fits/<dataset>/investigation.json` holds.
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {

@@ -5,6 +5,8 @@ import json
 import pathlib
 import subprocess
 
+import pytest
+
 import springid
 
 DATASET = "datasets/craig-2017"
@@ -84,9 +86,10 @@ def test_decay_matches_cli(cli, repo, tmp_path, monkeypatch):
     assert result.prediction is not None and result.prediction.shape == result.time_s.shape
 
 
-def test_investigate_matches_committed_cli_output(repo, monkeypatch):
-    """fits/craig-2017/ is the CLI's output, kept current by the Rust
-    regeneration test (tests/investigate_craig.rs)."""
+def test_investigate_matches_committed_cli_output(repo, tmp_path, monkeypatch):
+    """fits/craig-2017/ and reports/craig-2017/ are the CLI's output, kept
+    current by the Rust regeneration test (tests/investigate_craig.rs):
+    the investigation's documents and the files it writes are the same."""
     monkeypatch.chdir(repo)
     inv = springid.investigate(DATASET)
     committed = repo / "fits" / "craig-2017"
@@ -96,3 +99,24 @@ def test_investigate_matches_committed_cli_output(repo, monkeypatch):
     assert inv.chosen in inv.fits
     assert inv.adequate[inv.chosen]
     assert inv.conclusion in repr(inv)
+
+    written = inv.write(tmp_path / "fits", tmp_path / "reports")
+    assert written
+    for path in map(pathlib.Path, written):
+        kind = path.parent.parent.name  # fits or reports
+        committed_file = repo / kind / "craig-2017" / path.name
+        assert path.read_bytes() == committed_file.read_bytes(), path.name
+    names = {pathlib.Path(p).name for p in written}
+    assert {"index.html", "summary.md", "investigation.json"} <= names
+    # Rewriting the same results is a no-op; results from other inputs are
+    # never replaced without force, and then nothing at all is written.
+    inv.write(tmp_path / "fits", tmp_path / "reports")
+    summary = tmp_path / "reports" / "craig-2017" / "summary.md"
+    summary.write_text("edited")
+    first_fit = pathlib.Path(written[0])
+    first_fit.unlink()
+    with pytest.raises(springid.InputError, match="summary.md"):
+        inv.write(tmp_path / "fits", tmp_path / "reports")
+    assert not first_fit.exists()
+    inv.write(tmp_path / "fits", tmp_path / "reports", force=True)
+    assert summary.read_bytes() == (repo / "reports" / "craig-2017" / "summary.md").read_bytes()
