@@ -10,8 +10,8 @@
 
 use crate::calib::pull::{fit_pull_test, PullError, PullFit, PullOptions};
 use crate::data::{
-    DataError, Dataset, DatasetErrors, Direction, Nominal, PullPoint, RigConstants, Run, RunMeta,
-    Sensors, MIN_RUN_SAMPLES,
+    DataError, Dataset, DatasetErrors, Direction, Limits, Nominal, PullPoint, RigConstants, Run,
+    RunMeta, Sensors, MIN_RUN_SAMPLES,
 };
 use crate::decay::refine::{refine, DecayReport, RefineError, RefineOptions};
 use crate::decay::{analyse_run, choose_channel, Channel, DecayError, DecayOptions, DecayRig};
@@ -202,12 +202,14 @@ pub fn check_rig_constants(source: &str, rig: &RigConstants) -> Result<(), Datas
     }
 }
 
-/// A dataset held in memory: a rig and runs given as arrays, validated
-/// (every problem of every run reported together, run names unique).
+/// A dataset held in memory: a rig (constants, nominal values, sensor
+/// ranges) and runs given as arrays, validated (every problem of every run
+/// reported together, run names unique).
 pub fn dataset_from_arrays(
     name: &str,
     rig: RigConstants,
     nominal: Nominal,
+    limits: Limits,
     runs: Vec<RunArrays>,
 ) -> Result<Dataset, DatasetErrors> {
     let mut errors = vec![];
@@ -248,6 +250,7 @@ pub fn dataset_from_arrays(
         rig,
         nominal,
         sensors: Sensors::default(),
+        limits,
         pull_test: None,
         sensor_tables: vec![],
         runs: out,

@@ -6,7 +6,9 @@ use crate::results::PyDataset;
 use numpy::PyReadonlyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
-use springid::data::{load_dataset, load_rig, Dataset, InitialState, Nominal, RigConstants};
+use springid::data::{
+    load_dataset, load_rig, Dataset, InitialState, Limits, Nominal, RigConstants,
+};
 use springid::entry::{dataset_from_arrays, RunArrays};
 use std::path::PathBuf;
 
@@ -92,10 +94,13 @@ const NOMINAL_KEYS: [&str; 5] = [
 /// Rig constants and nominal values from a `Dataset`, a rig.toml path or a
 /// dict with rig.toml's `[rig]` and `[nominal]` keys (unknown keys refused,
 /// as in rig.toml).
-pub fn rig_arg(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<(RigConstants, Nominal)> {
+pub fn rig_arg(
+    py: Python<'_>,
+    obj: &Bound<'_, PyAny>,
+) -> PyResult<(RigConstants, Nominal, Limits)> {
     if let Ok(ds) = obj.cast::<PyDataset>() {
         let d = &ds.get().inner;
-        return Ok((d.rig.clone(), d.nominal.clone()));
+        return Ok((d.rig.clone(), d.nominal.clone(), d.limits.clone()));
     }
     if let Some(path) = as_path(obj)? {
         let path = if path.is_dir() {
@@ -104,7 +109,7 @@ pub fn rig_arg(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<(RigConstants
             path
         };
         let info = load_rig(&path).map_err(|e| data_error(py, &e))?;
-        return Ok((info.rig, info.nominal));
+        return Ok((info.rig, info.nominal, info.limits));
     }
     let dict = obj.cast::<PyDict>().map_err(|_| {
         input_error(
@@ -145,7 +150,7 @@ pub fn rig_arg(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<(RigConstants
         *slot = Some(v);
     }
     springid::entry::check_rig_constants("<rig dict>", &rig).map_err(|e| data_error(py, &e))?;
-    Ok((rig, nominal))
+    Ok((rig, nominal, Limits::default()))
 }
 
 /// `{"r": ..., "theta": ..., "r_dot": ..., "theta_dot": ...}` (any subset).
@@ -325,8 +330,9 @@ pub fn data_arg(
             "runs given as arrays need rig= (a dict with mass_kg, spring_mass_kg, unstretched_length_m, gravity_m_s2, or a rig.toml path)",
         )
     })?;
-    let (rig, nominal) = rig_arg(py, rig)?;
-    let ds = dataset_from_arrays("arrays", rig, nominal, runs).map_err(|e| data_error(py, &e))?;
+    let (rig, nominal, limits) = rig_arg(py, rig)?;
+    let ds = dataset_from_arrays("arrays", rig, nominal, limits, runs)
+        .map_err(|e| data_error(py, &e))?;
     warn_all(py, &ds.warnings)?;
     Ok(ds)
 }

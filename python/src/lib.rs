@@ -51,7 +51,7 @@ fn simulate(
     t: Option<&Bound<'_, PyAny>>,
     rtol: f64,
 ) -> PyResult<PySimulation> {
-    let (rig, nominal) = rig_arg(py, rig)?;
+    let (rig, nominal, _limits) = rig_arg(py, rig)?;
     let model = model_arg(py, model)?;
     let overrides = match params {
         Some(p) => named_values(py, p, "params")?,
@@ -402,10 +402,15 @@ fn decay(
             };
             match rig {
                 Some(rig) => {
-                    let (rig, nominal) = rig_arg(py, rig)?;
-                    let ds =
-                        springid::entry::dataset_from_arrays("arrays", rig, nominal, vec![arrays])
-                            .map_err(|e| data_error(py, &e))?;
+                    let (rig, nominal, limits) = rig_arg(py, rig)?;
+                    let ds = springid::entry::dataset_from_arrays(
+                        "arrays",
+                        rig,
+                        nominal,
+                        limits,
+                        vec![arrays],
+                    )
+                    .map_err(|e| data_error(py, &e))?;
                     convert::warn_all(py, &ds.warnings)?;
                     let the_run = ds.runs[0].clone();
                     (Some(ds), the_run, "arrays".to_string(), BTreeMap::new())
