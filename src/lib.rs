@@ -12,6 +12,7 @@ pub mod data;
 pub(crate) mod dd;
 pub mod decay;
 pub mod dist;
+pub mod entry;
 pub mod fit;
 pub mod investigate;
 pub mod io;
