@@ -160,6 +160,8 @@ pub fn run_from_arrays(arrays: RunArrays) -> Result<(Run, Vec<String>), DatasetE
             time_s: arrays.time_s,
             stretch_m: arrays.stretch_m,
             angle_rad: arrays.angle_rad,
+            x_m: None,
+            y_m: None,
             from_volts: false,
             meta: arrays.meta,
         },
@@ -251,6 +253,8 @@ pub fn dataset_from_arrays(
         nominal,
         sensors: Sensors::default(),
         limits,
+        camera: Default::default(),
+        bob: Default::default(),
         pull_test: None,
         sensor_tables: vec![],
         runs: out,
@@ -565,13 +569,16 @@ pub enum WriteError {
     Serialise(#[from] serde_json::Error),
 }
 
+/// Files to write: path and content.
+pub type OutputFiles = Vec<(PathBuf, Vec<u8>)>;
+
 /// The files `springid investigate` writes for `inv`: one JSON per model and
 /// `investigation.json` under `fits`, the report under `reports`.
 pub fn investigation_files(
     inv: &crate::adequacy::investigate::Investigation,
     fits: &std::path::Path,
     reports: &std::path::Path,
-) -> Result<(Vec<(PathBuf, Vec<u8>)>, String), WriteError> {
+) -> Result<(OutputFiles, String), WriteError> {
     let mut files = vec![];
     for step in &inv.steps {
         let json = serde_json::to_string_pretty(&step.fit)? + "\n";
