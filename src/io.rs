@@ -39,6 +39,12 @@ pub fn write_output(path: &Path, bytes: &[u8], force: bool) -> Result<WriteOutco
         path: path.to_path_buf(),
         source,
     };
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+        return Err(io_err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "a folder, FIFO or device is in the way: refused",
+        )));
+    }
     let outcome = match std::fs::read(path) {
         Ok(existing) if existing == bytes => return Ok(WriteOutcome::Unchanged),
         Ok(_) if !force => return Err(OutputError::WouldOverwrite(path.to_path_buf())),
@@ -62,6 +68,38 @@ pub fn write_output(path: &Path, bytes: &[u8], force: bool) -> Result<WriteOutco
         io_err(e)
     })?;
     Ok(outcome)
+}
+
+/// Largest input file read whole (1 GB), checked before allocating.
+pub const MAX_READ_BYTES: u64 = 1 << 30;
+
+/// Read a regular file whole. A FIFO, device or folder is refused before it is
+/// opened (opening a FIFO blocks until a writer comes), and so is a file larger
+/// than [`MAX_READ_BYTES`].
+pub fn read_regular(path: &Path) -> std::io::Result<Vec<u8>> {
+    let meta = std::fs::metadata(path)?;
+    if !meta.is_file() {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file (a folder, FIFO or device): refused",
+        ));
+    }
+    if meta.len() > MAX_READ_BYTES {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!(
+                "{} bytes: larger than the 1 GB an input may have",
+                meta.len()
+            ),
+        ));
+    }
+    std::fs::read(path)
+}
+
+/// [`read_regular`] as UTF-8 text.
+pub fn read_regular_text(path: &Path) -> std::io::Result<String> {
+    String::from_utf8(read_regular(path)?)
+        .map_err(|_| std::io::Error::new(std::io::ErrorKind::InvalidData, "not UTF-8 text"))
 }
 
 /// Lower-case hex SHA-256 of `bytes`.

@@ -16,5 +16,6 @@ pub mod model;
 pub mod report;
 pub mod signal;
 pub mod sim;
+pub mod staged;
 mod strd;
 pub mod synth;

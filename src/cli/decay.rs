@@ -82,7 +82,7 @@ pub fn run(a: &DecayArgs) -> anyhow::Result<()> {
                 for w in warnings {
                     eprintln!("warning: {w}");
                 }
-                let bytes = std::fs::read(&csv)?;
+                let bytes = springid::io::read_regular(&csv)?;
                 let mut hashes = BTreeMap::new();
                 hashes.insert(format!("{stem}.csv"), springid::io::sha256_hex(&bytes));
                 let folder = csv.parent().unwrap_or(Path::new("."));

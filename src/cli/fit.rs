@@ -1,12 +1,11 @@
+use super::options;
 use super::BadInput;
 use springid::data::load_dataset;
 use springid::fit::bootstrap::{bootstrap, BootstrapOptions};
 use springid::fit::dynamic::DynamicOptions;
 use springid::fit::identify::{prepare, solve, summarise, IdentifyRequest};
 use springid::fit::RobustLoss;
-use springid::model::params::parse_assignments;
 use springid::model::SpringPendulum;
-use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
@@ -63,6 +62,11 @@ pub struct FitArgs {
     fits_dir: PathBuf,
 }
 
+/// A reduced chi-square below this with the noise given means the given noise
+/// is far larger than the misfit: a chi-square with hundreds of degrees of
+/// freedom falls this low with negligible probability.
+pub const REDUCED_CHI_SQUARE_FLOOR: f64 = 0.1;
+
 /// `huber`, `huber:2.5`, `cauchy`, `cauchy:3`.
 pub fn parse_loss(text: Option<&str>) -> anyhow::Result<RobustLoss> {
     let Some(text) = text else {
@@ -76,6 +80,12 @@ pub fn parse_loss(text: Option<&str>) -> anyhow::Result<RobustLoss> {
         ),
         None => (text, 3.0),
     };
+    if !(scale > 0.0 && scale.is_finite()) {
+        return Err(BadInput(format!(
+            "--robust {text}: the scale must be positive and finite (in sigma units, e.g. huber:3)"
+        ))
+        .into());
+    }
     match kind {
         "huber" => Ok(RobustLoss::Huber { scale }),
         "cauchy" => Ok(RobustLoss::Cauchy { scale }),
@@ -108,11 +118,40 @@ pub fn dataset_dir_name(path: &Path) -> String {
         .unwrap_or_else(|| "dataset".into())
 }
 
+/// Runs that carry no information (no motion above the noise on any channel):
+/// when every fitted run is such, no parameter can be identified (exit 1).
+pub fn refuse_uninformative(ds: &springid::data::Dataset, runs: &[String]) -> anyhow::Result<()> {
+    let silent: Vec<String> = runs
+        .iter()
+        .filter_map(|name| ds.runs.iter().find(|r| &r.name == name))
+        .filter_map(|r| {
+            springid::data::plausibility::no_motion(r).map(|why| format!("{}: {why}", r.name))
+        })
+        .collect();
+    if !runs.is_empty() && silent.len() == runs.len() {
+        anyhow::bail!(
+            "not identifiable: every run to estimate from shows no motion above its noise, so no parameter can be identified and nothing is reported as a result:\n  {}",
+            silent.join("\n  ")
+        );
+    }
+    Ok(())
+}
+
 pub fn run(a: &FitArgs) -> anyhow::Result<()> {
-    let ds = load_dataset(&a.dataset)?;
+    // Every option is checked before any work.
     let model = SpringPendulum::from_name(&a.model)?;
-    let fixed = parse_assignments(&a.fix)?;
-    let mut values = parse_assignments(&a.start)?;
+    let fixed = options::parse_parameter_values("--fix", &model, &a.fix)?;
+    let mut values = options::parse_parameter_values("--start", &model, &a.start)?;
+    if let Some(free) = &a.free {
+        options::check_parameter_names("--free", &model, free.iter().map(String::as_str))?;
+    }
+    let priors = parse_priors(&a.prior)?;
+    options::check_parameter_names("--prior", &model, priors.iter().map(|p| p.0.as_str()))?;
+    let noise = options::parse_noise(&a.noise)?;
+    let latency = options::parse_latency(&a.latency)?;
+    let loss = parse_loss(a.robust.as_deref())?;
+    options::check_bootstrap(a.bootstrap)?;
+    let ds = load_dataset(&a.dataset)?;
     values.extend(fixed.iter().cloned());
     let free = match &a.free {
         Some(f) => Some(f.clone()),
@@ -135,25 +174,48 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
         free,
         values,
         offsets: a.offsets,
-        priors: parse_priors(&a.prior)?,
-        noise: parse_assignments(&a.noise)?
+        priors,
+        noise,
+        loss,
+        latency: latency
             .into_iter()
-            .collect::<BTreeMap<_, _>>(),
-        loss: parse_loss(a.robust.as_deref())?,
-        latency: a
-            .latency
-            .iter()
-            .map(|c| springid::fit::dynamic::Latency {
-                channel: c.clone(),
+            .map(|channel| springid::fit::dynamic::Latency {
+                channel,
                 seconds: 0.0,
                 free: true,
             })
             .collect(),
         options,
     };
+    let run_names = if req.runs.is_empty() {
+        springid::fit::identify::estimation_runs(&ds)
+    } else {
+        req.runs.clone()
+    };
+    refuse_uninformative(&ds, &run_names)?;
     let prepared = prepare(&ds, &req)?;
     let fit = solve(&req.model, &prepared, &req)?;
     let mut summary = summarise(&ds, &req, &prepared, &fit);
+    if !req.noise.is_empty() && summary.reduced_chi_square < REDUCED_CHI_SQUARE_FLOOR {
+        summary.warnings.push(format!(
+            "reduced chi-square {:.3e} is far below 1 with the noise given by --noise: the residuals are much smaller than that noise (the --noise levels are too large, or the record carries no motion to misfit); the intervals do not describe these data",
+            summary.reduced_chi_square
+        ));
+    }
+    if !summary.converged {
+        // An interval at a point that is not the optimum is no interval.
+        for p in summary
+            .parameters
+            .values_mut()
+            .chain(summary.latency.values_mut())
+        {
+            p.std_err = None;
+            p.ci95 = None;
+        }
+        summary
+            .warnings
+            .push("no intervals are given: the fit did not converge".into());
+    }
     if a.bootstrap > 0 {
         let boot = BootstrapOptions {
             replicates: a.bootstrap,
@@ -180,6 +242,12 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
     } else {
         super::emit(&springid::report::fit_text::fit_table(&summary))?;
         eprintln!("wrote {}", path.display());
+    }
+    if !summary.converged {
+        anyhow::bail!(
+            "the fit did not converge ({}): its values are not estimates and no intervals are given",
+            summary.termination
+        );
     }
     Ok(())
 }

@@ -37,37 +37,29 @@ fn show_progress(what: &str) {
     }
 }
 
-/// Write every output, or none: a refused overwrite is found before anything is written.
-pub fn write_all(files: &[(PathBuf, Vec<u8>)], force: bool) -> anyhow::Result<()> {
-    if !force {
-        let refused: Vec<String> = files
-            .iter()
-            .filter(|(p, bytes)| std::fs::read(p).is_ok_and(|old| &old != bytes))
-            .map(|(p, _)| p.display().to_string())
-            .collect();
-        if !refused.is_empty() {
-            return Err(BadInput(format!(
-                "these results exist from different inputs or options and would be replaced: {}; rerun with --force (nothing was written)",
-                refused.join(", ")
-            ))
-            .into());
-        }
-    }
-    for (p, bytes) in files {
-        springid::io::write_output(p, bytes, force)?;
-    }
-    Ok(())
-}
+/// The list of files the last investigation wrote (its stale ones are removed
+/// when a new result replaces it).
+pub const MANIFEST: &str = ".springid-manifest-investigate.json";
 
 fn load_thresholds(path: &Path) -> anyhow::Result<AdequacyThresholds> {
-    let text = std::fs::read_to_string(path)
+    let text = springid::io::read_regular_text(path)
         .map_err(|e| BadInput(format!("{}: cannot read: {e}", path.display())))?;
     AdequacyThresholds::from_toml_str(&text)
         .map_err(|e| BadInput(format!("{}: {e}", path.display())).into())
 }
 
 pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
+    let name = dataset_dir_name(&a.dataset);
+    let fits = a.fits_dir.join(&name);
+    // An earlier run killed while committing is completed first.
+    if fits.is_dir() {
+        springid::staged::recover(&fits)?;
+    }
     let ds = load_dataset(&a.dataset)?;
+    super::fit::refuse_uninformative(
+        &ds,
+        &ds.runs.iter().map(|r| r.name.clone()).collect::<Vec<_>>(),
+    )?;
     let mut opts = InvestigateOptions {
         validate: a.validate.clone(),
         ..InvestigateOptions::default()
@@ -85,8 +77,6 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
     if let Some(bar) = BAR.get() {
         bar.finish_and_clear();
     }
-    let name = dataset_dir_name(&a.dataset);
-    let fits = a.fits_dir.join(&name);
     let reports = a.reports_dir.join(&name);
     let mut files: Vec<(PathBuf, Vec<u8>)> = vec![];
     for step in &inv.steps {
@@ -104,7 +94,7 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
     for (file, bytes) in report.files {
         files.push((reports.join(file), bytes));
     }
-    write_all(&files, a.force)?;
+    springid::staged::commit_all(&files, a.force, &fits, MANIFEST)?;
     super::emit(&report.summary_text)?;
     eprintln!(
         "wrote {} files under {} and {}; open {}",
@@ -113,5 +103,18 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
         reports.display(),
         reports.join("index.html").display()
     );
+    if let Some(step) = inv
+        .chosen
+        .as_ref()
+        .and_then(|c| inv.steps.iter().find(|s| &s.spec.label() == c))
+    {
+        if !step.fit.converged {
+            anyhow::bail!(
+                "the chosen model {} did not converge ({}): its values are not estimates",
+                step.spec.label(),
+                step.fit.termination
+            );
+        }
+    }
     Ok(())
 }

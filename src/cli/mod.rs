@@ -6,6 +6,7 @@ mod decay;
 mod fit;
 mod investigate;
 mod nist;
+mod options;
 mod simulate;
 mod synth;
 
@@ -79,6 +80,8 @@ pub fn is_bad_input(err: &anyhow::Error) -> bool {
             || e.is::<springid::data::DataError>()
             || e.is::<springid::model::ModelError>()
             || e.is::<springid::model::params::ParamError>()
+            || e.downcast_ref::<springid::staged::CommitError>()
+                .is_some_and(|c| !matches!(c, springid::staged::CommitError::Output(_)))
     })
 }
 

@@ -76,19 +76,44 @@ fn model_and_params(
     model: &str,
     set: &str,
 ) -> anyhow::Result<(SpringPendulum, Vec<f64>)> {
-    let info = load_rig(rig)?;
     let model = SpringPendulum::from_name(model)?;
-    let p = parameter_vector(&model, &info.rig, &info.nominal, &parse_assignments(set)?)?;
+    let set = super::options::parse_parameter_values("--set", &model, set)?;
+    let info = load_rig(rig)?;
+    let p = parameter_vector(&model, &info.rig, &info.nominal, &set)?;
     Ok((model, p))
 }
 
+/// Most output samples `simulate` writes (a CSV line is ~40 bytes: 400 MB).
+pub const MAX_SIMULATED_SAMPLES: f64 = 1e7;
+
 pub fn run(a: &SimulateArgs) -> anyhow::Result<()> {
-    let (model, p) = model_and_params(&a.rig, &a.model, &a.set)?;
     if !(a.duration > 0.0 && a.rate > 0.0 && a.duration.is_finite() && a.rate.is_finite()) {
-        return Err(BadInput("--duration and --rate must be positive".into()).into());
+        return Err(BadInput(format!(
+            "--duration {} and --rate {}: both must be positive and finite",
+            a.duration, a.rate
+        ))
+        .into());
     }
+    // Sizes are checked before anything is allocated.
+    let samples = a.duration * a.rate + 1.0;
+    if samples > MAX_SIMULATED_SAMPLES {
+        return Err(BadInput(format!(
+            "--duration {} s at --rate {} Hz is {samples:.3e} samples; at most {MAX_SIMULATED_SAMPLES:.0e} are written (lower the rate or the duration)",
+            a.duration, a.rate
+        ))
+        .into());
+    }
+    if !(a.rtol >= 1e-14 && a.rtol <= 1e-2) {
+        return Err(BadInput(format!(
+            "--rtol {}: the integrator's relative tolerance must lie in [1e-14, 1e-2]",
+            a.rtol
+        ))
+        .into());
+    }
+    let initial = parse_assignments(&a.initial).map_err(|e| BadInput(format!("--initial: {e}")))?;
+    let (model, p) = model_and_params(&a.rig, &a.model, &a.set)?;
     let mut x0 = [model.static_stretch(&p), 0.0, 0.0, 0.0];
-    for (name, value) in parse_assignments(&a.initial)? {
+    for (name, value) in initial {
         let i = model
             .state_names()
             .iter()
@@ -101,10 +126,29 @@ pub fn run(a: &SimulateArgs) -> anyhow::Result<()> {
             })?;
         x0[i] = value;
     }
+    if x0[0] < 0.0 {
+        return Err(BadInput(format!(
+            "--initial r={}: the spring stretch cannot be negative",
+            x0[0]
+        ))
+        .into());
+    }
+    if x0[1].abs() > std::f64::consts::PI {
+        return Err(BadInput(format!(
+            "--initial theta={}: the angle must lie within +-pi rad",
+            x0[1]
+        ))
+        .into());
+    }
+    // The integration's step budget grows with the record (a few hundred
+    // steps per output sample at most), so a stiff or blowing-up case ends
+    // quickly with a clear error instead of grinding to the global cap.
+    let budget = springid::sim::step_budget(samples as usize).min(Tolerances::default().max_steps);
     let n = (a.duration * a.rate).round() as usize;
     let times: Vec<f64> = (0..=n).map(|i| i as f64 / a.rate).collect();
     let tol = Tolerances {
         rtol: a.rtol,
+        max_steps: budget,
         ..Tolerances::default()
     };
     let traj = simulate(&model, &p, &x0, 0.0, &times, &tol, None)?;

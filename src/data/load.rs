@@ -10,6 +10,13 @@ use std::path::{Path, PathBuf};
 /// Fewest samples a run may have (a shorter record cannot hold one cycle).
 pub const MIN_RUN_SAMPLES: usize = 20;
 
+/// Largest dataset file read (a 10 kHz two-channel run of an hour is ~1.5 GB;
+/// bench records are a few MB): checked before anything is allocated.
+pub const MAX_INPUT_BYTES: u64 = 1 << 30;
+
+/// Errors of one kind reported per file and column before the rest are counted.
+pub const MAX_ERRORS_OF_A_KIND: usize = 20;
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RigFile {
@@ -83,6 +90,28 @@ struct Loader {
 
 impl Loader {
     fn read(&mut self, path: &Path) -> Option<String> {
+        // Opening a FIFO or device blocks or never ends: look before opening.
+        match std::fs::metadata(path) {
+            Ok(meta) if !meta.is_file() => {
+                self.errors.push(DataError::file(
+                    path,
+                    "not a regular file (a folder, FIFO or device): refused",
+                ));
+                return None;
+            }
+            Ok(meta) if meta.len() > MAX_INPUT_BYTES => {
+                self.errors.push(DataError::file(
+                    path,
+                    format!(
+                        "{} bytes: larger than the {} MB a dataset file may have",
+                        meta.len(),
+                        MAX_INPUT_BYTES >> 20
+                    ),
+                ));
+                return None;
+            }
+            _ => {}
+        }
         match std::fs::read(path) {
             Ok(bytes) => {
                 let rel = path
@@ -107,10 +136,10 @@ impl Loader {
         }
     }
 
-    fn parse_toml<T: serde::de::DeserializeOwned>(&mut self, path: &Path) -> Option<T> {
+    fn parse_toml<T: serde::de::DeserializeOwned>(&mut self, path: &Path) -> Option<(T, String)> {
         let text = self.read(path)?;
         match toml::from_str::<T>(&text) {
-            Ok(v) => Some(v),
+            Ok(v) => Some((v, text)),
             Err(e) => {
                 let line = e
                     .span()
@@ -130,6 +159,8 @@ impl Loader {
 
 /// A parsed CSV: header names and, per data row, its line and cells.
 struct Csv {
+    /// 1-based line of the header (after any comment lines).
+    header_line: usize,
     headers: Vec<String>,
     rows: Vec<(usize, Vec<String>)>,
 }
@@ -144,13 +175,31 @@ fn parse_csv(path: &Path, text: &str, errors: &mut Vec<DataError>) -> Option<Csv
         .comment(Some(b'#'))
         .trim(csv::Trim::All)
         .from_reader(text.as_bytes());
+    let header_line = text
+        .lines()
+        .position(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        .map_or(1, |i| i + 1);
     let headers: Vec<String> = match reader.headers() {
         Ok(h) => h.iter().map(str::to_string).collect(),
         Err(e) => {
-            errors.push(DataError::file(path, format!("unreadable header: {e}")));
+            errors.push(DataError::at(
+                path,
+                header_line,
+                None,
+                format!("unreadable header: {e}"),
+            ));
             return None;
         }
     };
+    if headers.len() == 1 && headers[0].contains(';') {
+        errors.push(DataError::at(
+            path,
+            header_line,
+            None,
+            "columns separated by ';': springid reads comma-separated values with a decimal point",
+        ));
+        return None;
+    }
     let mut rows = vec![];
     for rec in reader.records() {
         match rec {
@@ -160,11 +209,20 @@ fn parse_csv(path: &Path, text: &str, errors: &mut Vec<DataError>) -> Option<Csv
             }
             Err(e) => {
                 let line = e.position().map(|p| p.line() as usize).unwrap_or(0);
+                let hint = if text
+                    .lines()
+                    .nth(line.saturating_sub(1))
+                    .is_some_and(|l| l.split(',').count() > headers.len() && !l.contains('.'))
+                {
+                    " (a decimal comma? write numbers with a decimal point)"
+                } else {
+                    ""
+                };
                 errors.push(DataError::at(
                     path,
                     line,
                     None,
-                    format!("malformed row: {e}"),
+                    format!("malformed row: {e}{hint}"),
                 ));
                 return None;
             }
@@ -174,7 +232,11 @@ fn parse_csv(path: &Path, text: &str, errors: &mut Vec<DataError>) -> Option<Csv
         errors.push(DataError::file(path, "no data rows after the header"));
         return None;
     }
-    Some(Csv { headers, rows })
+    Some(Csv {
+        header_line,
+        headers,
+        rows,
+    })
 }
 
 impl Csv {
@@ -191,14 +253,19 @@ impl Csv {
             if !allowed.contains(&h.as_str()) {
                 errors.push(DataError::at(
                     path,
-                    1,
+                    self.header_line,
                     Some(h),
                     format!("unknown column (expected {})", allowed.join(", ")),
                 ));
                 ok = false;
             }
             if self.headers[..i].contains(h) {
-                errors.push(DataError::at(path, 1, Some(h), "column appears twice"));
+                errors.push(DataError::at(
+                    path,
+                    self.header_line,
+                    Some(h),
+                    "column appears twice",
+                ));
                 ok = false;
             }
         }
@@ -206,7 +273,7 @@ impl Csv {
             if !self.headers.iter().any(|h| h == r) {
                 errors.push(DataError::at(
                     path,
-                    1,
+                    self.header_line,
                     None,
                     format!("missing column '{r}'"),
                 ));
@@ -223,10 +290,11 @@ impl Csv {
     /// A numeric column: every cell finite. Problems are reported per cell.
     fn numbers(&self, path: &Path, name: &str, errors: &mut Vec<DataError>) -> Option<Vec<f64>> {
         let idx = self.index(name)?;
-        let before = errors.len();
+        let mut found = vec![];
         let mut out = Vec::with_capacity(self.rows.len());
         for (line, cells) in &self.rows {
             let cell = cells.get(idx).map(String::as_str).unwrap_or("");
+            let errors = &mut found;
             match cell.parse::<f64>() {
                 Ok(v) if v.is_finite() => out.push(v),
                 Ok(_) => errors.push(DataError::at(
@@ -242,15 +310,45 @@ impl Csv {
                     path,
                     *line,
                     Some(name),
-                    format!("'{cell}' is not a number"),
+                    format!(
+                        "'{cell}' is not a number{}",
+                        if cell.contains(',') {
+                            " (a decimal comma? write numbers with a decimal point)"
+                        } else {
+                            ""
+                        }
+                    ),
                 )),
             }
         }
-        (errors.len() == before).then_some(out)
+        let n_found = found.len();
+        push_capped(errors, found, path, name);
+        (n_found == 0).then_some(out)
     }
 
     fn lines(&self) -> Vec<usize> {
         self.rows.iter().map(|(l, _)| *l).collect()
+    }
+}
+
+/// Report at most [`MAX_ERRORS_OF_A_KIND`] of `found` (one column's problems),
+/// then how many more there are: one root cause (a decimal comma, a unit)
+/// must not bury the rest under thousands of lines.
+fn push_capped(errors: &mut Vec<DataError>, found: Vec<DataError>, path: &Path, column: &str) {
+    let n = found.len();
+    let last_line = found.last().and_then(|e| e.line);
+    errors.extend(found.into_iter().take(MAX_ERRORS_OF_A_KIND));
+    if n > MAX_ERRORS_OF_A_KIND {
+        errors.push(DataError {
+            file: path.to_path_buf(),
+            line: None,
+            column: Some(column.to_string()),
+            message: format!(
+                "and {} more problems in this column (up to line {})",
+                n - MAX_ERRORS_OF_A_KIND,
+                last_line.unwrap_or(0)
+            ),
+        });
     }
 }
 
@@ -289,16 +387,44 @@ pub fn load_rig(path: &Path) -> Result<RigInfo, DatasetErrors> {
     };
     let info = ld
         .parse_toml::<RigFile>(path)
-        .map(|f| rig_info(path, f, &mut ld.errors));
+        .map(|(f, text)| rig_info(path, f, &text, &mut ld.errors));
     match info {
         Some(info) if ld.errors.is_empty() => Ok(info),
         _ => Err(DatasetErrors(ld.errors)),
     }
 }
 
-fn rig_info(path: &Path, f: RigFile, errors: &mut Vec<DataError>) -> RigInfo {
-    let rig = check_rig(path, f.rig, errors);
-    let sensors = check_sensors(path, f.sensors, errors);
+fn rig_info(path: &Path, f: RigFile, text: &str, errors: &mut Vec<DataError>) -> RigInfo {
+    let rig = check_rig(path, f.rig, text, errors);
+    let sensors = check_sensors(path, f.sensors, text, errors);
+    if let Some(n) = &f.nominal {
+        for (key, v) in [
+            ("k_N_per_m", n.k_N_per_m),
+            ("pretension_N", n.pretension_N),
+            ("c_r_N_s_per_m", n.c_r_N_s_per_m),
+            ("c_theta_N_m_s_per_rad", n.c_theta_N_m_s_per_rad),
+            ("tau_c_N_m", n.tau_c_N_m),
+        ] {
+            let Some(x) = v else { continue };
+            // Pre-tension may be zero; a spring constant must be positive.
+            let bad = !x.is_finite() || x < 0.0 || (x == 0.0 && key == "k_N_per_m");
+            if bad {
+                errors.push(DataError {
+                    file: path.to_path_buf(),
+                    line: key_line(text, "nominal", key),
+                    column: Some(format!("nominal.{key}")),
+                    message: format!(
+                        "must be {} (got {x})",
+                        if key == "k_N_per_m" {
+                            "positive"
+                        } else {
+                            "zero or positive"
+                        }
+                    ),
+                });
+            }
+        }
+    }
     let nominal = f.nominal.map(|n| Nominal {
         k_n_per_m: n.k_N_per_m,
         pretension_n: n.pretension_N,
@@ -332,7 +458,10 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
     let rig_path = root.join("rig.toml");
     let info = ld
         .parse_toml::<RigFile>(&rig_path)
-        .map(|f| rig_info(&rig_path, f, &mut ld.errors));
+        .map(|(f, text)| rig_info(&rig_path, f, &text, &mut ld.errors));
+    // A rig.toml that failed says so once: the runs are not blamed for the
+    // calibrations it would have held.
+    let rig_ok = info.is_some() && ld.errors.is_empty();
     let RigInfo {
         name,
         description,
@@ -347,6 +476,7 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
         sensors: Sensors::default(),
     });
 
+    check_root_names(root, &mut ld);
     let pull_path = root.join("pull-test.csv");
     let pull_test = if pull_path.exists() {
         load_pull_test_into(&mut ld, &pull_path)
@@ -372,14 +502,18 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
                 entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
             paths.sort();
             for path in &paths {
-                match path.extension().and_then(|e| e.to_str()) {
+                let ext = path
+                    .extension()
+                    .and_then(|e| e.to_str())
+                    .map(str::to_ascii_lowercase);
+                match ext.as_deref() {
                     Some("csv") => {
-                        if let Some(run) = load_run_into(&mut ld, path, &sensors) {
+                        if let Some(run) = load_run_into(&mut ld, path, &sensors, rig_ok) {
                             runs.push(run);
                         }
                     }
                     Some("toml") => {
-                        if !path.with_extension("csv").exists() {
+                        if sibling_with_extension(path, "csv").is_none() {
                             ld.errors.push(DataError::file(
                                 path,
                                 "run metadata without a run: no matching .csv",
@@ -409,7 +543,7 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
     if !ld.errors.is_empty() {
         return Err(DatasetErrors(ld.errors));
     }
-    Ok(Dataset {
+    let mut ds = Dataset {
         root: root.to_path_buf(),
         name,
         description,
@@ -421,10 +555,124 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
         runs,
         warnings: ld.warnings,
         input_sha256: ld.hashes,
-    })
+    };
+    // Files that load may still describe an impossible rig or experiment.
+    let found = super::plausibility::check_dataset(&ds);
+    if !found.errors.is_empty() {
+        return Err(DatasetErrors(found.errors));
+    }
+    ds.warnings.extend(found.warnings);
+    Ok(ds)
 }
 
-fn check_rig(path: &Path, rig: Option<RigTable>, errors: &mut Vec<DataError>) -> RigConstants {
+/// The file beside `path` with the same stem and extension `ext` in any case
+/// (`free-1.CSV` pairs with `free-1.toml` or `free-1.TOML`).
+fn sibling_with_extension(path: &Path, ext: &str) -> Option<PathBuf> {
+    let stem = path.file_stem()?;
+    let dir = path.parent()?;
+    let exact = dir.join(stem).with_extension(ext);
+    if exact.exists() {
+        return Some(exact);
+    }
+    std::fs::read_dir(dir)
+        .ok()?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .find(|p| {
+            p.file_stem() == Some(stem)
+                && p.extension()
+                    .and_then(|e| e.to_str())
+                    .is_some_and(|e| e.eq_ignore_ascii_case(ext))
+        })
+}
+
+/// The names a dataset folder gives meaning to.
+const KNOWN_ROOT_NAMES: [&str; 5] = [
+    "rig.toml",
+    "pull-test.csv",
+    "sensor-angle.csv",
+    "sensor-stretch.csv",
+    "runs",
+];
+
+/// Edit distance (insertions, deletions, substitutions) of two short names.
+fn edit_distance(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            cur[j + 1] = (prev[j] + usize::from(ca != *cb))
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+/// A file whose name is a near miss of a known one would be ignored without a
+/// word: say which name was meant (an error when the meant file is absent).
+fn check_root_names(root: &Path, ld: &mut Loader) {
+    let Ok(entries) = std::fs::read_dir(root) else {
+        return;
+    };
+    let mut names: Vec<String> = entries
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    for name in &names {
+        if KNOWN_ROOT_NAMES.contains(&name.as_str()) {
+            continue;
+        }
+        let lower = name.to_ascii_lowercase();
+        let Some(meant) = KNOWN_ROOT_NAMES
+            .iter()
+            .find(|k| lower == **k || edit_distance(&lower, k) <= if k.len() < 6 { 1 } else { 2 })
+        else {
+            continue;
+        };
+        let message = format!("ignored: did you mean {meant}?");
+        if names.iter().any(|n| n == meant) {
+            ld.warnings
+                .push(format!("{}: {message}", root.join(name).display()));
+        } else {
+            ld.errors.push(DataError::file(root.join(name), message));
+        }
+    }
+}
+
+/// 1-based line of `key = ...` inside `[table]` of a TOML text (for messages
+/// about values that parse but are out of range).
+pub(super) fn key_line(text: &str, table: &str, key: &str) -> Option<usize> {
+    let mut current = String::new();
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim();
+        if let Some(h) = t.strip_prefix('[') {
+            current = h.split(']').next().unwrap_or("").trim().to_string();
+            continue;
+        }
+        let Some(rest) = t.strip_prefix(key) else {
+            continue;
+        };
+        let matches_here = current == table && rest.trim_start().starts_with('=');
+        let dotted = format!("{table}.{key}");
+        let matches_dotted = current.is_empty()
+            && t.starts_with(&dotted)
+            && t[dotted.len()..].trim_start().starts_with('=');
+        if matches_here || matches_dotted {
+            return Some(i + 1);
+        }
+    }
+    None
+}
+
+fn check_rig(
+    path: &Path,
+    rig: Option<RigTable>,
+    text: &str,
+    errors: &mut Vec<DataError>,
+) -> RigConstants {
     let Some(r) = rig else {
         return RigConstants::default();
     };
@@ -433,7 +681,7 @@ fn check_rig(path: &Path, rig: Option<RigTable>, errors: &mut Vec<DataError>) ->
             if !x.is_finite() || x < 0.0 || (x == 0.0 && !allow_zero) {
                 errors.push(DataError {
                     file: path.to_path_buf(),
-                    line: None,
+                    line: key_line(text, "rig", key),
                     column: Some(format!("rig.{key}")),
                     message: format!(
                         "must be {} (got {x})",
@@ -459,7 +707,12 @@ fn check_rig(path: &Path, rig: Option<RigTable>, errors: &mut Vec<DataError>) ->
     }
 }
 
-fn check_sensors(path: &Path, s: Option<SensorsTable>, errors: &mut Vec<DataError>) -> Sensors {
+fn check_sensors(
+    path: &Path,
+    s: Option<SensorsTable>,
+    text: &str,
+    errors: &mut Vec<DataError>,
+) -> Sensors {
     let Some(s) = s else {
         return Sensors::default();
     };
@@ -469,18 +722,27 @@ fn check_sensors(path: &Path, s: Option<SensorsTable>, errors: &mut Vec<DataErro
         let Some(unit) = unit else {
             errors.push(DataError {
                 file: path.to_path_buf(),
-                line: None,
+                line: key_line(text, &format!("sensors.{key}"), "unit"),
                 column: Some(format!("sensors.{key}.unit")),
                 message: format!("unit '{}' is not one of {}", t.unit, units.join(", ")),
             });
             return None;
         };
         if !t.gain.is_finite() || t.gain == 0.0 || !t.offset.is_finite() {
+            let table = format!("sensors.{key}");
+            let line = if !t.gain.is_finite() || t.gain == 0.0 {
+                key_line(text, &table, "gain")
+            } else {
+                key_line(text, &table, "offset")
+            };
             errors.push(DataError {
                 file: path.to_path_buf(),
-                line: None,
-                column: Some(format!("sensors.{key}")),
-                message: "gain must be finite and non-zero, offset finite".into(),
+                line,
+                column: Some(table),
+                message: format!(
+                    "gain must be finite and non-zero, offset finite (got gain {}, offset {})",
+                    t.gain, t.offset
+                ),
             });
             return None;
         }
@@ -597,7 +859,7 @@ fn load_calibration_table_into(ld: &mut Loader, path: &Path) -> Option<Calibrati
     if present.len() != 1 {
         ld.errors.push(DataError::at(
             path,
-            1,
+            csv.header_line,
             None,
             format!(
                 "needs exactly one value column of {} beside 'volts'",
@@ -640,19 +902,25 @@ pub fn load_run(path: &Path, sensors: &Sensors) -> Result<(Run, Vec<String>), Da
         warnings: vec![],
         hashes: BTreeMap::new(),
     };
-    match load_run_into(&mut ld, path, sensors) {
-        Some(run) if ld.errors.is_empty() => Ok((run, ld.warnings)),
+    match load_run_into(&mut ld, path, sensors, true) {
+        Some(run) if ld.errors.is_empty() => {
+            let found =
+                super::plausibility::check_run(&run, &super::plausibility::RigContext::default());
+            if !found.errors.is_empty() {
+                return Err(DatasetErrors(found.errors));
+            }
+            ld.warnings.extend(found.warnings);
+            Ok((run, ld.warnings))
+        }
         _ => Err(DatasetErrors(ld.errors)),
     }
 }
 
-fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run> {
+fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors, rig_ok: bool) -> Option<Run> {
     let name = path.file_stem()?.to_string_lossy().into_owned();
-    let meta_path = path.with_extension("toml");
-    let meta = if meta_path.exists() {
-        load_run_meta(ld, &meta_path)
-    } else {
-        RunMeta::default()
+    let meta = match sibling_with_extension(path, "toml") {
+        Some(meta_path) => load_run_meta(ld, &meta_path),
+        None => RunMeta::default(),
     };
     let text = ld.read(path)?;
     let csv = parse_csv(path, &text, &mut ld.errors)?;
@@ -666,7 +934,7 @@ fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run>
         if has(si) && has(volts) {
             ld.errors.push(DataError::at(
                 path,
-                1,
+                csv.header_line,
                 Some(volts),
                 format!("both '{si}' and '{volts}' given: keep one form per channel"),
             ));
@@ -679,7 +947,7 @@ fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run>
     {
         ld.errors.push(DataError::at(
             path,
-            1,
+            csv.header_line,
             None,
             "no measurement column: expected stretch_m and/or angle_rad (or stretch_V/angle_V)",
         ));
@@ -695,9 +963,13 @@ fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run>
         }
         let raw = csv.numbers(path, volts, &mut ld.errors);
         let Some(sensor) = sensor else {
+            if !rig_ok {
+                // rig.toml's own error is the cause; it is already reported.
+                return (None, false);
+            }
             ld.errors.push(DataError::at(
                 path,
-                1,
+                csv.header_line,
                 Some(volts),
                 format!(
                     "raw volts need a calibration: add [sensors.{}] to rig.toml",
@@ -718,9 +990,11 @@ fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run>
         return None;
     }
     let lines = csv.lines();
+    let mut order = vec![];
     for k in 1..time.len() {
+        let errors = &mut order;
         if time[k] == time[k - 1] {
-            ld.errors.push(DataError::at(
+            errors.push(DataError::at(
                 path,
                 lines[k],
                 Some("time_s"),
@@ -731,7 +1005,7 @@ fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run>
                 ),
             ));
         } else if time[k] < time[k - 1] {
-            ld.errors.push(DataError::at(
+            errors.push(DataError::at(
                 path,
                 lines[k],
                 Some("time_s"),
@@ -744,6 +1018,7 @@ fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run>
             ));
         }
     }
+    push_capped(&mut ld.errors, order, path, "time_s");
     if time.len() < MIN_RUN_SAMPLES {
         ld.errors.push(DataError::file(
             path,
@@ -753,28 +1028,10 @@ fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run>
             ),
         ));
     }
-    if let Some(a) = &angle {
-        let max = a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
-        if max > std::f64::consts::PI {
-            ld.warnings.push(format!(
-                "{}: column 'angle_rad' reaches {max:.3}, beyond pi: the values look like degrees",
-                path.display()
-            ));
-        }
-    }
-    if let Some(s) = &stretch {
-        if let Some(k) = s.iter().position(|v| *v < -1.0 || *v > 10.0) {
-            ld.warnings.push(format!(
-                "{}:{}: column 'stretch_m' reads {} m: the values look like millimetres or a faulty channel",
-                path.display(),
-                lines[k],
-                s[k]
-            ));
-        }
-    }
     Some(Run {
         name,
         path: path.to_path_buf(),
+        lines,
         time_s: time,
         stretch_m: stretch,
         angle_rad: angle,
@@ -784,7 +1041,7 @@ fn load_run_into(ld: &mut Loader, path: &Path, sensors: &Sensors) -> Option<Run>
 }
 
 fn load_run_meta(ld: &mut Loader, path: &Path) -> RunMeta {
-    let Some(f) = ld.parse_toml::<RunFile>(path) else {
+    let Some((f, text)) = ld.parse_toml::<RunFile>(path) else {
         return RunMeta::default();
     };
     let kind = match f.kind.as_deref() {
@@ -795,7 +1052,7 @@ fn load_run_meta(ld: &mut Loader, path: &Path) -> RunMeta {
         Some(other) => {
             ld.errors.push(DataError {
                 file: path.to_path_buf(),
-                line: None,
+                line: key_line(&text, "", "kind"),
                 column: Some("kind".into()),
                 message: format!("'{other}' is not one of free, bounce-decay, swing-decay"),
             });
@@ -806,10 +1063,27 @@ fn load_run_meta(ld: &mut Loader, path: &Path) -> RunMeta {
         if role != "estimate" && role != "validate" {
             ld.errors.push(DataError {
                 file: path.to_path_buf(),
-                line: None,
+                line: key_line(&text, "", "role"),
                 column: Some("role".into()),
                 message: format!("'{role}' is not 'estimate' or 'validate'"),
             });
+        }
+    }
+    if let Some(i) = &f.initial {
+        for (key, v) in [
+            ("r", i.r),
+            ("theta", i.theta),
+            ("r_dot", i.r_dot),
+            ("theta_dot", i.theta_dot),
+        ] {
+            if v.is_some_and(|x| !x.is_finite()) {
+                ld.errors.push(DataError {
+                    file: path.to_path_buf(),
+                    line: key_line(&text, "initial", key),
+                    column: Some(format!("initial.{key}")),
+                    message: format!("must be a finite number (got {})", v.unwrap_or(0.0)),
+                });
+            }
         }
     }
     let initial = f.initial.map(|i| InitialState {

@@ -2,12 +2,14 @@
 
 mod error;
 mod load;
+pub mod plausibility;
 mod summary;
 mod types;
 mod write;
 pub use error::{DataError, DatasetErrors};
 pub use load::{
-    load_calibration_table, load_dataset, load_rig, load_run, RigInfo, MIN_RUN_SAMPLES,
+    load_calibration_table, load_dataset, load_rig, load_run, RigInfo, MAX_ERRORS_OF_A_KIND,
+    MAX_INPUT_BYTES, MIN_RUN_SAMPLES,
 };
 pub use summary::{summarise, DatasetSummary, RunSummary};
 pub use types::*;

@@ -223,6 +223,8 @@ pub struct Run {
     pub name: String,
     /// CSV it was read from.
     pub path: PathBuf,
+    /// 1-based line of each sample in the CSV (for messages).
+    pub lines: Vec<usize>,
     /// Sample times [s], strictly increasing.
     pub time_s: Vec<f64>,
     /// Spring stretch r [m], when recorded.

@@ -494,13 +494,17 @@ impl DynamicProblem<'_> {
             initial_state: true,
         };
         let times = &run.time_s[..self.used[ri]];
+        let tol = Tolerances {
+            max_steps: self.tol.max_steps.min(crate::sim::step_budget(times.len())),
+            ..self.tol
+        };
         let traj = simulate(
             self.model,
             p,
             x0,
             times[0],
             times,
-            &self.tol,
+            &tol,
             want_jacobian.then_some(&spec),
         )
         .map_err(|e| EvalFailure::new(format!("run {}: {e}", run.name)))?;

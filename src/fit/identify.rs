@@ -74,16 +74,26 @@ pub fn estimation_runs(ds: &Dataset) -> Vec<String> {
     if !declared.is_empty() {
         return declared;
     }
+    // A run declared for validation is never estimated from by default.
+    let held_out = |r: &&Run| r.meta.role.as_deref() == Some("validate");
     let free: Vec<String> = ds
         .runs
         .iter()
-        .filter(|r| matches!(r.meta.kind, None | Some(RunKind::Free)))
+        .filter(|r| !held_out(r) && matches!(r.meta.kind, None | Some(RunKind::Free)))
         .map(|r| r.name.clone())
         .collect();
-    if free.len() >= 2 {
+    let any_held_out = ds.runs.iter().any(|r| held_out(&r));
+    if free.len() >= 2 && !any_held_out {
         return free[..free.len() - 1].to_vec();
     }
-    ds.runs.iter().map(|r| r.name.clone()).collect()
+    if !free.is_empty() && any_held_out {
+        return free;
+    }
+    ds.runs
+        .iter()
+        .filter(|r| !held_out(r))
+        .map(|r| r.name.clone())
+        .collect()
 }
 
 /// A parameter in the JSON output.
@@ -248,7 +258,8 @@ pub fn start_value_and_rate(t: &[f64], y: &[f64]) -> (f64, f64) {
 pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, IdentifyError> {
     let model = &req.model;
     let specs = model.parameters();
-    let mut warnings = vec![];
+    // What loading found doubtful travels with every result.
+    let mut warnings = ds.warnings.clone();
     let mut need = vec!["mass_kg", "unstretched_length_m", "gravity_m_s2"];
     if model.has(crate::model::Feature::SpringMass) {
         need.push("spring_mass_kg");
@@ -293,6 +304,13 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         model,
         &free_names.iter().map(String::as_str).collect::<Vec<_>>(),
     )?;
+    // A start or held value outside a parameter's bounds is refused, not
+    // clamped or held there.
+    for (name, value) in &req.values {
+        if let Some(spec) = specs.iter().find(|s| s.name == name) {
+            crate::model::params::check_value(spec, *value)?;
+        }
+    }
 
     // Starting values: user, then the rig file, then physics from the data.
     let given = |name: &str| {

@@ -32,7 +32,7 @@ pub enum ParamError {
         hint: String,
     },
     /// Outside the physical range.
-    #[error("{name} = {value} is outside its physical range [{lower}, {upper}]")]
+    #[error("{name} = {value} is outside its physical range {}{lower}, {upper}{}", if *open_lower { "(" } else { "[" }, if upper.is_infinite() { ")" } else { "]" })]
     OutOfRange {
         /// Parameter name.
         name: String,
@@ -42,6 +42,8 @@ pub enum ParamError {
         lower: f64,
         /// Upper bound.
         upper: f64,
+        /// Whether the lower bound itself is excluded.
+        open_lower: bool,
     },
 }
 
@@ -95,6 +97,27 @@ fn rig_key(name: &str) -> &'static str {
     }
 }
 
+/// Parameters that set a scale of the motion and must be strictly positive
+/// (a zero spring constant, mass, length or gravity has no motion to fit or
+/// simulate: the frequencies come out 0, infinite or NaN).
+pub const STRICTLY_POSITIVE: [&str; 4] = ["k", "m", "l", "g"];
+
+/// A value within a parameter's physical range (and non-zero for the
+/// [`STRICTLY_POSITIVE`] ones).
+pub fn check_value(spec: &super::ParamSpec, value: f64) -> Result<(), ParamError> {
+    let zero_refused = STRICTLY_POSITIVE.contains(&spec.name) && value == 0.0;
+    if !value.is_finite() || value < spec.lower || value > spec.upper || zero_refused {
+        return Err(ParamError::OutOfRange {
+            name: spec.name.to_string(),
+            value,
+            lower: spec.lower,
+            upper: spec.upper,
+            open_lower: STRICTLY_POSITIVE.contains(&spec.name),
+        });
+    }
+    Ok(())
+}
+
 /// Check override names against the model.
 pub fn check_names(model: &dyn Model, names: &[&str]) -> Result<(), ParamError> {
     let specs = model.parameters();
@@ -144,14 +167,7 @@ pub fn parameter_vector(
                         rig_key(spec.name)
                     ),
                 })?;
-            if value < spec.lower || value > spec.upper {
-                return Err(ParamError::OutOfRange {
-                    name: spec.name.to_string(),
-                    value,
-                    lower: spec.lower,
-                    upper: spec.upper,
-                });
-            }
+            check_value(spec, value)?;
             Ok(value)
         })
         .collect()

@@ -27,6 +27,15 @@ impl Default for Tolerances {
     }
 }
 
+/// Step budget of one integration with `n_outputs` output times: a fixed
+/// allowance plus 300 steps per output (a well-posed run takes a few steps per
+/// sample; a stiff or blowing-up trial fails quickly instead of grinding to the
+/// global cap of [`Tolerances::default`]). Proportional to the record, so the
+/// worst case of every command scales with its data.
+pub fn step_budget(n_outputs: usize) -> usize {
+    50_000usize.saturating_add(n_outputs.saturating_mul(300))
+}
+
 /// Work counters of one integration.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
 pub struct Stats {

@@ -153,7 +153,7 @@ impl SynthReport {
 /// Build the dataset of a recipe and write it to `opts.out`. Every file is
 /// checked before any is written, so a refused overwrite leaves the folder as it was.
 pub fn synthesize(opts: &SynthOptions) -> Result<SynthReport, SynthError> {
-    let text = std::fs::read_to_string(&opts.recipe).map_err(|e| SynthError::Recipe {
+    let text = crate::io::read_regular_text(&opts.recipe).map_err(|e| SynthError::Recipe {
         file: opts.recipe.clone(),
         line: None,
         key: None,

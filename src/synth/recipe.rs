@@ -206,7 +206,7 @@ impl RunRecipe {
 
 /// Read and validate a recipe file.
 pub fn load_recipe(path: &Path) -> Result<Recipe, SynthError> {
-    let text = std::fs::read_to_string(path).map_err(|e| SynthError::Recipe {
+    let text = crate::io::read_regular_text(path).map_err(|e| SynthError::Recipe {
         file: path.to_path_buf(),
         line: None,
         key: None,

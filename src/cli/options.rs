@@ -1,0 +1,108 @@
+//! Validation of command-line values when they are parsed: names of channels
+//! and parameters, signs and ranges, with the allowed values in the message.
+
+use super::BadInput;
+use springid::model::params::{check_value, parse_assignments};
+use springid::model::Model;
+use std::collections::BTreeMap;
+
+/// The measured channels, by column name.
+pub const CHANNELS: [&str; 2] = ["stretch_m", "angle_rad"];
+
+/// Most bootstrap replicates a fit takes (each is a whole fit).
+pub const MAX_BOOTSTRAP: usize = 10_000;
+
+fn check_channel(option: &str, name: &str) -> anyhow::Result<()> {
+    if CHANNELS.contains(&name) {
+        Ok(())
+    } else {
+        Err(BadInput(format!(
+            "{option} '{name}': not a channel (allowed: {})",
+            CHANNELS.join(", ")
+        ))
+        .into())
+    }
+}
+
+/// `--noise stretch_m=3e-4,angle_rad=2e-3`: known channels, positive finite values.
+pub fn parse_noise(text: &str) -> anyhow::Result<BTreeMap<String, f64>> {
+    let mut out = BTreeMap::new();
+    for (name, sigma) in parse_assignments(text).map_err(|e| BadInput(format!("--noise: {e}")))? {
+        check_channel("--noise", &name)?;
+        if !(sigma > 0.0 && sigma.is_finite()) {
+            return Err(BadInput(format!(
+                "--noise {name}={sigma}: a noise standard deviation must be positive and finite (in the channel's SI unit)"
+            ))
+            .into());
+        }
+        out.insert(name, sigma);
+    }
+    Ok(out)
+}
+
+/// `--latency stretch_m`: known channels, each once.
+pub fn parse_latency(items: &[String]) -> anyhow::Result<Vec<String>> {
+    let mut out: Vec<String> = vec![];
+    for item in items.iter().map(|s| s.trim()).filter(|s| !s.is_empty()) {
+        check_channel("--latency", item)?;
+        if out.iter().any(|c| c == item) {
+            return Err(BadInput(format!("--latency {item}: given twice")).into());
+        }
+        out.push(item.to_string());
+    }
+    Ok(out)
+}
+
+/// `name=value` pairs of an option (`--fix`, `--start`, `--set`): names the
+/// model has, values inside each parameter's physical range.
+pub fn parse_parameter_values(
+    option: &str,
+    model: &dyn Model,
+    text: &str,
+) -> anyhow::Result<Vec<(String, f64)>> {
+    let pairs = parse_assignments(text).map_err(|e| BadInput(format!("{option}: {e}")))?;
+    let specs = model.parameters();
+    for (name, value) in &pairs {
+        let Some(spec) = specs.iter().find(|s| s.name == name) else {
+            return Err(BadInput(format!(
+                "{option} {name}={value}: model '{}' has no parameter '{name}' (allowed: {})",
+                model.name(),
+                specs.iter().map(|s| s.name).collect::<Vec<_>>().join(", ")
+            ))
+            .into());
+        };
+        check_value(spec, *value).map_err(|e| BadInput(format!("{option}: {e}")))?;
+    }
+    Ok(pairs)
+}
+
+/// Parameter names of an option (`--free`, `--prior`): names the model has.
+pub fn check_parameter_names<'a>(
+    option: &str,
+    model: &dyn Model,
+    names: impl IntoIterator<Item = &'a str>,
+) -> anyhow::Result<()> {
+    let specs = model.parameters();
+    for name in names {
+        if !specs.iter().any(|s| s.name == name) {
+            return Err(BadInput(format!(
+                "{option} '{name}': model '{}' has no parameter '{name}' (allowed: {})",
+                model.name(),
+                specs.iter().map(|s| s.name).collect::<Vec<_>>().join(", ")
+            ))
+            .into());
+        }
+    }
+    Ok(())
+}
+
+/// `--bootstrap N`: at most [`MAX_BOOTSTRAP`].
+pub fn check_bootstrap(n: usize) -> anyhow::Result<()> {
+    if n > MAX_BOOTSTRAP {
+        return Err(BadInput(format!(
+            "--bootstrap {n}: at most {MAX_BOOTSTRAP} replicates (each is a whole fit)"
+        ))
+        .into());
+    }
+    Ok(())
+}
