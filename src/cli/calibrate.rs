@@ -72,14 +72,24 @@ pub fn run(a: &CalibrateArgs) -> anyhow::Result<()> {
         "calibration"
     };
     let path = a.fits_dir.join(&name).join(format!("{stem}.json"));
-    springid::io::write_output(&path, json.as_bytes(), a.force)?;
     let fig = springid::report::views::pull_test_figure(&fit, &ds.name);
     let fig_stem = if a.robust {
         "pull-test-robust"
     } else {
         "pull-test"
     };
-    let saved = springid::report::save_both(&fig, &a.reports_dir.join(&name), fig_stem, a.force)?;
+    let saved = super::stage_figure(&fig, &a.reports_dir.join(&name), fig_stem)?;
+    let anchor = a.fits_dir.join(&name);
+    springid::staged::commit_all(
+        &[
+            (path.clone(), json.clone().into_bytes()),
+            (saved.svg_path.clone(), saved.svg),
+            (saved.png_path.clone(), saved.png),
+        ],
+        a.force,
+        &anchor,
+        &format!(".springid-manifest-{stem}.json"),
+    )?;
     if a.json {
         super::emit(&json)?;
     } else {

@@ -144,7 +144,6 @@ pub fn run(a: &DecayArgs) -> anyhow::Result<()> {
         .fits_dir
         .join(&dataset)
         .join(format!("decay-{}.json", run.name));
-    springid::io::write_output(&path, json.as_bytes(), a.force)?;
     let y = match channel {
         Channel::Stretch => run.stretch_m.as_deref(),
         Channel::Angle => run.angle_rad.as_deref(),
@@ -157,11 +156,20 @@ pub fn run(a: &DecayArgs) -> anyhow::Result<()> {
         &dataset,
         prediction.as_deref(),
     );
-    let saved = springid::report::save_both(
+    let saved = super::stage_figure(
         &fig,
         &a.reports_dir.join(&dataset),
         &format!("decay-{}", run.name),
+    )?;
+    springid::staged::commit_all(
+        &[
+            (path.clone(), json.clone().into_bytes()),
+            (saved.svg_path.clone(), saved.svg),
+            (saved.png_path.clone(), saved.png),
+        ],
         a.force,
+        &a.fits_dir.join(&dataset),
+        &format!(".springid-manifest-decay-{}.json", run.name),
     )?;
     if a.json {
         super::emit(&json)?;

@@ -85,6 +85,32 @@ pub fn is_bad_input(err: &anyhow::Error) -> bool {
     })
 }
 
+/// A figure rendered to bytes, not yet written (see [`springid::staged`]).
+pub struct StagedFigure {
+    pub svg_path: std::path::PathBuf,
+    pub png_path: std::path::PathBuf,
+    pub svg: Vec<u8>,
+    pub png: Vec<u8>,
+}
+
+/// Render a figure as SVG and PNG beside `dir/stem`, to be committed with the
+/// command's other outputs.
+pub fn stage_figure(
+    set: &springid::report::FigureSet,
+    dir: &std::path::Path,
+    stem: &str,
+) -> anyhow::Result<StagedFigure> {
+    if stem.is_empty() || stem.contains(['/', '\\']) || stem.contains("..") {
+        return Err(BadInput(format!("figure name '{stem}' is not a plain file name")).into());
+    }
+    Ok(StagedFigure {
+        svg_path: dir.join(format!("{stem}.svg")),
+        png_path: dir.join(format!("{stem}.png")),
+        svg: springid::report::render_svg(set)?.into_bytes(),
+        png: springid::report::render_png_bytes(set)?,
+    })
+}
+
 /// Print to stdout; a closed pipe (e.g. `| head`) ends output quietly.
 pub fn emit(text: &str) -> anyhow::Result<()> {
     use std::io::Write;

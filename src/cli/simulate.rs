@@ -172,7 +172,19 @@ pub fn run(a: &SimulateArgs) -> anyhow::Result<()> {
 pub fn linearize(a: &LinearizeArgs) -> anyhow::Result<()> {
     let (model, p) = model_and_params(&a.rig, &a.model, &a.set)?;
     let rs = model.static_stretch(&p);
+    if rs <= 0.0 {
+        return Err(BadInput(format!(
+            "the static stretch (m g - Ft)/k = {rs:.4e} m is not positive: the pre-tension holds the bob with the coils closed, so there is no linear oscillation about an equilibrium"
+        ))
+        .into());
+    }
     let (wr, wt) = model.linear_frequencies(&p);
+    if !(wr.is_finite() && wt.is_finite() && wr > 0.0 && wt > 0.0) {
+        return Err(BadInput(format!(
+            "the linearised frequencies are not finite and positive (omega_r = {wr}, omega_theta = {wt}) for these values"
+        ))
+        .into());
+    }
     let tau = std::f64::consts::TAU;
     println!("model        {}", model.name());
     println!("rs           {rs:.5} m   (static stretch (mu g - Ft)/k)");

@@ -144,7 +144,13 @@ impl Loader {
                 let line = e
                     .span()
                     .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1);
-                let message = e.message().trim().to_string();
+                let message = match e.message().trim() {
+                    // The parser names no problem for some truncated inputs.
+                    "" => {
+                        "invalid TOML (a value or closing bracket or quote is missing)".to_string()
+                    }
+                    m => m.to_string(),
+                };
                 self.errors.push(DataError {
                     file: path.to_path_buf(),
                     line,
