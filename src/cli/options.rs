@@ -2,6 +2,7 @@
 //! and parameters, signs and ranges, with the allowed values in the message.
 
 use super::BadInput;
+use springid::fit::identify::MARKER;
 use springid::model::params::{check_value, parse_assignments};
 use springid::model::Model;
 use std::collections::BTreeMap;
@@ -63,9 +64,13 @@ pub fn parse_parameter_values(
     let pairs = parse_assignments(text).map_err(|e| BadInput(format!("{option}: {e}")))?;
     let specs = model.parameters();
     for (name, value) in &pairs {
+        if name == MARKER {
+            // The camera's marker offset belongs to the measurement model.
+            continue;
+        }
         let Some(spec) = specs.iter().find(|s| s.name == name) else {
             return Err(BadInput(format!(
-                "{option} {name}={value}: model '{}' has no parameter '{name}' (allowed: {})",
+                "{option} {name}={value}: model '{}' has no parameter '{name}' (allowed: {}, and {MARKER} with a camera track)",
                 model.name(),
                 specs.iter().map(|s| s.name).collect::<Vec<_>>().join(", ")
             ))
@@ -84,7 +89,7 @@ pub fn check_parameter_names<'a>(
 ) -> anyhow::Result<()> {
     let specs = model.parameters();
     for name in names {
-        if !specs.iter().any(|s| s.name == name) {
+        if name != MARKER && !specs.iter().any(|s| s.name == name) {
             return Err(BadInput(format!(
                 "{option} '{name}': model '{}' has no parameter '{name}' (allowed: {})",
                 model.name(),

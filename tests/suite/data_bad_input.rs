@@ -168,7 +168,26 @@ fn toml_typos_are_rejected_with_their_line() {
 
 #[test]
 fn angles_that_look_like_degrees_warn() {
-    let run = good_run().replace(",0.0", ",12.0");
+    // Beyond a full turn: impossible for a pendulum swinging about its low
+    // point, so an error; beyond pi only (over the top): a warning.
+    // The angle column (the last) scaled: 0.02 rad amplitude to 12 and to 4.
+    let scaled = |f: f64| {
+        good_run()
+            .lines()
+            .map(|l| match l.rsplit_once(',') {
+                Some((head, a)) if a.parse::<f64>().is_ok() => {
+                    format!("{head},{}\n", a.parse::<f64>().unwrap() * f)
+                }
+                _ => format!("{l}\n"),
+            })
+            .collect::<String>()
+    };
+    let run = scaled(600.0);
+    assert_one(
+        &[("runs/free-1.csv", &run)],
+        &["angle_rad", "look like degrees"],
+    );
+    let run = scaled(200.0);
     let dir = dataset(&[("runs/free-1.csv", &run)]);
     let ds = load_dataset(dir.path()).unwrap();
     assert!(
