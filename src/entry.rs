@@ -157,6 +157,8 @@ pub fn run_from_arrays(arrays: RunArrays) -> Result<(Run, Vec<String>), DatasetE
         Run {
             name: arrays.name.clone(),
             path: origin(name),
+            // Arrays have no file: a sample's "line" is its 1-based row.
+            lines: (1..=arrays.time_s.len()).collect(),
             time_s: arrays.time_s,
             stretch_m: arrays.stretch_m,
             angle_rad: arrays.angle_rad,

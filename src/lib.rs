@@ -22,5 +22,6 @@ pub mod report;
 pub mod resonance;
 pub mod signal;
 pub mod sim;
+pub mod staged;
 mod strd;
 pub mod synth;

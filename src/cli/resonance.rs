@@ -1,5 +1,4 @@
 use super::fit::dataset_dir_name;
-use super::investigate::write_all;
 use super::BadInput;
 use springid::data::{load_dataset, load_rig};
 use springid::fit::identify::Provenance;
@@ -9,7 +8,7 @@ use springid::resonance::fitfile::{chosen_model, read_fit};
 use springid::resonance::uncertainty::Covariance;
 use springid::resonance::{analyse, InitialSource, Record, ResonanceInput, RunInput};
 use std::collections::BTreeMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
 pub struct ResonanceArgs {
@@ -96,6 +95,9 @@ fn apply_overrides(
     }
     Ok(names)
 }
+
+/// The list of files `resonance` wrote last time, beside its JSON.
+const MANIFEST: &str = ".springid-manifest-resonance.json";
 
 pub fn run(a: &ResonanceArgs) -> anyhow::Result<()> {
     let mut options = BTreeMap::new();
@@ -304,7 +306,15 @@ pub fn run(a: &ResonanceArgs) -> anyhow::Result<()> {
             ));
         }
     }
-    write_all(&files, a.force)?;
+    // All or none, anchored where the JSON goes (the journal and the list of
+    // what this command wrote last time live there).
+    if let Some(anchor) = files
+        .first()
+        .and_then(|(p, _)| p.parent())
+        .map(Path::to_path_buf)
+    {
+        springid::staged::commit_all(&files, a.force, &anchor, MANIFEST)?;
+    }
     if a.json {
         super::emit(&json)?;
     } else {

@@ -199,6 +199,7 @@ mod tests {
             runs: vec![Run {
                 name: "r".into(),
                 path: PathBuf::from("ds/runs/r.csv"),
+                lines: (2..time_s.len() + 2).collect(),
                 time_s,
                 stretch_m: Some(stretch),
                 angle_rad: Some(angle),

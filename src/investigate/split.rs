@@ -163,6 +163,7 @@ fn select(run: &Run, keep: &[usize]) -> Run {
     let Run {
         name,
         path,
+        lines,
         time_s,
         stretch_m,
         angle_rad,
@@ -176,6 +177,7 @@ fn select(run: &Run, keep: &[usize]) -> Run {
     Run {
         name: name.clone(),
         path: path.clone(),
+        lines: keep.iter().map(|&k| lines[k]).collect(),
         time_s: pick(time_s),
         stretch_m: cut(stretch_m),
         angle_rad: cut(angle_rad),

@@ -18,6 +18,8 @@ mod fit_jacobian;
 mod fit_multistart;
 mod fit_recovery;
 mod fit_wild_start;
+mod fuzz_loaders;
+mod garbage_cases;
 mod investigate_craig;
 mod investigate_guards;
 mod nist_linear;
