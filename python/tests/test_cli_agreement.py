@@ -86,37 +86,39 @@ def test_decay_matches_cli(cli, repo, tmp_path, monkeypatch):
     assert result.prediction is not None and result.prediction.shape == result.time_s.shape
 
 
-def test_investigate_matches_committed_cli_output(repo, tmp_path, monkeypatch):
-    """fits/craig-2017/ and reports/craig-2017/ are the CLI's output, kept
-    current by the Rust regeneration test (tests/investigate_craig.rs):
-    the investigation's documents and the files it writes are the same."""
+def test_investigate_matches_cli(cli, repo, tmp_path, monkeypatch):
+    """The investigation's documents and the files Investigation.write puts
+    down are those `springid investigate` writes, byte for byte."""
+    cli_out = tmp_path / "cli"
+    subprocess.run(
+        [cli, "investigate", DATASET, "--fits-dir", str(cli_out / "fits"), "--reports-dir", str(cli_out / "reports")],
+        cwd=repo, check=True, capture_output=True,
+    )
     monkeypatch.chdir(repo)
     inv = springid.investigate(DATASET)
-    committed = repo / "fits" / "craig-2017"
-    assert inv.to_dict() == json.loads((committed / "investigation.json").read_text())
+    expected = cli_out / "fits" / "craig-2017"
+    assert inv.to_dict() == json.loads((expected / "investigation.json").read_text())
     for label, fit in inv.fits.items():
-        assert fit.to_dict() == json.loads((committed / f"{label}.json").read_text()), label
+        assert fit.to_dict() == json.loads((expected / f"{label}.json").read_text()), label
     assert inv.chosen in inv.fits
     assert inv.adequate[inv.chosen]
     assert inv.conclusion in repr(inv)
 
-    written = inv.write(tmp_path / "fits", tmp_path / "reports")
-    assert written
-    for path in map(pathlib.Path, written):
-        kind = path.parent.parent.name  # fits or reports
-        committed_file = repo / kind / "craig-2017" / path.name
-        assert path.read_bytes() == committed_file.read_bytes(), path.name
-    names = {pathlib.Path(p).name for p in written}
-    assert {"index.html", "summary.md", "investigation.json"} <= names
+    py_out = tmp_path / "py"
+    written = inv.write(py_out / "fits", py_out / "reports")
+    cli_files = sorted(p.relative_to(cli_out) for p in cli_out.rglob("*") if p.is_file())
+    assert sorted(pathlib.Path(p).relative_to(py_out) for p in written) == cli_files
+    for rel in cli_files:
+        assert (py_out / rel).read_bytes() == (cli_out / rel).read_bytes(), rel
     # Rewriting the same results is a no-op; results from other inputs are
     # never replaced without force, and then nothing at all is written.
-    inv.write(tmp_path / "fits", tmp_path / "reports")
-    summary = tmp_path / "reports" / "craig-2017" / "summary.md"
+    inv.write(py_out / "fits", py_out / "reports")
+    summary = py_out / "reports" / "craig-2017" / "summary.md"
     summary.write_text("edited")
     first_fit = pathlib.Path(written[0])
     first_fit.unlink()
     with pytest.raises(springid.InputError, match="summary.md"):
-        inv.write(tmp_path / "fits", tmp_path / "reports")
+        inv.write(py_out / "fits", py_out / "reports")
     assert not first_fit.exists()
-    inv.write(tmp_path / "fits", tmp_path / "reports", force=True)
-    assert summary.read_bytes() == (repo / "reports" / "craig-2017" / "summary.md").read_bytes()
+    inv.write(py_out / "fits", py_out / "reports", force=True)
+    assert summary.read_bytes() == (cli_out / "reports" / "craig-2017" / "summary.md").read_bytes()
