@@ -565,13 +565,16 @@ pub enum WriteError {
     Serialise(#[from] serde_json::Error),
 }
 
+/// Files to write: path and bytes.
+pub type OutputFiles = Vec<(PathBuf, Vec<u8>)>;
+
 /// The files `springid investigate` writes for `inv`: one JSON per model and
 /// `investigation.json` under `fits`, the report under `reports`.
 pub fn investigation_files(
     inv: &crate::adequacy::investigate::Investigation,
     fits: &std::path::Path,
     reports: &std::path::Path,
-) -> Result<(Vec<(PathBuf, Vec<u8>)>, String), WriteError> {
+) -> Result<(OutputFiles, String), WriteError> {
     let mut files = vec![];
     for step in &inv.steps {
         let json = serde_json::to_string_pretty(&step.fit)? + "\n";

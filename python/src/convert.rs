@@ -100,7 +100,7 @@ pub fn rig_arg(
 ) -> PyResult<(RigConstants, Nominal, Limits)> {
     if let Ok(ds) = obj.cast::<PyDataset>() {
         let d = &ds.get().inner;
-        return Ok((d.rig.clone(), d.nominal.clone(), d.limits.clone()));
+        return Ok((d.rig.clone(), d.nominal.clone(), d.limits));
     }
     if let Some(path) = as_path(obj)? {
         let path = if path.is_dir() {
