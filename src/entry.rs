@@ -571,7 +571,7 @@ pub enum WriteError {
     Serialise(#[from] serde_json::Error),
 }
 
-/// Files to write: path and content.
+/// Files to write: path and bytes.
 pub type OutputFiles = Vec<(PathBuf, Vec<u8>)>;
 
 /// The files `springid investigate` writes for `inv`: one JSON per model and
