@@ -437,8 +437,10 @@ impl Default for FrequencyOffsetOptions {
 /// twice its frequency through the centripetal term; the angle the bounce at
 /// the sum and difference frequencies): +-20 % of `own_hz`, narrowed to
 /// stop half-way to the nearest other line (the other mode, twice it, half
-/// it, and the sum and difference), but never below +-2 % (lines closer than
-/// that are one line at a 60 s record's resolution, the 2:1 resonance).
+/// it, and the sum and difference). Lines within 10 % of the own mode do
+/// not narrow it: near the 2:1 resonance (bounce = twice the swing) the other
+/// mode's lines fall on the own mode's, and a model a few percent off must
+/// still find its own line. The band never shrinks below +-5 %.
 pub fn mode_band(own_hz: f64, other_hz: f64) -> (f64, f64) {
     let others = [
         other_hz,
@@ -449,7 +451,10 @@ pub fn mode_band(own_hz: f64, other_hz: f64) -> (f64, f64) {
     ];
     let mut lo = 0.8 * own_hz;
     let mut hi = 1.2 * own_hz;
-    for f in others.into_iter().filter(|f| f.is_finite() && *f > 0.0) {
+    for f in others
+        .into_iter()
+        .filter(|f| f.is_finite() && *f > 0.0 && (f - own_hz).abs() > 0.1 * own_hz)
+    {
         let mid = 0.5 * (f + own_hz);
         if f < own_hz {
             lo = lo.max(mid);
@@ -457,7 +462,7 @@ pub fn mode_band(own_hz: f64, other_hz: f64) -> (f64, f64) {
             hi = hi.min(mid);
         }
     }
-    (lo.min(0.98 * own_hz), hi.max(1.02 * own_hz))
+    (lo.min(0.95 * own_hz), hi.max(1.05 * own_hz))
 }
 
 /// Compare the dominant frequency of measured and predicted signals of one

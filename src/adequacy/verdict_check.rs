@@ -91,7 +91,7 @@ pub fn verdict_check(
     n: usize,
     first_seed: u64,
     opts: &InvestigateOptions,
-    progress: Option<&(dyn Fn(usize) + Sync)>,
+    progress: Option<&(dyn Fn(usize, u64, &[Option<bool>]) + Sync)>,
 ) -> Result<VerdictCheck, String> {
     let started = std::time::Instant::now();
     let effects = effects(recipe);
@@ -126,8 +126,8 @@ pub fn verdict_check(
             r.seed = first_seed + i as u64;
             let out = realisation(&r, recipe_text, &specs, &start, opts);
             let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            if let Some(p) = progress {
-                p(k);
+            if let (Some(p), Ok(o)) = (progress, &out) {
+                p(k, r.seed, o);
             }
             out
         })

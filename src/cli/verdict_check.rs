@@ -27,7 +27,19 @@ pub fn run(a: &VerdictCheckArgs) -> anyhow::Result<()> {
     let recipe =
         springid::synth::parse_recipe(&text, &a.recipe).map_err(|e| BadInput(e.to_string()))?;
     let n = a.n;
-    let progress = move |k: usize| eprintln!("realisation {k} of {n} judged");
+    // Each realisation's verdicts as they come (true model first, then each
+    // effect removed): a long run's partial result survives an interruption.
+    let progress = move |k: usize, seed: u64, adequate: &[Option<bool>]| {
+        let marks: Vec<&str> = adequate
+            .iter()
+            .map(|a| match a {
+                Some(true) => "adequate",
+                Some(false) => "inadequate",
+                None => "failed",
+            })
+            .collect();
+        eprintln!("realisation {k} of {n} (seed {seed}): {}", marks.join(", "));
+    };
     let result = verdict_check(
         &recipe,
         &text,
