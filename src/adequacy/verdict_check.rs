@@ -84,6 +84,10 @@ pub fn clopper_pearson_lower95(successes: usize, n: usize) -> f64 {
         .unwrap_or(0.0)
 }
 
+/// Called after each realisation with (count done, seed, verdict per model:
+/// `Some(adequate)` or `None` where the fit failed).
+pub type Progress = dyn Fn(usize, u64, &[Option<bool>]) + Sync;
+
 /// Run the check: `n` realisations from seed `first_seed`, in parallel.
 pub fn verdict_check(
     recipe: &Recipe,
@@ -91,7 +95,7 @@ pub fn verdict_check(
     n: usize,
     first_seed: u64,
     opts: &InvestigateOptions,
-    progress: Option<&(dyn Fn(usize, u64, &[Option<bool>]) + Sync)>,
+    progress: Option<&Progress>,
 ) -> Result<VerdictCheck, String> {
     let started = std::time::Instant::now();
     let effects = effects(recipe);
