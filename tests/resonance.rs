@@ -10,9 +10,7 @@ use springid::model::SpringPendulum;
 use springid::resonance::exchange::{self, ExchangeOptions};
 use springid::resonance::fitfile::read_fit;
 use springid::resonance::floquet::{self, Damping};
-use springid::resonance::{
-    analyse, simulate_states, InitialSource, Record, ResonanceInput, RunInput,
-};
+use springid::resonance::{analyse, input_from_dataset, simulate_states};
 use springid::sim::{simulate, Tolerances};
 use std::process::Command;
 
@@ -132,39 +130,8 @@ fn predicted_and_measured_exchange_periods_match_the_noise_free_truth_on_craig_2
         "fits/craig-2017/truth+spring-cubic+stretch-latency.json",
     ))
     .unwrap();
-    let runs: Vec<RunInput> = ds
-        .runs
-        .iter()
-        .filter(|r| r.angle_rad.is_some())
-        .map(|r| RunInput {
-            name: r.name.clone(),
-            record: Some(Record {
-                time_s: r.time_s.clone(),
-                stretch_m: r.stretch_m.clone(),
-                angle_rad: r.angle_rad.clone().unwrap(),
-            }),
-            initial: fitted
-                .initial_states
-                .get(&r.name)
-                .map(|x| (*x, InitialSource::Fit)),
-            declared: [
-                r.meta.initial.r,
-                r.meta.initial.theta,
-                r.meta.initial.r_dot,
-                r.meta.initial.theta_dot,
-            ],
-            duration_s: 0.0,
-        })
-        .collect();
-    let result = analyse(&ResonanceInput {
-        model: fitted.model.clone(),
-        params: fitted.params.clone(),
-        covariance: fitted.covariance.clone(),
-        amplitudes_m: vec![0.02],
-        runs,
-        tongue_points: 0,
-    })
-    .unwrap();
+    let (input, _) = input_from_dataset(&ds, &fitted, &[0.02], 0);
+    let result = analyse(&input).unwrap();
 
     let mut compared = 0;
     for run in &ds.runs {
@@ -341,6 +308,14 @@ fn json_follows_the_schema_and_results_are_not_overwritten_unasked() {
         assert!(run["max_swing_rad"].get("predicted").is_some());
         assert!(run["max_swing_rad"].get("measured").is_some());
     }
+    // The committed result regenerates (same numbers, same inputs).
+    let committed: Value =
+        serde_json::from_str(&std::fs::read_to_string("fits/craig-2017/resonance.json").unwrap())
+            .unwrap();
+    assert_eq!(v["provenance"], committed["provenance"]);
+    assert_eq!(v["mu_star_kg"], committed["mu_star_kg"]);
+    assert_eq!(v["mass_band_kg"], committed["mass_band_kg"]);
+    assert_eq!(v["runs"], committed["runs"]);
     assert!(reports.join("craig-2017/resonance-tongue.png").exists());
     assert!(reports
         .join("craig-2017/resonance-energy-free-1.png")

@@ -100,7 +100,8 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
         fits.join("investigation.json"),
         (serde_json::to_string_pretty(&inv)? + "\n").into_bytes(),
     ));
-    let report = springid::report::investigation::render(&inv)?;
+    let resonance = resonance_of_chosen(&ds, &inv);
+    let report = springid::report::investigation::render_with(&inv, resonance.as_ref())?;
     for (file, bytes) in report.files {
         files.push((reports.join(file), bytes));
     }
@@ -114,4 +115,32 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
         reports.join("index.html").display()
     );
     Ok(())
+}
+
+/// The resonance analysis of the chosen (adequate) model, for the report's
+/// section on why the energy moves; `None` (with a message) when there is no
+/// chosen model or the analysis fails, which does not stop the investigation.
+fn resonance_of_chosen(
+    ds: &springid::data::Dataset,
+    inv: &springid::adequacy::investigate::Investigation,
+) -> Option<springid::resonance::Resonance> {
+    let step = inv.steps.iter().find(|s| s.adequate)?;
+    let text = serde_json::to_string(&step.fit).ok()?;
+    let analysed = springid::resonance::fitfile::parse_fit(&text, Path::new(&step.spec.label()))
+        .and_then(|fitted| {
+            let (input, _) = springid::resonance::input_from_dataset(
+                ds,
+                &fitted,
+                &springid::resonance::DEFAULT_AMPLITUDES_M,
+                14,
+            );
+            springid::resonance::analyse(&input)
+        });
+    match analysed {
+        Ok(r) => Some(r),
+        Err(e) => {
+            eprintln!("resonance section left out: {e}");
+            None
+        }
+    }
 }

@@ -7,7 +7,7 @@ use springid::model::params::{parameter_vector, parse_assignments};
 use springid::model::{Model, SpringPendulum};
 use springid::resonance::fitfile::{chosen_model, read_fit};
 use springid::resonance::uncertainty::Covariance;
-use springid::resonance::{analyse, InitialSource, Record, ResonanceInput, RunInput};
+use springid::resonance::{analyse, InitialSource, ResonanceInput, RunInput};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
@@ -136,8 +136,9 @@ pub fn run(a: &ResonanceArgs) -> anyhow::Result<()> {
         let mut params = fitted.params.clone();
         let mut cov = fitted.covariance.clone();
         let overridden = apply_overrides(&fitted.model, &mut params, &mut cov, &a.set)?;
+        // Keyed by the file name, so the provenance does not depend on where fits/ is.
         input_sha256.insert(
-            fit_path.display().to_string(),
+            format!("fit {model_name}.json"),
             springid::io::sha256_hex(&std::fs::read(&fit_path)?),
         );
         for (k, v) in &ds.input_sha256 {
@@ -157,41 +158,15 @@ pub fn run(a: &ResonanceArgs) -> anyhow::Result<()> {
                 overridden.join(", ")
             ));
         }
-        let mut runs = vec![];
-        for run in &ds.runs {
-            let Some(angle) = &run.angle_rad else {
-                notes.push(format!(
-                    "run {}: no angle record, so no swing energy",
-                    run.name
-                ));
-                continue;
-            };
-            runs.push(RunInput {
-                name: run.name.clone(),
-                record: Some(Record {
-                    time_s: run.time_s.clone(),
-                    stretch_m: run.stretch_m.clone(),
-                    angle_rad: angle.clone(),
-                }),
-                initial: fitted
-                    .initial_states
-                    .get(&run.name)
-                    .map(|x| (*x, InitialSource::Fit)),
-                declared: {
-                    let i = &run.meta.initial;
-                    [i.r, i.theta, i.r_dot, i.theta_dot]
-                },
-                duration_s: 0.0,
-            });
-        }
-        let input = ResonanceInput {
-            model: fitted.model.clone(),
-            params,
-            covariance: cov,
-            amplitudes_m: a.amplitudes.clone(),
-            runs,
-            tongue_points: if a.no_figures { 0 } else { a.tongue_points },
-        };
+        let (mut input, mut skipped) = springid::resonance::input_from_dataset(
+            &ds,
+            &fitted,
+            &a.amplitudes,
+            if a.no_figures { 0 } else { a.tongue_points },
+        );
+        notes.append(&mut skipped);
+        input.params = params;
+        input.covariance = cov;
         (
             input,
             ds.name.clone(),
@@ -209,7 +184,7 @@ pub fn run(a: &ResonanceArgs) -> anyhow::Result<()> {
             &parse_assignments(&a.set)?,
         )?;
         input_sha256.insert(
-            rig_path.display().to_string(),
+            "rig.toml".to_string(),
             springid::io::sha256_hex(&std::fs::read(rig_path)?),
         );
         if !(a.duration > 0.0 && a.duration.is_finite()) {

@@ -359,6 +359,15 @@ fn residual_figures(
 
 /// Render the report of an investigation.
 pub fn render(inv: &Investigation) -> Result<RenderedReport, ReportError> {
+    render_with(inv, None)
+}
+
+/// Render the report of an investigation, with the resonance analysis of its
+/// chosen model as a section when given.
+pub fn render_with(
+    inv: &Investigation,
+    resonance: Option<&crate::resonance::Resonance>,
+) -> Result<RenderedReport, ReportError> {
     let mut doc = Both {
         html: HtmlDoc::new(&format!("springid investigation: {}", inv.dataset)),
         md: MdDoc::new(),
@@ -638,6 +647,27 @@ pub fn render(inv: &Investigation) -> Result<RenderedReport, ReportError> {
         ]);
     }
     doc.table(&t);
+
+    if let Some(res) = resonance {
+        doc.section("Why the energy moves between bounce and swing");
+        doc.paragraph(&super::resonance::why(&res.report));
+        doc.table(&super::resonance::band_table(&res.report));
+        doc.table(&super::resonance::runs_table(&res.report));
+        if !res.tongue.is_empty() {
+            doc.figure(
+                &super::resonance::tongue_figure(res),
+                "why-tongue",
+                "The bob masses for which a bounce of amplitude a makes a small swing grow (exact Floquet monodromy along the bounce orbit), with the pivot damping, the classic first-order formula, the slack-spring limit, this bob and the runs' releases. Reproduce: springid resonance <dataset>.",
+            )?;
+        }
+        if let Some((run, fig)) = super::resonance::lead_energy_figure(res) {
+            doc.figure(
+                &fig,
+                &format!("why-energy-{run}"),
+                "Bounce and swing energy (one-swing-period averages) of the run, recorded and predicted by the chosen model; dots mark the swing-energy maxima whose spacing is the exchange period.",
+            )?;
+        }
+    }
 
     if !inv.notes.is_empty() {
         doc.section("Notes");

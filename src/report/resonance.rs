@@ -3,6 +3,7 @@
 
 use super::format::{fmt_sig, fmt_value_unc};
 use super::plot::{FigureSet, Legend, Panel, RefLine, Rgb, Series};
+use super::table::Table;
 use crate::resonance::uncertainty::Estimate;
 use crate::resonance::{BandOut, Resonance, ResonanceReport, RunOut, RunTraces};
 
@@ -275,6 +276,88 @@ pub fn markdown_section(r: &ResonanceReport) -> String {
     }
     s.push_str("\nFigures: `resonance-tongue.png` (the mass-amplitude plane) and `resonance-energy-<run>.png` (bounce and swing energy, measured and predicted).\n");
     s
+}
+
+/// The mass bands as a table.
+pub fn band_table(r: &ResonanceReport) -> Table {
+    let mut t = Table::new([
+        "bounce amplitude [mm]",
+        "unstable bob masses, exact [kg]",
+        "with pivot damping [kg]",
+        "classic formula [kg]",
+        "this bob inside",
+    ]);
+    for b in &r.mass_band_kg {
+        let range = match (&b.lo, &b.hi) {
+            (Some(lo), Some(hi)) => format!(
+                "{} to {}{}",
+                est(lo, ""),
+                est(hi, ""),
+                if b.slack_limited {
+                    " (slack below)"
+                } else {
+                    ""
+                }
+            ),
+            _ => "none".into(),
+        };
+        t.push_row([
+            fmt_sig(b.amplitude_m * 1000.0, 3),
+            range,
+            b.damped
+                .map_or("none".into(), |d| format!("{} to {}", kg(d.lo), kg(d.hi))),
+            b.classic.map_or("none".into(), |c| {
+                format!(
+                    "{} to {} ({} % / {} %)",
+                    kg(c.lo),
+                    kg(c.hi),
+                    opt(c.lo_off_percent, 2),
+                    opt(c.hi_off_percent, 2)
+                )
+            }),
+            if b.rig_mass_inside { "yes" } else { "no" }.into(),
+        ]);
+    }
+    t
+}
+
+/// The runs' exchange as a table.
+pub fn runs_table(r: &ResonanceReport) -> Table {
+    let mut t = Table::new([
+        "run",
+        "exchange",
+        "period predicted [s]",
+        "period measured [s]",
+        "classic small-seed [s]",
+        "largest swing predicted [rad]",
+        "largest swing measured [rad]",
+    ]);
+    let e = |v: &Option<Estimate>| v.as_ref().map_or("-".into(), |e| est(e, ""));
+    let sw = |v: Option<crate::resonance::SwingRange>| {
+        v.map_or("-".into(), |v| {
+            format!("{:+.3} / {:+.3}", v.negative, v.positive)
+        })
+    };
+    for run in &r.runs {
+        let p = &run.exchange_period_s;
+        t.push_row([
+            run.run.clone(),
+            if run.exchange { "yes" } else { "no" }.into(),
+            e(&p.predicted),
+            e(&p.measured),
+            opt(p.classic_small_seed, 3),
+            sw(run.max_swing_rad.predicted),
+            sw(run.max_swing_rad.measured),
+        ]);
+    }
+    t
+}
+
+/// The energy figure of the run the sentences quote.
+pub fn lead_energy_figure(res: &Resonance) -> Option<(String, FigureSet)> {
+    let run = lead_run(&res.report)?;
+    let tr = res.traces.iter().find(|t| t.run == run.run)?;
+    energy_figure(tr).map(|f| (run.run.clone(), f))
 }
 
 /// At most `max` evenly spaced points of a series (figures do not need every sample).

@@ -69,12 +69,20 @@ pub struct FittedModel {
 /// correlation matrix of the wrong shape or a model name the toolkit does not
 /// know is an error naming the file.
 pub fn read_fit(path: &Path) -> Result<FittedModel, ResonanceError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ResonanceError::FitFile {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    parse_fit(&text, path)
+}
+
+/// [`read_fit`] from the JSON text (`path` names it in errors).
+pub fn parse_fit(text: &str, path: &Path) -> Result<FittedModel, ResonanceError> {
     let bad = |reason: String| ResonanceError::FitFile {
         path: path.to_path_buf(),
         reason,
     };
-    let text = std::fs::read_to_string(path).map_err(|e| bad(e.to_string()))?;
-    let file: FitFile = serde_json::from_str(&text).map_err(|e| bad(e.to_string()))?;
+    let file: FitFile = serde_json::from_str(text).map_err(|e| bad(e.to_string()))?;
     let dynamics: Vec<&str> = file
         .model
         .split('+')

@@ -29,6 +29,58 @@ use uncertainty::{Covariance, Estimate};
 /// Version of the `resonance.json` layout.
 pub const SCHEMA_VERSION: u32 = 1;
 
+/// Bounce amplitudes [m] of the mass band when none are asked for.
+pub const DEFAULT_AMPLITUDES_M: [f64; 3] = [0.01, 0.02, 0.04];
+
+/// The analysis input for a dataset and a fit of it: every run with an angle
+/// record, released from the fit's initial state where the fit has one (else
+/// from the record and the run's declared initial values). Also a note for
+/// each run left out.
+pub fn input_from_dataset(
+    ds: &crate::data::Dataset,
+    fitted: &fitfile::FittedModel,
+    amplitudes_m: &[f64],
+    tongue_points: usize,
+) -> (ResonanceInput, Vec<String>) {
+    let mut notes = vec![];
+    let mut runs = vec![];
+    for run in &ds.runs {
+        let Some(angle) = &run.angle_rad else {
+            notes.push(format!(
+                "run {}: no angle record, so no swing energy",
+                run.name
+            ));
+            continue;
+        };
+        let i = &run.meta.initial;
+        runs.push(RunInput {
+            name: run.name.clone(),
+            record: Some(Record {
+                time_s: run.time_s.clone(),
+                stretch_m: run.stretch_m.clone(),
+                angle_rad: angle.clone(),
+            }),
+            initial: fitted
+                .initial_states
+                .get(&run.name)
+                .map(|x| (*x, InitialSource::Fit)),
+            declared: [i.r, i.theta, i.r_dot, i.theta_dot],
+            duration_s: 0.0,
+        });
+    }
+    (
+        ResonanceInput {
+            model: fitted.model.clone(),
+            params: fitted.params.clone(),
+            covariance: fitted.covariance.clone(),
+            amplitudes_m: amplitudes_m.to_vec(),
+            runs,
+            tongue_points,
+        },
+        notes,
+    )
+}
+
 /// Why the resonance analysis could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum ResonanceError {
@@ -194,7 +246,8 @@ pub struct Threshold {
 pub struct PeriodOut {
     /// From the model's simulation of the run (interval from the fit's covariance).
     pub predicted: Option<Estimate>,
-    /// From the recording (interval from the spread of the maxima spacings).
+    /// From the recording (interval from the spread of the maxima spacings, or,
+    /// with a single spacing, from the scatter the record's noise gives it).
     pub measured: Option<Estimate>,
     /// The classic small-seed formula (8/(3 omega_theta x0)) ln(4 sqrt(2) x0/theta0)
     /// (`None` where the seed is not small: 4 sqrt(2) x0/theta0 < e).
@@ -411,6 +464,53 @@ pub fn measured_states(
         },
         noise_energy,
     )
+}
+
+/// Standard deviation of the measured exchange period when the record gets
+/// fresh noise of its own noise-floor level added (16 replicates, a fixed
+/// seed): the scatter the noise gives the maxima times. `None` when a
+/// replicate finds a different number of spacings.
+fn noise_scatter(
+    model: &SpringPendulum,
+    p: &[f64],
+    record: &Record,
+    omega_theta: f64,
+    options: &dyn Fn(&[f64], f64) -> ExchangeOptions,
+    spacings: usize,
+) -> Option<f64> {
+    use rand_chacha::rand_core::SeedableRng;
+    use rand_distr::Distribution;
+    let t = &record.time_s;
+    let sd_angle = crate::signal::noise_floor(t, &record.angle_rad)?;
+    let sd_stretch = record
+        .stretch_m
+        .as_ref()
+        .and_then(|s| crate::signal::noise_floor(t, s));
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2017);
+    let unit = rand_distr::StandardNormal;
+    let mut periods = vec![];
+    for _ in 0..16 {
+        let mut noisy = record.clone();
+        for v in noisy.angle_rad.iter_mut() {
+            let z: f64 = unit.sample(&mut rng);
+            *v += sd_angle * z;
+        }
+        if let (Some(s), Some(sd)) = (noisy.stretch_m.as_mut(), sd_stretch) {
+            for v in s.iter_mut() {
+                let z: f64 = unit.sample(&mut rng);
+                *v += sd * z;
+            }
+        }
+        let (states, noise) = measured_states(model, p, &noisy, omega_theta);
+        let (value, _, n) = exchange::analyse(model, p, &states, &options(p, noise)).period?;
+        if n != spacings {
+            return None;
+        }
+        periods.push(value);
+    }
+    let mean = periods.iter().sum::<f64>() / periods.len() as f64;
+    let var = periods.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (periods.len() - 1) as f64;
+    Some(var.sqrt())
 }
 
 /// Value and rate at the first sample from a harmonic fit c + A cos(w t) +
@@ -768,8 +868,15 @@ fn run_out(
     });
     let measured_period = measured.as_ref().and_then(|m| {
         m.period.map(|(value, se, n)| {
+            // One spacing has no spread: the interval then comes from how far
+            // the recording's noise moves the maxima times.
+            let se = se.or_else(|| {
+                run.record
+                    .as_ref()
+                    .and_then(|rec| noise_scatter(model, p, rec, omega_theta, &options, n))
+            });
             let mut e = Estimate::new(value, se, "s");
-            if let (Some(se), Some(ci)) = (se, e.ci95.as_mut()) {
+            if let (Some(se), Some(ci), true) = (se, e.ci95.as_mut(), n >= 2) {
                 // Few spacings: Student's t, not the normal quantile.
                 let t = crate::fit::identify::t95(n - 1);
                 *ci = [value - t * se, value + t * se];
