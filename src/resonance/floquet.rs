@@ -49,6 +49,9 @@ pub fn band_parameters(model: &SpringPendulum, p: &[f64], damping: Damping) -> V
     };
     zero("c_r");
     zero("tau_c");
+    // Air drag damps the bounce too (not periodic) and is quadratic (no
+    // linear damping of an infinitesimal swing at rest).
+    zero("c_d");
     if damping == Damping::Undamped {
         zero("c_theta");
     }
