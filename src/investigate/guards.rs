@@ -158,20 +158,26 @@ fn sig(v: f64) -> String {
     }
 }
 
-/// Free physical parameters and latencies on a bound of their range.
+/// Free physical parameters and latencies on a bound of their range (the
+/// model's own range, narrowed by measured geometry in `fit.limits`).
 pub fn on_bounds(model: &SpringPendulum, fit: &FitSummary) -> Vec<Objection> {
     let near = |v: f64, b: f64| b.is_finite() && (v - b).abs() <= 1e-12 * b.abs().max(1e-9);
     let mut out = vec![];
-    for spec in model.parameters() {
+    for (j, spec) in model.parameters().iter().enumerate() {
         let Some(p) = fit.parameters.get(spec.name) else {
             continue;
         };
         if !p.free {
             continue;
         }
-        let side = if near(p.value, spec.lower) || p.value < spec.lower {
+        let (mut lower, mut upper) = (spec.lower, spec.upper);
+        for l in fit.limits.iter().filter(|l| l.param == j) {
+            lower = lower.max(l.lower);
+            upper = upper.min(l.upper);
+        }
+        let side = if near(p.value, lower) || p.value < lower {
             Some(BoundSide::Lower)
-        } else if near(p.value, spec.upper) || p.value > spec.upper {
+        } else if near(p.value, upper) || p.value > upper {
             Some(BoundSide::Upper)
         } else {
             None
@@ -418,6 +424,9 @@ mod tests {
             initial_states: BTreeMap::new(),
             offsets: BTreeMap::new(),
             latency: lat,
+            marker_m: None,
+            fitted_rig_constants: vec![],
+            limits: vec![],
             noise: BTreeMap::new(),
             noise_per_run: BTreeMap::new(),
             cost: 0.0,

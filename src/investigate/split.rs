@@ -166,6 +166,8 @@ fn select(run: &Run, keep: &[usize]) -> Run {
         time_s,
         stretch_m,
         angle_rad,
+        x_m,
+        y_m,
         from_volts,
         meta,
     } = run;
@@ -177,6 +179,8 @@ fn select(run: &Run, keep: &[usize]) -> Run {
         time_s: pick(time_s),
         stretch_m: cut(stretch_m),
         angle_rad: cut(angle_rad),
+        x_m: cut(x_m),
+        y_m: cut(y_m),
         from_volts: *from_volts,
         meta: meta.clone(),
     }
