@@ -26,7 +26,7 @@ use crate::calib::sensor::{fit_sensor, SensorOptions};
 use crate::data::{Channel, Dataset, RunKind};
 use crate::decay::{analyse_run, DecayOptions, DecayResult, DecayRig};
 use crate::fit::dynamic::{predictions, DynamicOptions, Latency};
-use crate::fit::identify::{prepare, solve, summarise, FitSummary, IdentifyRequest};
+use crate::fit::identify::{prepare, solve, summarise, FitSummary, IdentifyRequest, MARKER};
 use crate::fit::RobustLoss;
 use crate::investigate::evidence::{beside, Calibration, StaticBesideDynamic};
 use crate::investigate::guards::{
@@ -459,6 +459,10 @@ fn start_values(previous: Option<&FitSummary>, seeds: &[(String, f64)]) -> Vec<(
                 v.push((name.clone(), p.value));
             }
         }
+        if let Some(m) = prev.marker_m.as_ref().filter(|m| m.free) {
+            v.retain(|(n, _)| n != MARKER);
+            v.push((MARKER.to_string(), m.value));
+        }
     }
     v
 }
@@ -486,19 +490,23 @@ fn seeds(pull: Option<&PullFit>, decays: &[DecayResult]) -> Vec<(String, f64)> {
     s
 }
 
+/// What a fit of the climb estimates. `fit_marker`: the camera marker's
+/// offset is estimated too (camera runs without `[camera] marker_m`).
+#[allow(clippy::too_many_arguments)]
 fn request(
     spec: &ModelSpec,
     runs: Vec<String>,
     values: Vec<(String, f64)>,
     free: Option<Vec<String>>,
     latency: Option<f64>,
+    fit_marker: bool,
     opts: &InvestigateOptions,
 ) -> IdentifyRequest {
     let model = model_of(spec);
     // Seeds for terms this model does not have are simply not used.
     let values: Vec<(String, f64)> = values
         .into_iter()
-        .filter(|(n, _)| model.param_index(n).is_some())
+        .filter(|(n, _)| model.param_index(n).is_some() || n == MARKER)
         .collect();
     let latency = if spec.stretch_latency {
         vec![Latency {
@@ -517,6 +525,7 @@ fn request(
                 .iter()
                 .filter(|s| !s.rig_constant && !spec.held.iter().any(|(n, _)| n == s.name))
                 .map(|s| s.name.to_string())
+                .chain(fit_marker.then(|| MARKER.to_string()))
                 .collect(),
         )
     });
@@ -954,6 +963,8 @@ pub fn investigate(
     let weight_n = ds.rig.mass_kg.map(|m| {
         (m + ds.rig.spring_mass_kg.unwrap_or(0.0) / 2.0) * ds.rig.gravity_m_s2.unwrap_or(9.81)
     });
+    // A camera's marker offset is estimated unless rig.toml gives it.
+    let fit_marker = ds.camera.marker_m.is_none() && ds.runs.iter().any(|r| r.is_camera());
     let calibration_of = |spec: &ModelSpec| {
         pull_test
             .as_ref()
@@ -985,6 +996,7 @@ pub fn investigate(
                     seed_values.clone(),
                     None,
                     None,
+                    fit_marker,
                     opts,
                 ),
                 calibration.as_ref(),
@@ -1026,6 +1038,7 @@ pub fn investigate(
                 &scored,
                 &estimation_runs,
                 calibration.as_ref(),
+                fit_marker,
                 opts,
             ) {
                 Ok(p) => Some(p),
@@ -1094,6 +1107,7 @@ pub fn investigate(
             .parameter_order
             .iter()
             .map(|n| (n.clone(), fit.parameters[n].value))
+            .chain(fit.marker_m.as_ref().map(|m| (MARKER.to_string(), m.value)))
             .collect();
         for v in &validation_runs {
             let req = request(
@@ -1102,6 +1116,7 @@ pub fn investigate(
                 held.clone(),
                 Some(vec![]),
                 Some(latency_value.unwrap_or(0.0)),
+                false,
                 opts,
             );
             match fit_and_predict(ds, &req, None) {
@@ -1213,7 +1228,15 @@ pub fn investigate(
                     let values = start_values(Some(&scored.summary), &seed_values);
                     // Scoring needs the AIC to a few units, not full convergence of
                     // models the data will reject anyway.
-                    let mut req = request(&next, estimation_runs.clone(), values, None, None, opts);
+                    let mut req = request(
+                        &next,
+                        estimation_runs.clone(),
+                        values,
+                        None,
+                        None,
+                        fit_marker,
+                        opts,
+                    );
                     req.options.lm.max_iterations = 60;
                     let cal = calibration_of(&next);
                     let solved = fit_and_predict(ds, &req, cal.as_ref());
@@ -1246,7 +1269,15 @@ pub fn investigate(
                     let mut held = next.clone();
                     held.held.extend(new_on_bound);
                     let values = start_values(Some(&scored.summary), &seed_values);
-                    let mut req = request(&held, estimation_runs.clone(), values, None, None, opts);
+                    let mut req = request(
+                        &held,
+                        estimation_runs.clone(),
+                        values,
+                        None,
+                        None,
+                        fit_marker,
+                        opts,
+                    );
                     req.options.lm.max_iterations = 60;
                     let solved = fit_and_predict(ds, &req, cal.as_ref());
                     (*r, held, cal, solved)
@@ -1423,6 +1454,7 @@ fn plain_refit(
     robust: &Solved,
     runs: &[String],
     calibration: Option<&Calibration>,
+    fit_marker: bool,
     opts: &InvestigateOptions,
 ) -> Result<Solved, InvestigateError> {
     let mut clean = ds.clone();
@@ -1442,7 +1474,7 @@ fn plain_refit(
     }
     let values = start_values(Some(&robust.summary), &[]);
     let latency = robust.summary.latency.get("stretch_m").map(|p| p.value);
-    let mut req = request(spec, runs.to_vec(), values, None, None, opts);
+    let mut req = request(spec, runs.to_vec(), values, None, None, fit_marker, opts);
     req.loss = RobustLoss::Squared;
     for l in &mut req.latency {
         l.seconds = latency.unwrap_or(0.0);
