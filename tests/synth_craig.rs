@@ -192,15 +192,15 @@ fn truth_toml_agrees_with_the_recipe_and_the_run_files() {
     }
     assert_eq!(
         f(&t, "sensors.stretch.latency_s"),
-        recipe.sensors.stretch.latency_s
+        recipe.sensors.as_ref().unwrap().stretch.latency_s
     );
     assert_eq!(
         f(&t, "sensors.angle.noise_sd_si"),
-        recipe.sensors.angle.noise_sd_si
+        recipe.sensors.as_ref().unwrap().angle.noise_sd_si
     );
     assert_eq!(
         f(&t, "sensors.stretch.noise_sd_si"),
-        recipe.sensors.stretch.noise_sd_si
+        recipe.sensors.as_ref().unwrap().stretch.noise_sd_si
     );
     assert_eq!(
         f(&t, "sensors.angle.adc_bits"),
@@ -301,8 +301,8 @@ fn quantisation_and_dropouts_are_as_recorded() {
             .map(|v| v.as_float().unwrap())
             .collect();
         for (name, series, s) in [
-            ("angle", &run.angle_rad, &recipe.sensors.angle),
-            ("stretch", &run.stretch_m, &recipe.sensors.stretch),
+            ("angle", &run.angle_rad, &recipe.sensors.as_ref().unwrap().angle),
+            ("stretch", &run.stretch_m, &recipe.sensors.as_ref().unwrap().stretch),
         ] {
             let Some(series) = series else { continue };
             let lin = if name == "angle" {

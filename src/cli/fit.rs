@@ -2,7 +2,7 @@ use super::BadInput;
 use springid::data::load_dataset;
 use springid::fit::bootstrap::{bootstrap, BootstrapOptions};
 use springid::fit::dynamic::DynamicOptions;
-use springid::fit::identify::{prepare, solve, summarise, IdentifyRequest};
+use springid::fit::identify::{prepare, solve, summarise, IdentifyRequest, MARKER};
 use springid::fit::RobustLoss;
 use springid::model::params::parse_assignments;
 use springid::model::SpringPendulum;
@@ -113,14 +113,24 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
     let model = SpringPendulum::from_name(&a.model)?;
     let fixed = parse_assignments(&a.fix)?;
     let mut values = parse_assignments(&a.start)?;
+    let started = !values.is_empty();
     values.extend(fixed.iter().cloned());
+    // --start values are fitted from there (prepare holds every value it is
+    // given unless the free list names it).
     let free = match &a.free {
         Some(f) => Some(f.clone()),
-        None if !fixed.is_empty() => Some(
+        None if !fixed.is_empty() || started => Some(
             springid::model::Model::parameters(&model)
                 .iter()
                 .filter(|s| !s.rig_constant && !fixed.iter().any(|(n, _)| n == s.name))
                 .map(|s| s.name.to_string())
+                // The camera's marker offset is fitted from a --start value.
+                .chain(
+                    values
+                        .iter()
+                        .any(|(n, _)| n == MARKER && !fixed.iter().any(|(f, _)| f == MARKER))
+                        .then(|| MARKER.to_string()),
+                )
                 .collect(),
         ),
         None => None,

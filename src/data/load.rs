@@ -146,6 +146,8 @@ impl Loader {
 
 /// A parsed CSV: header names and, per data row, its line and cells.
 struct Csv {
+    /// 1-based line of the header (comment lines may come before it).
+    header_line: usize,
     headers: Vec<String>,
     rows: Vec<(usize, Vec<String>)>,
 }
@@ -190,7 +192,15 @@ fn parse_csv(path: &Path, text: &str, errors: &mut Vec<DataError>) -> Option<Csv
         errors.push(DataError::file(path, "no data rows after the header"));
         return None;
     }
-    Some(Csv { headers, rows })
+    let header_line = text
+        .lines()
+        .position(|l| !l.trim_start().starts_with('#'))
+        .map_or(1, |i| i + 1);
+    Some(Csv {
+        header_line,
+        headers,
+        rows,
+    })
 }
 
 impl Csv {
@@ -207,14 +217,19 @@ impl Csv {
             if !allowed.contains(&h.as_str()) {
                 errors.push(DataError::at(
                     path,
-                    1,
+                    self.header_line,
                     Some(h),
                     format!("unknown column (expected {})", allowed.join(", ")),
                 ));
                 ok = false;
             }
             if self.headers[..i].contains(h) {
-                errors.push(DataError::at(path, 1, Some(h), "column appears twice"));
+                errors.push(DataError::at(
+                    path,
+                    self.header_line,
+                    Some(h),
+                    "column appears twice",
+                ));
                 ok = false;
             }
         }
@@ -222,7 +237,7 @@ impl Csv {
             if !self.headers.iter().any(|h| h == r) {
                 errors.push(DataError::at(
                     path,
-                    1,
+                    self.header_line,
                     None,
                     format!("missing column '{r}'"),
                 ));
@@ -755,7 +770,7 @@ fn load_run_into(
             if has(one) && !has(other) {
                 ld.errors.push(DataError::at(
                     path,
-                    1,
+                    csv.header_line,
                     Some(one),
                     format!("'{one}' without '{other}': a camera track needs both coordinates"),
                 ));
@@ -766,7 +781,7 @@ fn load_run_into(
             if has(c) {
                 ld.errors.push(DataError::at(
                     path,
-                    1,
+                    csv.header_line,
                     Some(c),
                     format!(
                         "'{c}' beside the camera track x_m,y_m: a run carries either the marker \
@@ -781,7 +796,7 @@ fn load_run_into(
         if has(si) && has(volts) {
             ld.errors.push(DataError::at(
                 path,
-                1,
+                csv.header_line,
                 Some(volts),
                 format!("both '{si}' and '{volts}' given: keep one form per channel"),
             ));
@@ -819,7 +834,7 @@ fn load_run_into(
         let Some(sensor) = sensor else {
             ld.errors.push(DataError::at(
                 path,
-                1,
+                csv.header_line,
                 Some(volts),
                 format!(
                     "raw volts need a calibration: add [sensors.{}] to rig.toml",

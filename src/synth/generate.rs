@@ -63,15 +63,15 @@ pub fn file_stream(seed: u64, path: &str) -> ChaCha8Rng {
 }
 
 /// A float as TOML writes it (shortest round-trip form, always with a `.` or exponent).
-fn toml_f64(v: f64) -> String {
+pub(super) fn toml_f64(v: f64) -> String {
     format!("{v:?}")
 }
 
-fn toml_str(s: &str) -> String {
+pub(super) fn toml_str(s: &str) -> String {
     toml::Value::String(s.to_string()).to_string()
 }
 
-fn toml_f64_array(v: &[f64]) -> String {
+pub(super) fn toml_f64_array(v: &[f64]) -> String {
     let parts: Vec<String> = v.iter().map(|x| toml_f64(*x)).collect();
     format!("[{}]", parts.join(", "))
 }
@@ -85,7 +85,7 @@ fn unit_of(s: &str) -> SensorUnit {
     }
 }
 
-fn normal(sd: f64) -> Normal<f64> {
+pub(super) fn normal(sd: f64) -> Normal<f64> {
     Normal::new(0.0, sd).expect("standard deviations are validated finite and >= 0")
 }
 
@@ -155,11 +155,14 @@ pub fn truth_parameters(r: &Recipe) -> Vec<f64> {
     ]
 }
 
-const SYNTHETIC_NOTE: &str =
+pub(super) const SYNTHETIC_NOTE: &str =
     "# SYNTHETIC: made by `springid synth` from recipe.toml (simulation), not a recording";
 
 /// Build every file of the dataset. `recipe_text` is copied verbatim as recipe.toml.
 pub fn generate(recipe: &Recipe, recipe_text: &str) -> Result<Generated, SynthError> {
+    if recipe.camera.is_some() {
+        return super::camera::generate(recipe, recipe_text);
+    }
     let mut files = vec![GeneratedFile {
         path: "rig.toml".into(),
         contents: rig_toml(recipe),
@@ -173,8 +176,8 @@ pub fn generate(recipe: &Recipe, recipe_text: &str) -> Result<Generated, SynthEr
     }
     if let Some(tables) = &recipe.sensor_tables {
         for (quantity, table, sensor) in [
-            ("angle", &tables.angle, &recipe.sensors.angle),
-            ("stretch", &tables.stretch, &recipe.sensors.stretch),
+            ("angle", &tables.angle, &sensors(recipe).angle),
+            ("stretch", &tables.stretch, &sensors(recipe).stretch),
         ] {
             let Some(table) = table else { continue };
             let path = format!("sensor-{quantity}.csv");
@@ -212,6 +215,13 @@ pub fn generate(recipe: &Recipe, recipe_text: &str) -> Result<Generated, SynthEr
     Ok(Generated { files, runs })
 }
 
+/// The sensors of a recipe with si or volts runs (validation makes sure it has them).
+fn sensors(r: &Recipe) -> &super::recipe::SensorsRecipe {
+    r.sensors
+        .as_ref()
+        .expect("validated: sensor runs come with [sensors]")
+}
+
 fn rig_toml(r: &Recipe) -> String {
     let mut s = String::new();
     s.push_str("# SYNTHETIC dataset: made by `springid synth recipe.toml`, not a recording.\n");
@@ -245,7 +255,10 @@ fn rig_toml(r: &Recipe) -> String {
         s.push_str("\n[nominal]\n");
         s.push_str(&nominal.concat());
     }
-    for (name, sensor) in [("angle", &r.sensors.angle), ("stretch", &r.sensors.stretch)] {
+    for (name, sensor) in [
+        ("angle", &sensors(r).angle),
+        ("stretch", &sensors(r).stretch),
+    ] {
         s.push_str(&format!("\n[sensors.{name}]\n"));
         s.push_str(&format!("gain = {}\n", toml_f64(sensor.gain)));
         s.push_str(&format!("offset = {}\n", toml_f64(sensor.offset)));
@@ -271,11 +284,15 @@ fn extension_at(p: &[f64], force: f64) -> f64 {
     x
 }
 
-fn decimals_for(resolution: f64) -> usize {
+pub(super) fn decimals_for(resolution: f64) -> usize {
     (-resolution.log10()).ceil().clamp(0.0, 10.0) as usize
 }
 
-fn pull_test_csv(r: &Recipe, pt: &super::recipe::PullTestRecipe, rng: &mut ChaCha8Rng) -> String {
+pub(super) fn pull_test_csv(
+    r: &Recipe,
+    pt: &super::recipe::PullTestRecipe,
+    rng: &mut ChaCha8Rng,
+) -> String {
     let p = truth_parameters(r);
     let noise = normal(pt.force_noise_sd_N);
     let dec = decimals_for(pt.extension_resolution_m);
@@ -330,8 +347,8 @@ fn run_file(
     let model = truth_model();
     let p = truth_parameters(r);
     let bits = r.effects.adc_bits;
-    let angle = Channel::new(&r.sensors.angle, bits);
-    let stretch = Channel::new(&r.sensors.stretch, bits);
+    let angle = Channel::new(&sensors(r).angle, bits);
+    let stretch = Channel::new(&sensors(r).stretch, bits);
     let n = (run.duration_s * run.rate_hz).round() as usize + 1;
     let dt = 1.0 / run.rate_hz;
 
@@ -464,7 +481,7 @@ fn volts_csv(times: &[f64], stretch: Option<&[f64]>, angle: Option<&[f64]>) -> S
     s
 }
 
-fn run_toml(run: &RunRecipe) -> String {
+pub(super) fn run_toml(run: &RunRecipe) -> String {
     let mut s = String::from("# SYNTHETIC run: made by `springid synth`, not a recording.\n");
     s.push_str(&format!("kind = {}\n", toml_str(&run.kind)));
     s.push_str(&format!("description = {}\n", toml_str(&run.description)));
@@ -554,7 +571,10 @@ fn truth_toml(r: &Recipe, runs: &[RunTruth]) -> String {
     ));
 
     let bits = r.effects.adc_bits;
-    for (name, sensor) in [("angle", &r.sensors.angle), ("stretch", &r.sensors.stretch)] {
+    for (name, sensor) in [
+        ("angle", &sensors(r).angle),
+        ("stretch", &sensors(r).stretch),
+    ] {
         let ch = Channel::new(sensor, bits);
         s.push_str(&format!("\n[sensors.{name}]\n"));
         s.push_str(&format!("gain = {}\n", toml_f64(sensor.gain)));

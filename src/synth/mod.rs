@@ -7,6 +7,7 @@
 //! drop-outs, latency, sampling jitter), so no fit is trivially perfect. Every
 //! true value is written to TRUTH.toml beside the data.
 
+pub mod camera;
 mod generate;
 mod recipe;
 

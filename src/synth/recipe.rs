@@ -22,8 +22,13 @@ pub struct Recipe {
     pub rig: RigRecipe,
     /// Prior guesses written to rig.toml `[nominal]` (not used by the truth).
     pub nominal: NominalRecipe,
-    /// Linear sensor calibrations (rig.toml `[sensors]`); the synthetic sensors follow them exactly.
-    pub sensors: SensorsRecipe,
+    /// Linear sensor calibrations (rig.toml `[sensors]`); the synthetic sensors
+    /// follow them exactly. Needed by `si` and `volts` runs and sensor tables.
+    pub sensors: Option<SensorsRecipe>,
+    /// A video tracker's marker (runs of format `camera`).
+    pub camera: Option<CameraRecipe>,
+    /// The bob's geometry, written to rig.toml `[bob]`.
+    pub bob: Option<BobRecipe>,
     /// The true physical parameters.
     pub truth: TruthRecipe,
     /// Sensor and sampling effects of the recorded runs.
@@ -108,10 +113,46 @@ pub struct TruthRecipe {
     pub c_theta_N_m_s_per_rad: f64,
     /// Pivot Coulomb torque tau_c [N m].
     pub tau_c_N_m: f64,
+    /// Quadratic air drag c_d [N s^2/m^2] on the bob (camera recipes).
+    #[serde(default)]
+    pub c_d_N_s2_per_m2: f64,
+    /// Centre of mass of the bob beyond the spring's end d_cm [m] (camera recipes).
+    #[serde(default)]
+    pub d_cm_m: f64,
+    /// Moment of inertia of the bob about its centre I_cm [kg m^2] (camera recipes).
+    #[serde(default)]
+    pub I_cm_kg_m2: f64,
     /// Integrator relative tolerance of the truth simulation.
     pub rtol: f64,
     /// Integrator absolute tolerance (m, rad, m/s, rad/s).
     pub atol: f64,
+}
+
+/// A video tracker following a marker on the bob (MODEL.md "Camera tracking").
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraRecipe {
+    /// True marker offset beyond the spring's end along its axis [m].
+    pub marker_m: f64,
+    /// True pivot position in the tracker's frame [m].
+    pub pivot_x_m: f64,
+    /// True pivot position in the tracker's frame [m].
+    pub pivot_y_m: f64,
+    /// Tracking noise, standard deviation per axis [m].
+    pub noise_sd_m: f64,
+    /// Size of a tracker jump [m]: the marker reads this far off, in a random direction.
+    pub jump_m: f64,
+    /// Whether rig.toml `[camera]` gives marker_m and the pivot (as measured),
+    /// or leaves them for the fitter.
+    pub in_rig_toml: bool,
+}
+
+/// The bob's geometry.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BobRecipe {
+    /// Largest dimension [m], written to rig.toml `[bob] size_m`.
+    pub size_m: f64,
 }
 
 /// Effects common to every run.
@@ -188,13 +229,17 @@ pub struct RunRecipe {
     pub duration_s: f64,
     /// Nominal sample rate [Hz].
     pub rate_hz: f64,
-    /// `si` (time_s,stretch_m,angle_rad) or `volts` (time_s,stretch_V,angle_V).
+    /// `si` (time_s,stretch_m,angle_rad), `volts` (time_s,stretch_V,angle_V)
+    /// or `camera` (time_s,x_m,y_m).
     pub format: String,
-    /// Channels recorded: any of `stretch`, `angle`.
+    /// Channels recorded: any of `stretch`, `angle`; `x` and `y` for a camera.
     pub channels: Vec<String>,
     /// Number of ultrasonic drop-outs (samples reading 0 V or full scale).
     #[serde(default)]
     pub dropouts: usize,
+    /// Number of tracker jumps (camera runs): frames where the marker reads off.
+    #[serde(default)]
+    pub jumps: usize,
 }
 
 impl RunRecipe {
@@ -301,10 +346,70 @@ fn validate(r: &Recipe) -> Vec<(String, String)> {
     ] {
         need(v.is_none_or(nonneg), key, "must be zero or positive");
     }
-    for (name, s, units) in [
-        ("angle", &r.sensors.angle, ["deg", "rad"]),
-        ("stretch", &r.sensors.stretch, ["mm", "m"]),
+    let camera_runs = r.runs.iter().any(|run| run.format == "camera");
+    let sensor_runs = r.runs.iter().any(|run| run.format != "camera");
+    need(
+        r.sensors.is_some() || !(sensor_runs || r.sensor_tables.is_some()),
+        "sensors",
+        "si and volts runs and sensor tables need [sensors.angle] and [sensors.stretch]",
+    );
+    need(
+        r.camera.is_some() || !camera_runs,
+        "camera",
+        "camera runs need a [camera] table",
+    );
+    if let Some(c) = &r.camera {
+        for (key, v) in [
+            ("camera.marker_m", c.marker_m),
+            ("camera.pivot_x_m", c.pivot_x_m),
+            ("camera.pivot_y_m", c.pivot_y_m),
+        ] {
+            need(v.is_finite(), key, "must be finite [m]");
+        }
+        need(
+            nonneg(c.noise_sd_m),
+            "camera.noise_sd_m",
+            "must be zero or positive",
+        );
+        need(
+            nonneg(c.jump_m),
+            "camera.jump_m",
+            "must be zero or positive",
+        );
+    }
+    if let Some(b) = &r.bob {
+        need(pos(b.size_m), "bob.size_m", "must be positive");
+        need(
+            r.camera
+                .as_ref()
+                .is_none_or(|c| c.marker_m.abs() <= b.size_m),
+            "camera.marker_m",
+            "the marker is on the bob: |marker_m| <= bob.size_m",
+        );
+        need(
+            r.truth.d_cm_m <= b.size_m && r.truth.I_cm_kg_m2 <= r.rig.mass_kg * b.size_m * b.size_m,
+            "truth.d_cm_m",
+            "the bob's centre of mass and radius of gyration lie within its size",
+        );
+    }
+    for (key, v) in [
+        ("truth.c_d_N_s2_per_m2", r.truth.c_d_N_s2_per_m2),
+        ("truth.d_cm_m", r.truth.d_cm_m),
+        ("truth.I_cm_kg_m2", r.truth.I_cm_kg_m2),
     ] {
+        need(nonneg(v), key, "must be zero or positive");
+    }
+    let sensors: Vec<(&str, &SensorRecipe, [&str; 2])> = r
+        .sensors
+        .iter()
+        .flat_map(|s| {
+            [
+                ("angle", &s.angle, ["deg", "rad"]),
+                ("stretch", &s.stretch, ["mm", "m"]),
+            ]
+        })
+        .collect();
+    for (name, s, units) in sensors {
         let key = |k: &str| format!("sensors.{name}.{k}");
         need(
             units.contains(&s.unit.as_str()),
@@ -466,18 +571,36 @@ fn validate(r: &Recipe) -> Vec<(String, String)> {
             "a run needs at least 20 samples",
         );
         need(
-            run.format == "si" || run.format == "volts",
+            ["si", "volts", "camera"].contains(&run.format.as_str()),
             &key("format"),
-            "must be 'si' or 'volts'",
+            "must be 'si', 'volts' or 'camera'",
         );
-        need(
-            !run.channels.is_empty()
-                && run.channels.iter().all(|c| c == "stretch" || c == "angle")
-                && !(run.channels.len() == 2 && run.channels[0] == run.channels[1])
-                && run.channels.len() <= 2,
-            &key("channels"),
-            "must list 'stretch' and/or 'angle', each once",
-        );
+        if run.format == "camera" {
+            need(
+                run.channels == ["x", "y"],
+                &key("channels"),
+                "a camera records the marker's x and y: channels = [\"x\", \"y\"]",
+            );
+            need(
+                (run.jumps as f64) < 0.01 * run.duration_s * run.rate_hz,
+                &key("jumps"),
+                "must be fewer than 1% of the frames",
+            );
+        } else {
+            need(
+                !run.channels.is_empty()
+                    && run.channels.iter().all(|c| c == "stretch" || c == "angle")
+                    && !(run.channels.len() == 2 && run.channels[0] == run.channels[1])
+                    && run.channels.len() <= 2,
+                &key("channels"),
+                "must list 'stretch' and/or 'angle', each once",
+            );
+            need(
+                run.jumps == 0,
+                &key("jumps"),
+                "tracker jumps are camera events: use format = \"camera\"",
+            );
+        }
         need(
             run.dropouts == 0 || run.records("stretch"),
             &key("dropouts"),

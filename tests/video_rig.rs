@@ -1,0 +1,250 @@
+//! The shipped camera-tracked dataset video-rig: rebuilt byte for byte from its
+//! recipe; fitted with the model that made it, every true value lies in its 95%
+//! interval; an unweighed spring's mass is fitted; `check` finds the tracker
+//! jumps the recipe put in; and bad camera input stops with file, line, exit 2.
+
+use serde_json::Value;
+use springid::synth::{synthesize, SynthOptions};
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const MODEL: &str = "design+spring-mass+extended-bob+air-drag";
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("datasets/video-rig")
+}
+
+fn truth() -> toml::Value {
+    toml::from_str(&std::fs::read_to_string(root().join("TRUTH.toml")).unwrap()).unwrap()
+}
+
+fn springid(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_springid"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// `springid fit <dataset> --model MODEL --robust huber --json` into a fresh folder.
+fn fit(dataset: &Path) -> Value {
+    let out = tempfile::tempdir().unwrap();
+    let run = springid(&[
+        "fit",
+        dataset.to_str().unwrap(),
+        "--model",
+        MODEL,
+        "--robust",
+        "huber",
+        "--json",
+        "--fits-dir",
+        out.path().to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    serde_json::from_slice(&run.stdout).unwrap()
+}
+
+fn assert_covers(fit: &Value, name: &str, truth: f64) {
+    let p = &fit["parameters"][name];
+    let ci = p["ci95"]
+        .as_array()
+        .unwrap_or_else(|| panic!("{name} has no interval: {p}"));
+    let (lo, hi) = (ci[0].as_f64().unwrap(), ci[1].as_f64().unwrap());
+    assert!(
+        lo <= truth && truth <= hi,
+        "{name}: truth {truth} outside the 95% interval [{lo}, {hi}] (estimate {})",
+        p["value"]
+    );
+}
+
+#[test]
+fn regenerating_video_rig_from_its_recipe_reproduces_every_committed_file() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("video-rig");
+    let report = synthesize(&SynthOptions {
+        recipe: root().join("recipe.toml"),
+        out: out.clone(),
+        force: false,
+    })
+    .unwrap();
+    assert!(!report.files.is_empty());
+    for f in &report.files {
+        let made = std::fs::read(out.join(&f.path)).unwrap();
+        let committed =
+            std::fs::read(root().join(&f.path)).unwrap_or_else(|e| panic!("{}: {e}", f.path));
+        assert!(
+            made == committed,
+            "{} differs from the committed file",
+            f.path
+        );
+    }
+    // The committed folder holds what the recipe makes, and its README.
+    let mut committed: Vec<String> = walk(&root());
+    committed.retain(|p| p != "README.md");
+    let mut made: Vec<String> = report.files.iter().map(|f| f.path.clone()).collect();
+    committed.sort();
+    made.sort();
+    assert_eq!(committed, made);
+}
+
+fn walk(dir: &Path) -> Vec<String> {
+    let mut out = vec![];
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            let sub = p.file_name().unwrap().to_string_lossy().into_owned();
+            out.extend(walk(&p).into_iter().map(|f| format!("{sub}/{f}")));
+        } else {
+            out.push(p.file_name().unwrap().to_string_lossy().into_owned());
+        }
+    }
+    out
+}
+
+#[test]
+fn the_generating_model_recovers_every_true_value_within_its_95_percent_interval() {
+    let t = truth();
+    let tp = |k: &str| t["parameters"][k].as_float().unwrap();
+    let fit = fit(&root());
+    assert_eq!(fit["converged"], true);
+    assert_covers(&fit, "k", tp("k_N_per_m"));
+    assert_covers(&fit, "Ft", tp("pretension_N"));
+    assert_covers(&fit, "c_d", tp("c_d_N_s2_per_m2"));
+    assert_covers(&fit, "d_cm", tp("d_cm_m"));
+    assert_covers(&fit, "I_cm", tp("I_cm_kg_m2"));
+    // The marker offset is held from rig.toml [camera], at its true value.
+    assert_eq!(fit["marker_m"]["free"], false);
+    assert_eq!(
+        fit["marker_m"]["value"].as_f64(),
+        t["camera"]["marker_m"].as_float()
+    );
+    // Each axis is weighted by its own noise, near the tracker's 1 mm.
+    for ch in ["x_m", "y_m"] {
+        let s = fit["noise"][ch].as_f64().unwrap();
+        assert!((0.8e-3..1.3e-3).contains(&s), "{ch} noise {s}");
+    }
+    // The tracker's jumps (4, 20 sigma each) are what the loss down-weights,
+    // and little else: under 2 % of the samples.
+    let down = fit["downweighted_samples"].as_u64().unwrap();
+    assert!((4..=24).contains(&down), "{down} samples down-weighted");
+}
+
+#[test]
+fn an_unweighed_springs_mass_is_fitted_and_said_to_be() {
+    let t = truth();
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("video-rig");
+    std::fs::create_dir_all(ds.join("runs")).unwrap();
+    for f in ["pull-test.csv", "runs/free-1.csv", "runs/free-1.toml"] {
+        std::fs::copy(root().join(f), ds.join(f)).unwrap();
+    }
+    let rig = std::fs::read_to_string(root().join("rig.toml")).unwrap();
+    let rig: String = rig
+        .lines()
+        .filter(|l| !l.starts_with("spring_mass_kg"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(ds.join("rig.toml"), rig).unwrap();
+    let fit = fit(&ds);
+    assert_eq!(fit["fitted_rig_constants"], serde_json::json!(["m_s"]));
+    assert_eq!(fit["parameters"]["m_s"]["free"], true);
+    assert_covers(&fit, "m_s", t["rig"]["spring_mass_kg"].as_float().unwrap());
+    assert_covers(&fit, "k", t["parameters"]["k_N_per_m"].as_float().unwrap());
+    let warnings = fit["warnings"].to_string();
+    assert!(warnings.contains("m_s is fitted"), "{warnings}");
+}
+
+#[test]
+fn check_finds_the_tracker_jumps_the_recipe_put_in() {
+    let t = truth();
+    let run = springid(&["check", root().to_str().unwrap(), "--json"]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let summary: Value = serde_json::from_slice(&run.stdout).unwrap();
+    let r = &summary["runs"][0];
+    let jumps: Vec<u64> = r["tracker_jumps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_u64().unwrap())
+        .collect();
+    let expected: Vec<u64> = t["runs"]["free-1"]["jump_frames"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_integer().unwrap() as u64)
+        .collect();
+    assert_eq!(jumps, expected);
+    // Time stamps are written to 1 us: 30 frames/s to within 1e-3 frames/s.
+    assert!((r["median_rate_hz"].as_f64().unwrap() - 30.0).abs() < 1e-3);
+    assert_eq!(r["gaps"], 0);
+}
+
+/// A copy of video-rig whose run file is `csv`; `fit` on it must fail with
+/// exit 2, name the file and `line`, say `what`, and write nothing.
+fn assert_rejected(csv: &str, line: usize, what: &str) {
+    let tmp = tempfile::tempdir().unwrap();
+    let ds = tmp.path().join("bad");
+    std::fs::create_dir_all(ds.join("runs")).unwrap();
+    std::fs::copy(root().join("rig.toml"), ds.join("rig.toml")).unwrap();
+    std::fs::write(ds.join("runs/free-1.csv"), csv).unwrap();
+    let fits = tmp.path().join("fits");
+    let run = springid(&[
+        "fit",
+        ds.to_str().unwrap(),
+        "--model",
+        MODEL,
+        "--fits-dir",
+        fits.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(2), "{err}");
+    assert!(err.contains(&format!("free-1.csv:{line}:")), "{err}");
+    assert!(err.contains(what), "{err}");
+    assert!(!fits.exists(), "something was written");
+}
+
+fn committed_run() -> Vec<String> {
+    std::fs::read_to_string(root().join("runs/free-1.csv"))
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn a_camera_track_beside_stretch_and_angle_columns_is_rejected() {
+    // Line 1 is the source note, line 2 the header.
+    let mut lines = committed_run();
+    lines[1].push_str(",stretch_m");
+    for l in lines.iter_mut().skip(2) {
+        l.push_str(",0.13");
+    }
+    assert_rejected(&(lines.join("\n") + "\n"), 2, "beside the camera track");
+}
+
+#[test]
+fn a_marker_closer_to_the_pivot_than_the_spring_can_be_is_rejected() {
+    // Frame 100 (line 103) at 0.3 m from the pivot: the spring alone is 0.45 m.
+    let mut lines = committed_run();
+    let t = lines[102].split(',').next().unwrap().to_string();
+    lines[102] = format!("{t},0.10000,-0.28284");
+    assert_rejected(
+        &(lines.join("\n") + "\n"),
+        103,
+        "closer than the spring can be",
+    );
+}
+
+#[test]
+fn frames_out_of_order_are_rejected() {
+    let mut lines = committed_run();
+    lines.swap(50, 51);
+    assert_rejected(&(lines.join("\n") + "\n"), 52, "time goes backwards");
+}
