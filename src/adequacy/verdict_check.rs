@@ -67,7 +67,7 @@ fn effects(r: &Recipe) -> Vec<(&'static str, Option<Feature>)> {
     if t.k3_N_per_m3 != 0.0 {
         e.push(("spring stiffening", Some(Feature::SpringCubic)));
     }
-    if r.sensors.stretch.latency_s > 0.0 {
+    if r.sensors.as_ref().is_some_and(|s| s.stretch.latency_s > 0.0) {
         e.push(("sensor latency", None));
     }
     e

@@ -1105,7 +1105,7 @@ fn load_run_into(
             if has(one) && !has(other) {
                 ld.errors.push(DataError::at(
                     path,
-                    1,
+                    csv.header_line,
                     Some(one),
                     format!("'{one}' without '{other}': a camera track needs both coordinates"),
                 ));
@@ -1116,7 +1116,7 @@ fn load_run_into(
             if has(c) {
                 ld.errors.push(DataError::at(
                     path,
-                    1,
+                    csv.header_line,
                     Some(c),
                     format!(
                         "'{c}' beside the camera track x_m,y_m: a run carries either the marker \
