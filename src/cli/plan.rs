@@ -76,7 +76,7 @@ pub struct PlanArgs {
     /// Designs scored per refinement at most.
     #[arg(long, default_value_t = 40)]
     refine_budget: usize,
-    /// Monte-Carlo check of the best proposal with this many simulated refits.
+    /// Monte-Carlo check of the best proposal (and of every --candidate) with this many simulated refits.
     #[arg(long, default_value_t = 0)]
     verify: usize,
     /// Seed of the Monte-Carlo check.
@@ -370,7 +370,7 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
     } else {
         None
     };
-    let report = ctx.report(
+    let mut report = ctx.report(
         &ds.name,
         &criterion,
         &outcome,
@@ -379,6 +379,19 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
         verification,
         elapsed,
     );
+    if a.verify > 0 {
+        for (c, e) in report.candidates.iter_mut().zip(&outcome.user) {
+            if e.outcome.is_ok() {
+                c.verification = Some(plan::verify::verify(
+                    &ctx,
+                    Some(&e.design),
+                    a.verify,
+                    a.seed,
+                    &options,
+                )?);
+            }
+        }
+    }
     let mut stored = report.clone();
     stored.search.elapsed_s = None;
     let path = dir.join("plan.json");

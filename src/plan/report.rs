@@ -135,6 +135,8 @@ pub struct CandidateOut {
     pub scored: Option<ProposalOut>,
     /// Why not, when infeasible.
     pub infeasible: Option<Infeasible>,
+    /// Monte-Carlo check of it, when asked for.
+    pub verification: Option<Verification>,
 }
 
 fn finite(v: f64) -> Option<f64> {
@@ -230,6 +232,7 @@ impl PlanContext<'_> {
                 design: e.design.clone(),
                 scored: self.proposal_out(0, e, outcome, None),
                 infeasible: e.outcome.as_ref().err().cloned(),
+                verification: None,
             })
             .collect();
         let identifiability = remedies
@@ -405,9 +408,24 @@ pub fn text(r: &PlanReport) -> String {
             s.push_str(&format!("{}\n", i.statement));
         }
     }
-    if let Some(v) = &r.verification {
+    let checks = r
+        .verification
+        .iter()
+        .map(|v| ("proposal 1".to_string(), v))
+        .chain(r.candidates.iter().filter_map(|c| {
+            c.verification.as_ref().map(|v| {
+                (
+                    format!(
+                        "candidate theta0 = {:+.4} rad, r0 = {:.4} m",
+                        c.design.theta0, c.design.r0
+                    ),
+                    v,
+                )
+            })
+        }));
+    for (what, v) in checks {
         s.push_str(&format!(
-            "\nMonte-Carlo check of proposal 1: {} of {} refits converged (seed {})\n",
+            "\nMonte-Carlo check of {what}: {} of {} refits converged (seed {})\n",
             v.converged, v.replicates, v.seed
         ));
         s.push_str(&format!(
