@@ -8,6 +8,7 @@ mod calib_linear;
 mod calib_pull;
 mod calib_sensor;
 mod data_bad_input;
+mod data_limits;
 mod decay_cli;
 mod decay_craig;
 mod decay_real;
