@@ -367,7 +367,7 @@ pub fn text(r: &PlanReport) -> String {
         }
         s.push('\n');
     }
-    s.push_str("\nproposals, best first\n");
+    s.push_str("\nproposals, best first (a mirror image theta0 -> -theta0 carries the same information, where the limits allow it)\n");
     for p in &r.proposals {
         s.push_str(&format!(
             "{}. theta0 = {:+.4} rad ({:+.1} deg), r0 = {:.4} m, r_dot0 = {:+.3} m/s, theta_dot0 = {:+.3} rad/s; {} s at {} Hz recording {}; criterion {:.4e}{}{}\n",

@@ -251,7 +251,9 @@ fn refine(ctx: &PlanContext, o: &SearchOptions, start: &Evaluated) -> Vec<Evalua
 }
 
 /// Whether two designs are the same proposal: same duration, rate and channels
-/// and within a quarter of a grid spacing on every axis.
+/// and within a quarter of a grid spacing on every axis, directly or as mirror
+/// images (theta -> -theta: the spring pendulum is symmetric about the
+/// vertical, so a mirrored release carries the same information; a test checks it).
 fn same(a: &Design, b: &Design, ctx: &PlanContext, o: &SearchOptions) -> bool {
     if a.duration_s != b.duration_s || a.rate_hz != b.rate_hz || a.channels != b.channels {
         return false;
@@ -259,10 +261,16 @@ fn same(a: &Design, b: &Design, ctx: &PlanContext, o: &SearchOptions) -> bool {
     let bx = ctx.release_box(&a.channels);
     let (lo, hi) = axes(&bx, true);
     let spacing = 1.0 / (o.grid.max(2) - 1) as f64;
-    let (xa, xb) = (coords(a, true), coords(b, true));
-    (0..4).all(|i| {
-        let w = hi[i] - lo[i];
-        w <= 0.0 || (xa[i] - xb[i]).abs() <= 0.25 * spacing * w
+    let xa = coords(a, true);
+    let mut mirror = b.clone();
+    mirror.theta0 = -b.theta0;
+    mirror.theta_dot0 = -b.theta_dot0;
+    [b, &mirror].iter().any(|b| {
+        let xb = coords(b, true);
+        (0..4).all(|i| {
+            let w = hi[i] - lo[i];
+            w <= 0.0 || (xa[i] - xb[i]).abs() <= 0.25 * spacing * w
+        })
     })
 }
 
