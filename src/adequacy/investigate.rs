@@ -28,6 +28,12 @@ use crate::decay::{analyse_run, DecayOptions, DecayResult, DecayRig};
 use crate::fit::dynamic::{predictions, DynamicOptions, Latency};
 use crate::fit::identify::{prepare, solve, summarise, FitSummary, IdentifyRequest};
 use crate::fit::RobustLoss;
+use crate::investigate::evidence::{beside, Calibration, StaticBesideDynamic};
+use crate::investigate::guards::{
+    self, fit_objections, step_objections, Judged, Objection, Overreach,
+};
+use crate::investigate::split::{split_run, without_samples, TimeSplit};
+use crate::investigate::symptoms::{effects, PhysicalEffect, Symptom};
 use crate::model::{Feature, Model, SpringPendulum};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -43,12 +49,14 @@ pub enum Relaxation {
 
 impl Relaxation {
     /// Every relaxation the loop may try, in the order of the documents' list.
-    pub const ALL: [Relaxation; 6] = [
+    pub const ALL: [Relaxation; 8] = [
         Relaxation::Switch(Feature::SpringMass),
         Relaxation::Switch(Feature::RadialDamping),
         Relaxation::Switch(Feature::SpringCubic),
         Relaxation::Switch(Feature::PivotViscous),
         Relaxation::Switch(Feature::PivotCoulomb),
+        Relaxation::Switch(Feature::ExtendedBob),
+        Relaxation::Switch(Feature::AirDrag),
         Relaxation::StretchLatency,
     ];
 
@@ -65,6 +73,37 @@ impl Relaxation {
         match self {
             Relaxation::Switch(f) => f.relaxes(),
             Relaxation::StretchLatency => "sensors report instantly",
+        }
+    }
+
+    /// Whether relaxing it answers a symptom of the current model's misfit
+    /// (the physics the symptom points to is what this relaxation adds).
+    pub fn answers(self, symptom: &Symptom) -> bool {
+        use PhysicalEffect as E;
+        let effect = symptom.effect();
+        match self {
+            Relaxation::Switch(Feature::RadialDamping) => effect == E::MissingBounceDamping,
+            Relaxation::Switch(Feature::PivotViscous) => effect == E::MissingSwingDamping,
+            Relaxation::Switch(Feature::PivotCoulomb) => effect == E::DryPivotFriction,
+            Relaxation::Switch(Feature::SpringMass) => {
+                matches!(
+                    effect,
+                    E::BounceFrequency | E::SwingFrequency | E::ExchangePeriod
+                )
+            }
+            Relaxation::Switch(Feature::SpringCubic) => {
+                matches!(effect, E::BounceFrequency | E::ExchangePeriod)
+            }
+            // A bob of finite size swings as a compound pendulum.
+            Relaxation::Switch(Feature::ExtendedBob) => effect == E::SwingFrequency,
+            // Quadratic drag loses energy in both modes, faster at large amplitude.
+            Relaxation::Switch(Feature::AirDrag) => {
+                matches!(
+                    effect,
+                    E::MissingBounceDamping | E::MissingSwingDamping | E::AmplitudeDependentDamping
+                )
+            }
+            Relaxation::StretchLatency => effect == E::SensorLatency,
         }
     }
 
@@ -94,16 +133,24 @@ pub struct ModelSpec {
     pub model: String,
     /// Whether the stretch latency is estimated.
     pub stretch_latency: bool,
+    /// Parameters of a relaxation held on the bound their fit ran onto (the
+    /// data do not resolve them; the rest of the relaxation is what the data
+    /// need): name and value.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub held: Vec<(String, f64)>,
 }
 
 impl ModelSpec {
     /// Name used in tables and file names.
     pub fn label(&self) -> String {
+        let mut label = self.model.clone();
         if self.stretch_latency {
-            format!("{}+stretch-latency", self.model)
-        } else {
-            self.model.clone()
+            label.push_str("+stretch-latency");
         }
+        for (name, _) in &self.held {
+            label.push_str(&format!("+{name}-held"));
+        }
+        label
     }
 }
 
@@ -125,6 +172,9 @@ pub struct InvestigateOptions {
     pub min_aic_gain: f64,
     /// Called after each fit with a short description (progress bars).
     pub progress: Option<fn(&str)>,
+    /// When no run is left to estimate from, each validation run is split in
+    /// time: this share of its samples estimates, the rest validates.
+    pub split_fraction: f64,
 }
 
 impl Default for InvestigateOptions {
@@ -136,6 +186,7 @@ impl Default for InvestigateOptions {
             dropout_sigmas: 8.0,
             min_aic_gain: 10.0,
             progress: None,
+            split_fraction: 0.6,
         }
     }
 }
@@ -190,6 +241,9 @@ pub struct Candidate {
     pub aic: f64,
     /// AIC change against the current model (negative is better).
     pub delta_aic: f64,
+    /// Why the climb may not take it (empty: it may): objections its fit
+    /// raises that the current model's did not.
+    pub refused: Vec<Objection>,
 }
 
 /// One step of the climb.
@@ -209,10 +263,40 @@ pub struct ModelStep {
     pub adequate: bool,
     /// The verdict in a sentence.
     pub verdict: String,
-    /// Physical diagnoses of what the model misses.
+    /// Physical diagnoses of what the model misses, in words.
     pub diagnoses: Vec<String>,
+    /// The same, typed.
+    pub symptoms: Vec<Symptom>,
     /// Relaxations scored from this model.
     pub candidates: Vec<Candidate>,
+    /// The pull test as carried into this fit (prior) and compared with it.
+    pub calibration: Option<Calibration>,
+    /// The dynamic estimates beside the static ones.
+    pub static_beside_dynamic: Vec<StaticBesideDynamic>,
+    /// What is wrong with this fit's estimates (on a bound, non-physical,
+    /// contradicting the pull test).
+    pub objections: Vec<Objection>,
+    /// Channels where the robust loss down-weighted too many samples; when
+    /// any, `fit` is the plain least-squares refit.
+    pub overreach: Vec<Overreach>,
+    /// AIC of the robust fit the climb compares (differs from `fit.aic`
+    /// when `fit` is the plain refit).
+    pub scoring_aic: f64,
+    /// BIC of the same fit.
+    pub scoring_bic: f64,
+}
+
+/// The best model when none is adequate, and how far it is.
+#[derive(Debug, Clone, Serialize)]
+pub struct BestInadequate {
+    /// Model label.
+    pub model: String,
+    /// Largest residual RMS over noise floor among its judged channels.
+    pub noise_ratio: f64,
+    /// The run-channel where it is largest.
+    pub worst_channel: String,
+    /// Effects its residuals point to.
+    pub effects: Vec<PhysicalEffect>,
 }
 
 /// One row of the assumption audit.
@@ -273,8 +357,12 @@ pub struct Investigation {
     pub decays: Vec<DecayResult>,
     /// The climb, in order.
     pub steps: Vec<ModelStep>,
+    /// Runs split in time into an estimating and a validating part.
+    pub splits: Vec<TimeSplit>,
     /// Label of the simplest adequate model, if any.
     pub chosen: Option<String>,
+    /// With no adequate model: the closest one.
+    pub best_inadequate: Option<BestInadequate>,
     /// The conclusion in words.
     pub conclusion: String,
     /// The verdict rule in words.
@@ -315,6 +403,9 @@ pub enum InvestigateError {
     /// A fit could not start.
     #[error(transparent)]
     Identify(#[from] crate::fit::identify::IdentifyError),
+    /// The estimation runs carry no information (pure noise, no motion).
+    #[error("{0}")]
+    NotIdentifiable(String),
 }
 
 fn progress(opts: &InvestigateOptions, what: &str) {
@@ -332,6 +423,7 @@ fn with_relaxation(spec: &ModelSpec, r: Relaxation) -> ModelSpec {
         Relaxation::StretchLatency => ModelSpec {
             model: spec.model.clone(),
             stretch_latency: true,
+            held: spec.held.clone(),
         },
         Relaxation::Switch(f) => {
             let mut m = model_of(spec).features().to_vec();
@@ -339,9 +431,19 @@ fn with_relaxation(spec: &ModelSpec, r: Relaxation) -> ModelSpec {
             ModelSpec {
                 model: SpringPendulum::new(&m).name(),
                 stretch_latency: spec.stretch_latency,
+                held: spec.held.clone(),
             }
         }
     }
+}
+
+/// A candidate's name in the trail: the relaxation, plus what of it is held.
+fn candidate_name(r: Relaxation, from: &ModelSpec, next: &ModelSpec) -> String {
+    let mut name = r.name().to_string();
+    for (p, _) in next.held.iter().filter(|h| !from.held.contains(h)) {
+        name.push_str(&format!(" ({p} held)"));
+    }
+    name
 }
 
 fn has(spec: &ModelSpec, r: Relaxation) -> bool {
@@ -419,11 +521,15 @@ fn request(
             model
                 .parameters()
                 .iter()
-                .filter(|s| !s.rig_constant)
+                .filter(|s| !s.rig_constant && !spec.held.iter().any(|(n, _)| n == s.name))
                 .map(|s| s.name.to_string())
                 .collect(),
         )
     });
+    // Held parameters take their held value whatever the start values say
+    // (the last value given for a name wins).
+    let mut values = values;
+    values.extend(spec.held.iter().cloned());
     IdentifyRequest {
         model,
         runs,
@@ -456,12 +562,32 @@ struct FittedRun {
 struct Solved {
     summary: FitSummary,
     runs: Vec<FittedRun>,
+    /// The solver's result (covariance, sensitivities) for the held-out test.
+    fit: crate::fit::dynamic::DynamicFit,
 }
 
-fn fit_and_predict(ds: &Dataset, req: &IdentifyRequest) -> Result<Solved, InvestigateError> {
-    let prepared = prepare(ds, req)?;
+/// Fit a request and re-simulate its runs. With a calibration, the pull test
+/// enters the fit as the jointly Gaussian prior of the parameters it measures.
+fn fit_and_predict(
+    ds: &Dataset,
+    req: &IdentifyRequest,
+    calibration: Option<&Calibration>,
+) -> Result<Solved, InvestigateError> {
+    let mut prepared = prepare(ds, req)?;
+    if let Some(cal) = calibration {
+        let priors = cal
+            .priors(&req.model)
+            .map_err(|e| InvestigateError::Setup(format!("pull-test prior: {e}")))?;
+        prepared.setup.priors.extend(priors);
+    }
     let fit = solve(&req.model, &prepared, req)?;
-    let summary = summarise(ds, req, &prepared, &fit);
+    let mut summary = summarise(ds, req, &prepared, &fit);
+    if let Some(cal) = calibration {
+        summary
+            .provenance
+            .options
+            .insert("priors".into(), cal.describe());
+    }
     let predicted = predictions(&req.model, &fit.solved, &req.options.tol)
         .map_err(|e| InvestigateError::Setup(format!("re-simulation failed: {}", e.reason)))?;
     let runs = fit
@@ -485,7 +611,7 @@ fn fit_and_predict(ds: &Dataset, req: &IdentifyRequest) -> Result<Solved, Invest
                 .collect(),
         })
         .collect();
-    Ok(Solved { summary, runs })
+    Ok(Solved { summary, runs, fit })
 }
 
 /// Residual analysis of one run-channel.
@@ -553,13 +679,24 @@ fn latency_from_residual(t: &[f64], y: &[f64], y_hat: &[f64], sigma: f64) -> Opt
 }
 
 /// Physical diagnoses of a model's misfit on the estimation runs.
-fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<String> {
-    let mut out = vec![];
+fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<Symptom> {
+    let mut out: Vec<Symptom> = vec![];
+    // Each channel's line is compared with the model's line of the same mode.
+    let fit = &solved.summary;
+    let params: Vec<f64> = fit
+        .parameter_order
+        .iter()
+        .map(|n| fit.parameters[n].value)
+        .collect();
+    let (wr, wt) = model_of(spec).linear_frequencies(&params);
+    let (bounce_hz, swing_hz) = (wr / std::f64::consts::TAU, wt / std::f64::consts::TAU);
     for fr in &solved.runs {
         let (run, t) = (&fr.name, &fr.time_s);
         for fc in &fr.channels {
             let (name, y, y_hat, sigma) = (&fc.name, &fc.measured, &fc.predicted, &fc.sigma);
-            let ch = if name == "stretch_m" {
+            // A camera's vertical coordinate follows the bounce, its
+            // horizontal one the swing.
+            let ch = if name == "stretch_m" || name == "y_m" {
                 Channel::Stretch
             } else {
                 Channel::Angle
@@ -570,16 +707,19 @@ fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<S
                 .collect();
             let pick = |v: &[f64]| keep.iter().map(|&k| v[k]).collect::<Vec<f64>>();
             let (tk, yk, hk) = (pick(t), pick(y), pick(y_hat));
-            let mut push = |s: String| {
-                let s = format!("{run}: {s}");
-                if !out.contains(&s) {
+            let mut push = |s: Symptom| {
+                if !out.iter().any(|o| o.sentence() == s.sentence()) {
                     out.push(s);
                 }
+            };
+            let diagnosed = |diagnosis| Symptom::Diagnosed {
+                run: run.clone(),
+                diagnosis,
             };
             if let Ok(Some(d)) =
                 diagnose_energy_trend(&tk, &yk, &hk, ch, &EnergyTrendOptions::default())
             {
-                push(d.sentence);
+                push(diagnosed(d));
             }
             if ch == Channel::Angle {
                 let opts = ConstantStepOptions {
@@ -587,23 +727,33 @@ fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<S
                     ..ConstantStepOptions::default()
                 };
                 if let Ok(Some(d)) = diagnose_constant_step(&tk, &yk, ch, &opts) {
-                    push(d.sentence);
+                    push(diagnosed(d));
                 }
             }
             if let Ok(Some(d)) =
-                diagnose_frequency_offset(&tk, &yk, &hk, ch, &FrequencyOffsetOptions::default())
+                super::diagnose::diagnose_amplitude_dependent_damping(&tk, &yk, &hk, ch, 4.0)
             {
-                push(d.sentence);
+                push(diagnosed(d));
             }
-            if ch == Channel::Stretch && !spec.stretch_latency {
+            let offset_opts = FrequencyOffsetOptions {
+                mode_hz: Some(match ch {
+                    Channel::Stretch => (bounce_hz, swing_hz),
+                    Channel::Angle => (swing_hz, bounce_hz),
+                }),
+                ..FrequencyOffsetOptions::default()
+            };
+            if let Ok(Some(d)) = diagnose_frequency_offset(&tk, &yk, &hk, ch, &offset_opts) {
+                push(diagnosed(d));
+            }
+            if name == "stretch_m" && !spec.stretch_latency {
                 if let Some((d, c)) = latency_from_residual(&tk, &yk, &hk, *sigma) {
                     if c.abs() > 0.3 {
-                        push(format!(
-                            "the stretch residual follows the predicted stretch rate (correlation {c:.2}): \
-                             the ultrasonic reading lags, by at least {:.1} ms (the fit shifts its phase to absorb \
-                             part of a delay; only the rest shows in the residual), so the sensors do not report instantly",
-                            d * 1e3
-                        ));
+                        push(Symptom::SensorLag {
+                            run: run.clone(),
+                            channel: name.clone(),
+                            at_least_s: d,
+                            correlation: c,
+                        });
                     }
                 }
             }
@@ -783,6 +933,32 @@ pub fn investigate(
                 .collect()
         }
     };
+    // One recording is enough: with no run left to estimate from, each
+    // validation run is split in time (its first part estimates, the rest
+    // validates).
+    let mut splits: Vec<TimeSplit> = vec![];
+    let split_dataset: Dataset;
+    let (ds, estimation_runs, validation_runs) = if estimation_runs.is_empty()
+        && !validation_runs.is_empty()
+    {
+        let mut d = ds.clone();
+        let (mut estimate, mut validate) = (vec![], vec![]);
+        for v in &validation_runs {
+            let (next, split) = split_run(&d, v, opts.split_fraction).map_err(|e| {
+                    InvestigateError::Setup(format!(
+                        "no other run to estimate from, and the validation run cannot be split in time: {e}"
+                    ))
+                })?;
+            d = next;
+            estimate.push(split.estimate_run.clone());
+            validate.push(split.validate_run.clone());
+            splits.push(split);
+        }
+        split_dataset = d;
+        (&split_dataset, estimate, validate)
+    } else {
+        (ds, estimation_runs, validation_runs)
+    };
     if estimation_runs.is_empty() {
         return Err(InvestigateError::Setup(
             "no free run with both channels to estimate from (declare role = \"estimate\" in a run's TOML)".into(),
@@ -800,12 +976,47 @@ pub fn investigate(
         _ => None,
     };
     let seed_values = seeds(pull_test.as_ref(), &decays);
+    // The weight the spring carries at rest (bob plus half the spring), for
+    // the tangent of a nonlinear pull-test law.
+    let weight_n = ds.rig.mass_kg.map(|m| {
+        (m + ds.rig.spring_mass_kg.unwrap_or(0.0) / 2.0) * ds.rig.gravity_m_s2.unwrap_or(9.81)
+    });
+    let calibration_of = |spec: &ModelSpec| {
+        pull_test
+            .as_ref()
+            .and_then(|p| Calibration::for_model(p, &model_of(spec), weight_n))
+    };
+
+    // Before any fit: do the estimation runs carry anything to identify?
+    {
+        let design = ModelSpec {
+            model: "design".into(),
+            stretch_latency: false,
+            held: vec![],
+        };
+        let req = request(
+            &design,
+            estimation_runs.clone(),
+            seed_values.clone(),
+            None,
+            None,
+            opts,
+        );
+        let prepared = prepare(ds, &req)?;
+        let pre = crate::fit::prefit::prefit(&req.model, &prepared.setup, &req.options.tol);
+        if !pre.identifiable() {
+            return Err(InvestigateError::NotIdentifiable(
+                pre.sentences.first().cloned().unwrap_or_default(),
+            ));
+        }
+    }
 
     // 5. The climb.
     let mut steps: Vec<ModelStep> = vec![];
     let mut spec = ModelSpec {
         model: "design".into(),
         stretch_latency: false,
+        held: vec![],
     };
     let mut because: Vec<String> = vec![];
     let mut added: Option<String> = None;
@@ -813,7 +1024,9 @@ pub fn investigate(
     let mut series: Vec<RunSeries> = vec![];
     loop {
         progress(opts, &format!("fit {}", spec.label()));
-        let solved = match current.take() {
+        let calibration = calibration_of(&spec);
+        // The fit the climb scores (with the configured loss).
+        let scored = match current.take() {
             Some(s) => s,
             None => fit_and_predict(
                 ds,
@@ -825,8 +1038,58 @@ pub fn investigate(
                     None,
                     opts,
                 ),
+                calibration.as_ref(),
             )?,
         };
+        let (scoring_aic, scoring_bic) = (scored.summary.aic, scored.summary.bic);
+        // A robust loss that down-weights much of a channel hides a wrong
+        // model: the step is reported from a plain least-squares refit.
+        let overreach: Vec<Overreach> = if opts.loss == RobustLoss::Squared {
+            vec![]
+        } else {
+            scored
+                .runs
+                .iter()
+                .flat_map(|fr| {
+                    fr.channels.iter().filter_map(move |c| {
+                        guards::overreach(
+                            &fr.name,
+                            &c.name,
+                            &c.measured,
+                            &c.predicted,
+                            c.sigma,
+                            opts.loss,
+                        )
+                    })
+                })
+                .collect()
+        };
+        let plain = if overreach.is_empty() {
+            None
+        } else {
+            progress(
+                opts,
+                &format!("plain least-squares refit of {}", spec.label()),
+            );
+            match plain_refit(
+                ds,
+                &spec,
+                &scored,
+                &estimation_runs,
+                calibration.as_ref(),
+                opts,
+            ) {
+                Ok(p) => Some(p),
+                Err(e) => {
+                    notes.push(format!(
+                        "{}: the plain least-squares refit failed ({e}); the robust fit is reported",
+                        spec.label()
+                    ));
+                    None
+                }
+            }
+        };
+        let solved = plain.as_ref().unwrap_or(&scored);
         let fit = &solved.summary;
         let model = model_of(&spec);
         let params: Vec<f64> = fit
@@ -892,15 +1155,48 @@ pub fn investigate(
                 Some(latency_value.unwrap_or(0.0)),
                 opts,
             );
-            match fit_and_predict(ds, &req) {
+            match fit_and_predict(ds, &req, None) {
                 Ok(vs) => {
-                    for fr in &vs.runs {
+                    // Judged on the residual whitened against the estimation's
+                    // parameter uncertainty (see `heldout`); figures show the plain prediction.
+                    let whitened = super::heldout::whitened_residuals(
+                        &req.model,
+                        &solved.fit,
+                        &vs.fit,
+                        &req.options.tol,
+                        opts.dropout_sigmas,
+                    );
+                    if whitened.is_none() {
+                        notes.push(format!(
+                            "{}: validation run {v} judged without the parameter uncertainty (no covariance or sensitivities)",
+                            spec.label()
+                        ));
+                    }
+                    for (ri, fr) in vs.runs.iter().enumerate() {
                         keep_series(fr, "validate");
+                        let judged_channels: Vec<FittedChannel> = fr
+                            .channels
+                            .iter()
+                            .enumerate()
+                            .map(|(ci, c)| FittedChannel {
+                                name: c.name.clone(),
+                                measured: c.measured.clone(),
+                                predicted: match &whitened {
+                                    Some(w) => c
+                                        .measured
+                                        .iter()
+                                        .zip(&w[ri][ci])
+                                        .map(|(y, wk)| y - wk)
+                                        .collect(),
+                                    None => c.predicted.clone(),
+                                },
+                                sigma: c.sigma,
+                            })
+                            .collect();
                         runs.push(RunReport {
                             run: fr.name.clone(),
                             role: "validate".into(),
-                            channels: fr
-                                .channels
+                            channels: judged_channels
                                 .iter()
                                 .filter_map(|c| {
                                     analyse_channel(
@@ -944,7 +1240,8 @@ pub fn investigate(
             })
             .collect();
         let adequate = failing.is_empty() && judged.iter().all(|r| !r.channels.is_empty());
-        let verdict = if adequate {
+        let objections = fit_objections(&model, fit, calibration.as_ref());
+        let mut verdict = if adequate {
             format!(
                 "adequate: on the {} run(s) the residuals are at the noise floor and white",
                 if judged.iter().any(|r| r.role == "validate") {
@@ -956,15 +1253,27 @@ pub fn investigate(
         } else {
             format!("inadequate: {}", failing.join(" | "))
         };
-        let diagnoses = if adequate {
+        if !objections.is_empty() {
+            verdict.push_str(&format!(
+                "; estimates in question: {}",
+                objections
+                    .iter()
+                    .map(Objection::sentence)
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            ));
+        }
+        let symptoms = if adequate {
             vec![]
         } else {
-            diagnose(&spec, &solved, mu_g_l)
+            diagnose(&spec, solved, mu_g_l)
         };
 
-        // Score every remaining relaxation from this model (in parallel).
+        // Score every remaining relaxation from this model (in parallel),
+        // starting from the scored fit.
         let mut candidates = vec![];
-        let mut best: Option<(Relaxation, Solved)> = None;
+        let mut best: Option<(Relaxation, ModelSpec, Solved)> = None;
+        let mut refused_better: Vec<String> = vec![];
         if !adequate {
             let remaining: Vec<Relaxation> = Relaxation::ALL
                 .into_iter()
@@ -975,36 +1284,114 @@ pub fn investigate(
                 &format!("try {} relaxations of {}", remaining.len(), spec.label()),
             );
             use rayon::prelude::*;
-            let tried: Vec<(Relaxation, Result<Solved, InvestigateError>)> = remaining
+            type Tried = (
+                Relaxation,
+                ModelSpec,
+                Option<Calibration>,
+                Result<Solved, InvestigateError>,
+            );
+            let tried: Vec<Tried> = remaining
                 .par_iter()
                 .map(|r| {
                     let next = with_relaxation(&spec, *r);
-                    let values = start_values(Some(fit), &seed_values);
+                    let values = start_values(Some(&scored.summary), &seed_values);
                     // Scoring needs the AIC to a few units, not full convergence of
                     // models the data will reject anyway.
                     let mut req = request(&next, estimation_runs.clone(), values, None, None, opts);
                     req.options.lm.max_iterations = 60;
-                    (*r, fit_and_predict(ds, &req))
+                    let cal = calibration_of(&next);
+                    let solved = fit_and_predict(ds, &req, cal.as_ref());
+                    // Parameters this relaxation adds that run onto a bound are
+                    // not resolved by the data: held there, the rest of the
+                    // relaxation is scored (unless nothing of it would be left).
+                    let next_model = model_of(&next);
+                    let new_on_bound: Vec<(String, f64)> = solved
+                        .as_ref()
+                        .map(|s| {
+                            guards::on_bounds(&next_model, &s.summary)
+                                .into_iter()
+                                .filter_map(|o| match o {
+                                    Objection::OnBound {
+                                        parameter, value, ..
+                                    } if model.param_index(&parameter).is_none()
+                                        && next_model.param_index(&parameter).is_some() =>
+                                    {
+                                        Some((parameter, value))
+                                    }
+                                    _ => None,
+                                })
+                                .collect()
+                        })
+                        .unwrap_or_default();
+                    let added_params = next_model.parameters().len() - model.parameters().len();
+                    if new_on_bound.is_empty() || new_on_bound.len() >= added_params {
+                        return (*r, next, cal, solved);
+                    }
+                    let mut held = next.clone();
+                    held.held.extend(new_on_bound);
+                    let values = start_values(Some(&scored.summary), &seed_values);
+                    let mut req = request(&held, estimation_runs.clone(), values, None, None, opts);
+                    req.options.lm.max_iterations = 60;
+                    let solved = fit_and_predict(ds, &req, cal.as_ref());
+                    (*r, held, cal, solved)
                 })
                 .collect();
-            for (r, res) in tried {
+            let from = Judged {
+                model: &model,
+                fit: &scored.summary,
+                calibration: calibration.as_ref(),
+            };
+            for (r, next, cal, res) in tried {
                 match res {
                     Ok(s) => {
+                        let next_model = model_of(&next);
+                        let refused = step_objections(
+                            from,
+                            Judged {
+                                model: &next_model,
+                                fit: &s.summary,
+                                calibration: cal.as_ref(),
+                            },
+                        );
                         candidates.push(Candidate {
-                            relaxation: r.name().into(),
+                            relaxation: candidate_name(r, &spec, &next),
                             aic: s.summary.aic,
-                            delta_aic: s.summary.aic - fit.aic,
+                            delta_aic: s.summary.aic - scoring_aic,
+                            refused: refused.clone(),
                         });
+                        if !refused.is_empty() {
+                            continue;
+                        }
                         let better = best
                             .as_ref()
-                            .is_none_or(|(_, b)| s.summary.aic < b.summary.aic);
+                            .is_none_or(|(_, _, b)| s.summary.aic < b.summary.aic);
                         if better {
-                            best = Some((r, s));
+                            best = Some((r, next, s));
                         }
                     }
                     Err(e) => notes.push(format!("{} + {}: {e}", spec.label(), r.name())),
                 }
             }
+            // Refused relaxations that would have won: the trail says why not.
+            let bar = best
+                .as_ref()
+                .map_or(scoring_aic - opts.min_aic_gain, |(_, _, b)| b.summary.aic);
+            refused_better = candidates
+                .iter()
+                .filter(|c| !c.refused.is_empty() && c.aic < bar)
+                .map(|c| {
+                    format!(
+                        "{} would lower the AIC by {:.0} but is not accepted: {}",
+                        c.relaxation,
+                        -c.delta_aic,
+                        c.refused
+                            .iter()
+                            .map(Objection::sentence)
+                            .collect::<Vec<_>>()
+                            .join("; ")
+                    )
+                })
+                .collect();
         }
         steps.push(ModelStep {
             spec: spec.clone(),
@@ -1014,46 +1401,56 @@ pub fn investigate(
             runs,
             adequate,
             verdict,
-            diagnoses: diagnoses.clone(),
+            diagnoses: symptoms.iter().map(Symptom::sentence).collect(),
+            symptoms: symptoms.clone(),
             candidates,
+            static_beside_dynamic: calibration
+                .as_ref()
+                .map(|c| beside(c, &solved.summary))
+                .unwrap_or_default(),
+            calibration,
+            objections,
+            overreach,
+            scoring_aic,
+            scoring_bic,
         });
         if adequate {
             break;
         }
         match best {
-            Some((r, s)) if s.summary.aic < solved.summary.aic - opts.min_aic_gain => {
-                let words: Vec<&str> = match r {
-                    Relaxation::Switch(Feature::RadialDamping) => vec!["radial damping"],
-                    Relaxation::Switch(Feature::PivotViscous) => vec!["pivot damping"],
-                    Relaxation::Switch(Feature::PivotCoulomb) => vec!["Coulomb", "constant step"],
-                    Relaxation::Switch(Feature::SpringMass) => {
-                        vec!["spring's own mass", "frequency"]
-                    }
-                    Relaxation::Switch(Feature::SpringCubic) => vec!["frequency", "stiff"],
-                    Relaxation::Switch(Feature::ExtendedBob) => vec!["moment of inertia"],
-                    Relaxation::Switch(Feature::AirDrag) => vec!["amplitude", "damping"],
-                    Relaxation::StretchLatency => vec!["lags"],
-                };
-                let mut why: Vec<String> = diagnoses
+            Some((r, next, s)) if s.summary.aic < scoring_aic - opts.min_aic_gain => {
+                let mut why: Vec<String> = symptoms
                     .iter()
-                    .filter(|d| words.iter().any(|w| d.contains(w)))
-                    .cloned()
+                    .filter(|d| r.answers(d))
+                    .map(Symptom::sentence)
                     .collect();
                 why.push(format!(
-                    "relaxing \"{}\" ({}) lowers the AIC by {:.0}, the most of the {} relaxations tried",
+                    "relaxing \"{}\" ({}) lowers the AIC by {:.0}, the most of the {} relaxations tried{}",
                     r.assumption(),
                     r.adds(),
-                    solved.summary.aic - s.summary.aic,
-                    steps.last().map_or(0, |s| s.candidates.len())
+                    scoring_aic - s.summary.aic,
+                    steps.last().map_or(0, |s| s.candidates.len()),
+                    if refused_better.is_empty() { "" } else { " that are accepted" }
                 ));
+                for (name, value) in next.held.iter().filter(|h| !spec.held.contains(h)) {
+                    why.push(format!(
+                        "{name} ran onto its bound {value} when fitted: the data do not resolve it, so it is held there"
+                    ));
+                }
+                why.extend(refused_better);
                 because = why;
                 added = Some(r.name().to_string());
-                spec = with_relaxation(&spec, r);
+                spec = next;
                 current = Some(s);
             }
             _ => {
+                notes.extend(
+                    refused_better
+                        .iter()
+                        .map(|w| format!("{}: {w}", spec.label())),
+                );
                 notes.push(format!(
-                    "no relaxation lowers the AIC of {} by more than {}: the climb stops",
+                    "no accepted relaxation lowers the AIC of {} by more than {}: the climb stops",
                     spec.label(),
                     opts.min_aic_gain
                 ));
@@ -1063,25 +1460,7 @@ pub fn investigate(
     }
 
     let chosen = steps.iter().find(|s| s.adequate).map(|s| s.spec.label());
-    let conclusion = match &chosen {
-        Some(c) => {
-            let step = steps.iter().find(|s| s.adequate).expect("chosen exists");
-            format!(
-                "The simplest adequate model is {c}: on the held-out run(s) its residuals are at the noise floor \
-                 and white. It was reached from the design model in {} relaxation(s): {}.",
-                steps.len() - 1,
-                steps.iter().filter_map(|s| s.added.clone()).collect::<Vec<_>>().join(", then ")
-                    + if step.added.is_none() { "none" } else { "" }
-            )
-        }
-        None => format!(
-            "No model of the hierarchy is adequate: the last one ({}) still fails ({}). The residuals point to what is \
-             missing: {}",
-            steps.last().map(|s| s.spec.label()).unwrap_or_default(),
-            steps.last().map(|s| s.verdict.clone()).unwrap_or_default(),
-            steps.last().map(|s| s.diagnoses.join("; ")).unwrap_or_default()
-        ),
-    };
+    let (conclusion, best_inadequate) = conclude(&steps);
     let audit = audit(&steps, pull_test.as_ref(), &decays, chosen.is_some());
     let mut provenance = BTreeMap::new();
     provenance.insert("toolkit_version".into(), crate::io::toolkit_version());
@@ -1089,6 +1468,9 @@ pub fn investigate(
     provenance.insert("dropout_sigmas".into(), opts.dropout_sigmas.to_string());
     provenance.insert("min_aic_gain".into(), opts.min_aic_gain.to_string());
     provenance.insert("validation_runs".into(), validation_runs.join(","));
+    if !splits.is_empty() {
+        provenance.insert("split_fraction".into(), opts.split_fraction.to_string());
+    }
     Ok(Investigation {
         dataset: ds.name.clone(),
         description: ds.description.clone(),
@@ -1099,7 +1481,9 @@ pub fn investigate(
         pull_test_robust,
         decays,
         steps,
+        splits,
         chosen,
+        best_inadequate,
         conclusion,
         rule: opts.thresholds.describe(),
         audit,
@@ -1109,6 +1493,192 @@ pub fn investigate(
         series,
         decay_signals,
     })
+}
+
+/// The step refitted by plain least squares: the samples the data themselves
+/// flag as sensor drop-outs ([`crate::signal::spikes`], the same list the
+/// residual statistics leave out) are removed, every other sample counts with
+/// full weight. The prediction is brought back onto the full record by linear
+/// interpolation at the removed instants (figures only: the statistics leave
+/// those samples out).
+fn plain_refit(
+    ds: &Dataset,
+    spec: &ModelSpec,
+    robust: &Solved,
+    runs: &[String],
+    calibration: Option<&Calibration>,
+    opts: &InvestigateOptions,
+) -> Result<Solved, InvestigateError> {
+    let mut clean = ds.clone();
+    for fr in &robust.runs {
+        let mut flagged: Vec<usize> = fr
+            .channels
+            .iter()
+            .flat_map(|c| {
+                crate::signal::spikes(&fr.time_s, &c.measured, c.sigma, opts.dropout_sigmas)
+            })
+            .collect();
+        flagged.sort_unstable();
+        flagged.dedup();
+        if let Some(run) = clean.runs.iter_mut().find(|r| r.name == fr.name) {
+            *run = without_samples(run, &flagged);
+        }
+    }
+    let values = start_values(Some(&robust.summary), &[]);
+    let latency = robust.summary.latency.get("stretch_m").map(|p| p.value);
+    let mut req = request(spec, runs.to_vec(), values, None, None, opts);
+    req.loss = RobustLoss::Squared;
+    for l in &mut req.latency {
+        l.seconds = latency.unwrap_or(0.0);
+    }
+    let mut plain = fit_and_predict(&clean, &req, calibration)?;
+    for fr in &mut plain.runs {
+        let full = ds.runs.iter().find(|r| r.name == fr.name).ok_or_else(|| {
+            InvestigateError::Setup(format!("run {} vanished from the dataset", fr.name))
+        })?;
+        for c in &mut fr.channels {
+            let measured = full.channel(&c.name).ok_or_else(|| {
+                InvestigateError::Setup(format!("run {} has no channel {}", fr.name, c.name))
+            })?;
+            c.predicted = interpolate_at(&fr.time_s, &c.predicted, &full.time_s);
+            c.measured = measured.to_vec();
+        }
+        fr.time_s = full.time_s.clone();
+    }
+    Ok(plain)
+}
+
+/// Linear interpolation of `(t, y)` (t ascending) at `at`, held constant
+/// beyond the ends.
+fn interpolate_at(t: &[f64], y: &[f64], at: &[f64]) -> Vec<f64> {
+    at.iter()
+        .map(|&x| {
+            let i = t.partition_point(|&ti| ti < x);
+            if i == 0 {
+                y[0]
+            } else if i >= t.len() {
+                y[t.len() - 1]
+            } else if t[i] == x {
+                y[i]
+            } else {
+                let w = (x - t[i - 1]) / (t[i] - t[i - 1]);
+                y[i - 1] + w * (y[i] - y[i - 1])
+            }
+        })
+        .collect()
+}
+
+/// Largest residual RMS over noise floor among a step's judged channels
+/// (validation runs when it has them), and where.
+fn worst_noise_ratio(step: &ModelStep) -> Option<(f64, String)> {
+    let validation = step.runs.iter().any(|r| r.role == "validate");
+    step.runs
+        .iter()
+        .filter(|r| !validation || r.role == "validate")
+        .flat_map(|r| {
+            r.channels.iter().map(move |c| {
+                let s = &c.assessment.statistics;
+                (s.residual_rms / s.sigma, format!("{} {}", r.run, c.channel))
+            })
+        })
+        .filter(|(x, _)| x.is_finite())
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+/// The conclusion in words, and the closest model when none is adequate.
+fn conclude(steps: &[ModelStep]) -> (String, Option<BestInadequate>) {
+    let questioned = |s: &ModelStep| {
+        if s.objections.is_empty() {
+            String::new()
+        } else {
+            format!(
+                " Its estimates are in question: {}.",
+                s.objections
+                    .iter()
+                    .map(Objection::sentence)
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            )
+        }
+    };
+    let calibration_words = |s: &ModelStep| {
+        s.static_beside_dynamic
+            .iter()
+            .find(|b| b.parameter == "k")
+            .map(|b| {
+                format!(
+                    " Its dynamic k = {:.2}{} N/m beside the pull test's {:.2} +- {:.2} N/m: {:+.2} % ({:.1} combined standard errors).",
+                    b.dynamic_value.0,
+                    b.dynamic_value
+                        .1
+                        .map(|e| format!(" +- {e:.2}"))
+                        .unwrap_or_default(),
+                    b.static_value.0,
+                    b.static_value.1,
+                    100.0 * b.relative_difference,
+                    b.z.abs()
+                )
+            })
+            .unwrap_or_default()
+    };
+    if let Some(step) = steps.iter().find(|s| s.adequate) {
+        let path: Vec<String> = steps.iter().filter_map(|s| s.added.clone()).collect();
+        let text = format!(
+            "The simplest adequate model is {}: on the held-out run(s) its residuals are at the noise floor \
+             and white. It was reached from the design model in {} relaxation(s): {}.{}{}",
+            step.spec.label(),
+            path.len(),
+            if path.is_empty() { "none".to_string() } else { path.join(", then ") },
+            calibration_words(step),
+            questioned(step)
+        );
+        return (text, None);
+    }
+    let Some((step, (ratio, channel))) = steps
+        .iter()
+        .filter_map(|s| worst_noise_ratio(s).map(|w| (s, w)))
+        .min_by(|a, b| a.1 .0.total_cmp(&b.1 .0))
+    else {
+        return (
+            "No model of the hierarchy could be judged: no run-channel had residual statistics."
+                .into(),
+            None,
+        );
+    };
+    let found = effects(&step.symptoms);
+    let pointing = if found.is_empty() {
+        "Its residual diagnoses find no single physical signature (no decay-rate, frequency, dry-friction or \
+         latency pattern): what is missing lies outside the switches of this hierarchy."
+            .to_string()
+    } else {
+        format!(
+            "Its residuals point to {}.",
+            found
+                .iter()
+                .map(|e| e.words())
+                .collect::<Vec<_>>()
+                .join("; ")
+        )
+    };
+    let text = format!(
+        "No model of the hierarchy is adequate. The closest is {}: its residuals are still {:.1} times the noise \
+         floor ({}). {}{}{}",
+        step.spec.label(),
+        ratio,
+        channel,
+        pointing,
+        calibration_words(step),
+        questioned(step)
+    );
+    (
+        text,
+        Some(BestInadequate {
+            model: step.spec.label(),
+            noise_ratio: ratio,
+            worst_channel: channel,
+            effects: found,
+        }),
+    )
 }
 
 fn audit(
@@ -1127,7 +1697,7 @@ fn audit(
                 steps
                     .iter()
                     .flat_map(|s| s.candidates.iter())
-                    .filter(|c| c.relaxation == *n)
+                    .filter(|c| c.relaxation.split(' ').next() == Some(*n))
                     .map(|c| c.delta_aic)
                     .reduce(f64::min)
                     .map(|d| format!("{n}: best delta AIC {d:+.0}"))
@@ -1191,22 +1761,14 @@ fn audit(
         .map(|d| format!("bounce-decay run {}: {}", d.run, d.choice.verdict));
     rows.push(relaxation_row(
         "neglect all material and air damping",
-        &["radial-damping", "pivot-viscous"],
+        &["radial-damping", "pivot-viscous", "air-drag"],
         bounce,
     ));
-    let indirect = if adequate {
-        "not modelled (the rigid-body bob is the next level of the hierarchy); the adequate model's residuals are \
-         white at the noise floor, so its effect is below this data's resolution"
-    } else {
-        "not modelled (the rigid-body bob is the next level of the hierarchy); with no adequate model, the data \
-         cannot clear it"
-    };
-    rows.push(AuditRow {
-        assumption: "point mass (no rotational inertia of the bob)".into(),
-        test: "indirect: residual whiteness of the adequate model".into(),
-        evidence: indirect.into(),
-        outcome: if adequate { "holds" } else { "untested" }.into(),
-    });
+    rows.push(relaxation_row(
+        "point mass (no rotational inertia of the bob)",
+        &["extended-bob"],
+        None,
+    ));
     rows.push(AuditRow {
         assumption: "two degrees of freedom (no out-of-plane motion, no spring bending)".into(),
         test: "cannot be tested: the sensors see only the in-plane angle and the stretch".into(),
@@ -1239,4 +1801,188 @@ fn audit(
         ));
     }
     rows
+}
+
+/// The held-out verdict of one model, exactly as the climb judges it.
+#[derive(Debug, Clone, Serialize)]
+pub struct HeldOutVerdict {
+    /// Adequate on every channel of every validation run.
+    pub adequate: bool,
+    /// Why not, per failing run-channel.
+    pub reasons: Vec<String>,
+    /// Whether the estimation fit converged.
+    pub converged: bool,
+}
+
+/// Fit `spec` to `estimation_runs` from `start` and judge every validation
+/// run as [`investigate`] does (parameters held, initial state fitted,
+/// residual whitened against the parameter uncertainty, the rule of `opts`).
+pub fn held_out_verdict(
+    ds: &Dataset,
+    spec: &ModelSpec,
+    estimation_runs: &[String],
+    validation_runs: &[String],
+    start: &[(String, f64)],
+    opts: &InvestigateOptions,
+) -> Result<HeldOutVerdict, InvestigateError> {
+    let solved = fit_and_predict(
+        ds,
+        &request(
+            spec,
+            estimation_runs.to_vec(),
+            start.to_vec(),
+            None,
+            None,
+            opts,
+        ),
+        None,
+    )?;
+    let fit = &solved.summary;
+    let model = model_of(spec);
+    let params: Vec<f64> = fit
+        .parameter_order
+        .iter()
+        .map(|n| fit.parameters[n].value)
+        .collect();
+    let (wr, wt) = model.linear_frequencies(&params);
+    let freqs = (wr / std::f64::consts::TAU, wt / std::f64::consts::TAU);
+    let held: Vec<(String, f64)> = fit
+        .parameter_order
+        .iter()
+        .map(|n| (n.clone(), fit.parameters[n].value))
+        .collect();
+    let latency_value = fit.latency.get("stretch_m").map(|p| p.value);
+    let mut reasons = vec![];
+    for v in validation_runs {
+        let req = request(
+            spec,
+            vec![v.clone()],
+            held.clone(),
+            Some(vec![]),
+            Some(latency_value.unwrap_or(0.0)),
+            opts,
+        );
+        let vs = fit_and_predict(ds, &req, None)?;
+        let whitened = super::heldout::whitened_residuals(
+            &req.model,
+            &solved.fit,
+            &vs.fit,
+            &req.options.tol,
+            opts.dropout_sigmas,
+        )
+        .ok_or_else(|| InvestigateError::Setup("no covariance for the held-out test".into()))?;
+        for (ri, fr) in vs.runs.iter().enumerate() {
+            for (ci, c) in fr.channels.iter().enumerate() {
+                let judged = FittedChannel {
+                    name: c.name.clone(),
+                    measured: c.measured.clone(),
+                    predicted: c
+                        .measured
+                        .iter()
+                        .zip(&whitened[ri][ci])
+                        .map(|(y, w)| y - w)
+                        .collect(),
+                    sigma: c.sigma,
+                };
+                match analyse_channel(&fr.time_s, &judged, vs.summary.n_estimated, freqs, opts) {
+                    Some(r) if r.assessment.verdict.adequate => {}
+                    Some(r) => reasons.push(format!(
+                        "{} {}: {}",
+                        fr.name,
+                        c.name,
+                        r.assessment.verdict.reasons.join("; ")
+                    )),
+                    None => reasons.push(format!("{} {}: could not be judged", fr.name, c.name)),
+                }
+            }
+        }
+    }
+    Ok(HeldOutVerdict {
+        adequate: reasons.is_empty(),
+        reasons,
+        converged: fit.converged,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::adequacy::diagnose::{Diagnosis, Finding};
+
+    fn diagnosed(channel: Channel, finding: Finding) -> Symptom {
+        Symptom::Diagnosed {
+            run: "r".into(),
+            diagnosis: Diagnosis {
+                channel,
+                finding,
+                sentence: String::new(),
+            },
+        }
+    }
+
+    #[test]
+    fn relaxations_answer_the_symptoms_of_the_physics_they_add() {
+        let missing = Finding::MissingDamping {
+            measured_tau_s: 20.0,
+            predicted_tau_s: None,
+            rate_difference_per_s: 0.05,
+        };
+        let offset = Finding::FrequencyOffset {
+            measured_hz: 0.76,
+            predicted_hz: 0.75,
+            relative_offset: 0.013,
+        };
+        let bounce_decay = diagnosed(Channel::Stretch, missing.clone());
+        let swing_decay = diagnosed(Channel::Angle, missing);
+        let swing_freq = diagnosed(Channel::Angle, offset.clone());
+        let bounce_freq = diagnosed(Channel::Stretch, offset);
+        let lag = Symptom::SensorLag {
+            run: "r".into(),
+            channel: "stretch_m".into(),
+            at_least_s: 0.002,
+            correlation: -0.5,
+        };
+        let answers = |r: Relaxation| {
+            [&bounce_decay, &swing_decay, &swing_freq, &bounce_freq, &lag].map(|s| r.answers(s))
+        };
+        use Feature::*;
+        assert_eq!(
+            answers(Relaxation::Switch(RadialDamping)),
+            [true, false, false, false, false]
+        );
+        assert_eq!(
+            answers(Relaxation::Switch(PivotViscous)),
+            [false, true, false, false, false]
+        );
+        assert_eq!(
+            answers(Relaxation::Switch(AirDrag)),
+            [true, true, false, false, false]
+        );
+        assert_eq!(
+            answers(Relaxation::Switch(ExtendedBob)),
+            [false, false, true, false, false]
+        );
+        assert_eq!(
+            answers(Relaxation::Switch(SpringCubic)),
+            [false, false, false, true, false]
+        );
+        assert_eq!(
+            answers(Relaxation::Switch(SpringMass)),
+            [false, false, true, true, false]
+        );
+        assert_eq!(
+            answers(Relaxation::StretchLatency),
+            [false, false, false, false, true]
+        );
+        // An excess of damping is answered by no relaxation (it asks for less of a term).
+        let excess = diagnosed(
+            Channel::Stretch,
+            Finding::ExcessDamping {
+                measured_tau_s: Some(25.0),
+                predicted_tau_s: 19.6,
+                rate_difference_per_s: -0.01,
+            },
+        );
+        assert!(Relaxation::ALL.iter().all(|r| !r.answers(&excess)));
+    }
 }

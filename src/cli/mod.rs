@@ -7,8 +7,10 @@ mod fit;
 mod investigate;
 mod nist;
 mod plan;
+mod resonance;
 mod simulate;
 mod synth;
+mod verdict_check;
 
 use clap::{Parser, Subcommand};
 
@@ -49,6 +51,10 @@ enum Command {
     Plan(plan::PlanArgs),
     /// Rebuild a synthetic dataset from its recipe (deterministic: same recipe, same bytes).
     Synth(synth::SynthArgs),
+    /// Why energy moves between bounce and swing: the 2:1 mass with its interval, the unstable mass band per bounce amplitude (exact Floquet), predicted vs measured exchange per run.
+    Resonance(resonance::ResonanceArgs),
+    /// Size and power of the adequacy verdict over noise realisations of a synthetic recipe.
+    VerdictCheck(verdict_check::VerdictCheckArgs),
 }
 
 /// Run a parsed command line.
@@ -67,6 +73,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Plan(a) => plan::run(&a),
         Command::NistLinear(a) => nist::linear(&a),
         Command::NistNonlinear(a) => nist::nonlinear(&a),
+        Command::Resonance(a) => resonance::run(&a),
+        Command::VerdictCheck(a) => verdict_check::run(&a),
     }
 }
 

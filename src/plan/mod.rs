@@ -22,7 +22,7 @@ pub use search::{
 
 use crate::data::Limits;
 use crate::dist::t975;
-use crate::fit::dynamic::{ChannelData, FitSetup, RunData};
+use crate::fit::dynamic::{ChannelData, FitSetup, Observation, RunData};
 use crate::model::{Model, SpringPendulum};
 use crate::sim::{simulate, Tolerances};
 use nalgebra::DMatrix;
@@ -407,7 +407,7 @@ impl<'a> PlanContext<'a> {
             })?;
             channels.push(ChannelData {
                 name: c.clone(),
-                state,
+                observes: Observation::State(state),
                 values: vec![0.0; time_s.len()],
                 sigma,
             });
@@ -437,6 +437,8 @@ impl<'a> PlanContext<'a> {
             offsets: self.base.offsets,
             priors: vec![],
             latency: self.base.latency.clone(),
+            marker: self.base.marker.clone(),
+            limits: self.base.limits.clone(),
         };
         let f = info::information(self.model, &setup, &self.tol).map_err(Infeasible::Simulation)?;
         Ok(info::marginal(&f, self.n_shared))
