@@ -301,8 +301,16 @@ fn quantisation_and_dropouts_are_as_recorded() {
             .map(|v| v.as_float().unwrap())
             .collect();
         for (name, series, s) in [
-            ("angle", &run.angle_rad, &recipe.sensors.as_ref().unwrap().angle),
-            ("stretch", &run.stretch_m, &recipe.sensors.as_ref().unwrap().stretch),
+            (
+                "angle",
+                &run.angle_rad,
+                &recipe.sensors.as_ref().unwrap().angle,
+            ),
+            (
+                "stretch",
+                &run.stretch_m,
+                &recipe.sensors.as_ref().unwrap().stretch,
+            ),
         ] {
             let Some(series) = series else { continue };
             let lin = if name == "angle" {

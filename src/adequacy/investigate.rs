@@ -52,6 +52,23 @@ impl Relaxation {
         Relaxation::StretchLatency,
     ];
 
+    /// The relaxations worth trying on a dataset: [`Relaxation::ALL`], and
+    /// for camera-tracked runs (a real bob filmed swinging through air) the
+    /// real-rig switches of MODEL.md, [`Feature::REAL_RIG`]; the stretch
+    /// latency only where a run has a stretch channel.
+    pub fn for_dataset(ds: &crate::data::Dataset) -> Vec<Relaxation> {
+        let camera = ds.runs.iter().any(|r| r.is_camera());
+        let stretch = ds.runs.iter().any(|r| r.stretch_m.is_some());
+        let mut out: Vec<Relaxation> = Relaxation::ALL
+            .into_iter()
+            .filter(|r| stretch || *r != Relaxation::StretchLatency)
+            .collect();
+        if camera {
+            out.extend(Feature::REAL_RIG.map(Relaxation::Switch));
+        }
+        out
+    }
+
     /// Short name.
     pub fn name(self) -> &'static str {
         match self {
@@ -966,7 +983,7 @@ pub fn investigate(
         let mut candidates = vec![];
         let mut best: Option<(Relaxation, Solved)> = None;
         if !adequate {
-            let remaining: Vec<Relaxation> = Relaxation::ALL
+            let remaining: Vec<Relaxation> = Relaxation::for_dataset(ds)
                 .into_iter()
                 .filter(|r| !has(&spec, *r))
                 .collect();
