@@ -18,8 +18,16 @@ struct RigFile {
     rig: Option<RigTable>,
     nominal: Option<NominalTable>,
     sensors: Option<SensorsTable>,
+    limits: Option<LimitsTable>,
     camera: Option<CameraTable>,
     bob: Option<BobTable>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct LimitsTable {
+    angle: Option<RangeTable>,
+    stretch: Option<RangeTable>,
 }
 
 #[derive(Deserialize)]
@@ -28,6 +36,14 @@ struct CameraTable {
     marker_m: Option<f64>,
     pivot_x_m: Option<f64>,
     pivot_y_m: Option<f64>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RangeTable {
+    min: f64,
+    max: f64,
+    unit: String,
 }
 
 #[derive(Deserialize)]
@@ -308,6 +324,8 @@ pub struct RigInfo {
     pub nominal: Nominal,
     /// `[sensors]`.
     pub sensors: Sensors,
+    /// `[limits]`.
+    pub limits: Limits,
     /// `[camera]`.
     pub camera: Camera,
     /// `[bob]`.
@@ -334,6 +352,7 @@ pub fn load_rig(path: &Path) -> Result<RigInfo, DatasetErrors> {
 fn rig_info(path: &Path, f: RigFile, errors: &mut Vec<DataError>) -> RigInfo {
     let rig = check_rig(path, f.rig, errors);
     let sensors = check_sensors(path, f.sensors, errors);
+    let limits = check_limits(path, f.limits, errors);
     let nominal = f.nominal.map(|n| Nominal {
         k_n_per_m: n.k_N_per_m,
         pretension_n: n.pretension_N,
@@ -389,6 +408,7 @@ fn rig_info(path: &Path, f: RigFile, errors: &mut Vec<DataError>) -> RigInfo {
         rig,
         nominal: nominal.unwrap_or_default(),
         sensors,
+        limits,
         camera,
         bob,
     }
@@ -418,6 +438,7 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
         rig,
         nominal,
         sensors,
+        limits,
         camera,
         bob,
     } = info.unwrap_or(RigInfo {
@@ -426,6 +447,7 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
         rig: RigConstants::default(),
         nominal: Nominal::default(),
         sensors: Sensors::default(),
+        limits: Limits::default(),
         camera: Camera::default(),
         bob: BobGeometry::default(),
     });
@@ -500,6 +522,7 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
         rig,
         nominal,
         sensors,
+        limits,
         camera,
         bob,
         pull_test,
@@ -580,6 +603,58 @@ fn check_sensors(path: &Path, s: Option<SensorsTable>, errors: &mut Vec<DataErro
         angle: one("angle", s.angle, ["deg", "rad"]),
         stretch: one("stretch", s.stretch, ["mm", "m"]),
     }
+}
+
+fn check_limits(path: &Path, l: Option<LimitsTable>, errors: &mut Vec<DataError>) -> Limits {
+    let Some(l) = l else {
+        return Limits::default();
+    };
+    let mut one = |key: &str, t: Option<RangeTable>, units: [&str; 2]| -> Option<SensorRange> {
+        let t = t?;
+        let unit = parse_unit(&t.unit).filter(|u| units.contains(&u.as_str()));
+        let Some(unit) = unit else {
+            errors.push(DataError {
+                file: path.to_path_buf(),
+                line: None,
+                column: Some(format!("limits.{key}.unit")),
+                message: format!("unit '{}' is not one of {}", t.unit, units.join(", ")),
+            });
+            return None;
+        };
+        if !(t.min.is_finite() && t.max.is_finite() && t.min < t.max) {
+            errors.push(DataError {
+                file: path.to_path_buf(),
+                line: None,
+                column: Some(format!("limits.{key}")),
+                message: format!(
+                    "min and max must be finite with min < max (got {} and {})",
+                    t.min, t.max
+                ),
+            });
+            return None;
+        }
+        Some(SensorRange {
+            min: t.min * unit.to_si(),
+            max: t.max * unit.to_si(),
+        })
+    };
+    let limits = Limits {
+        angle: one("angle", l.angle, ["deg", "rad"]),
+        stretch: one("stretch", l.stretch, ["mm", "m"]),
+    };
+    // The stretch r is positive whenever the spring is taut: a range wholly at
+    // or below zero leaves no run to record.
+    if let Some(s) = limits.stretch {
+        if s.max <= 0.0 {
+            errors.push(DataError {
+                file: path.to_path_buf(),
+                line: None,
+                column: Some("limits.stretch.max".into()),
+                message: "must be above zero: the stretch of a taut spring is positive".into(),
+            });
+        }
+    }
+    limits
 }
 
 fn load_pull_test_into(ld: &mut Loader, path: &Path) -> Option<Vec<PullPoint>> {

@@ -8,7 +8,7 @@
 
 pub mod analysis;
 pub mod bootstrap;
-mod dd;
+
 pub mod dynamic;
 pub mod fd;
 pub mod identify;
@@ -16,6 +16,8 @@ mod linalg;
 pub mod lm;
 pub mod nist;
 pub mod observe;
+pub mod prefit;
+pub mod profile;
 
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;

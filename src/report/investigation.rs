@@ -71,6 +71,8 @@ impl Both {
 fn unit_of(channel: &str) -> (&'static str, &'static str) {
     match channel {
         "stretch_m" => ("r", "stretch r [m]"),
+        "x_m" => ("x", "marker x [m]"),
+        "y_m" => ("y", "marker y [m]"),
         _ => ("theta", "angle theta [rad]"),
     }
 }
@@ -105,6 +107,35 @@ fn parameter_rows(fit: &FitSummary) -> Table {
     t
 }
 
+fn calibration_table(step: &ModelStep) -> Table {
+    let mut t = Table::new([
+        "parameter",
+        "pull test",
+        "dynamic fit",
+        "difference",
+        "combined standard errors",
+    ]);
+    for b in &step.static_beside_dynamic {
+        let unit = step
+            .fit
+            .parameters
+            .get(&b.parameter)
+            .map_or("", |p| p.unit.as_str());
+        t.push_row([
+            b.parameter.clone(),
+            fmt_value_unc(b.static_value.0, b.static_value.1, unit),
+            fmt_value_unc(
+                b.dynamic_value.0,
+                b.dynamic_value.1.unwrap_or(f64::NAN),
+                unit,
+            ),
+            format!("{:+.2} %", 100.0 * b.relative_difference),
+            format!("{:.1}", b.z.abs()),
+        ]);
+    }
+    t
+}
+
 fn correlation_table(fit: &FitSummary) -> Table {
     let mut headers = vec![String::new()];
     headers.extend(fit.correlation_order.iter().cloned());
@@ -126,22 +157,44 @@ fn correlation_table(fit: &FitSummary) -> Table {
 }
 
 fn comparison_table(inv: &Investigation) -> Table {
+    // The channels the runs carry, in order of appearance (stretch and angle,
+    // or a camera's x and y).
+    let mut channels: Vec<&str> = vec![];
+    for c in inv
+        .steps
+        .iter()
+        .flat_map(|s| s.runs.iter())
+        .flat_map(|r| r.channels.iter())
+    {
+        if !channels.contains(&c.channel.as_str()) {
+            channels.push(&c.channel);
+        }
+    }
+    let symbols = channels
+        .iter()
+        .map(|c| match *c {
+            "stretch_m" => "r",
+            "angle_rad" => "theta",
+            other => other.trim_end_matches("_m"),
+        })
+        .collect::<Vec<_>>()
+        .join(", ");
     let mut t = Table::new([
-        "step",
-        "model",
-        "relaxes",
-        "estimated",
-        "reduced chi2 (estimation: r, theta)",
-        "fit % (validation: r, theta)",
-        "reduced chi2 (validation: r, theta)",
-        "AIC",
-        "BIC",
-        "verdict",
+        "step".to_string(),
+        "model".to_string(),
+        "relaxes".to_string(),
+        "estimated".to_string(),
+        format!("reduced chi2 (estimation: {symbols})"),
+        format!("fit % (validation: {symbols})"),
+        format!("reduced chi2 (validation: {symbols})"),
+        "AIC".to_string(),
+        "BIC".to_string(),
+        "verdict".to_string(),
     ]);
     for (i, s) in inv.steps.iter().enumerate() {
         let val: Vec<_> = s.runs.iter().filter(|r| r.role == "validate").collect();
         // Mean over the estimation runs, per channel.
-        let est_chi = ["stretch_m", "angle_rad"]
+        let est_chi = channels
             .iter()
             .filter_map(|ch| {
                 let v: Vec<f64> = s
@@ -181,8 +234,8 @@ fn comparison_table(inv: &Investigation) -> Table {
             est_chi,
             fitp,
             chi,
-            format!("{:.0}", s.fit.aic),
-            format!("{:.0}", s.fit.bic),
+            format!("{:.0}", s.scoring_aic),
+            format!("{:.0}", s.scoring_bic),
             if s.adequate { "adequate" } else { "inadequate" }.into(),
         ]);
     }
@@ -386,6 +439,16 @@ pub fn render(inv: &Investigation) -> Result<RenderedReport, ReportError> {
         inv.estimation_runs.join(", "),
         if inv.validation_runs.is_empty() { "none".to_string() } else { inv.validation_runs.join(", ") }
     ));
+    if !inv.splits.is_empty() {
+        doc.paragraph(&format!(
+            "One recording is enough: no other run was left to estimate from, so {}.",
+            inv.splits
+                .iter()
+                .map(|s| s.sentence())
+                .collect::<Vec<_>>()
+                .join("; ")
+        ));
+    }
 
     if let Some(step) = final_step {
         doc.section(&format!("Parameters of {}", step.spec.label()));
@@ -399,6 +462,34 @@ pub fn render(inv: &Investigation) -> Result<RenderedReport, ReportError> {
             step.fit.downweighted_samples,
             fmt_sig(step.fit.condition_number, 3)
         ));
+        if !step.overreach.is_empty() {
+            doc.paragraph(&format!(
+                "These are the plain least-squares estimates (sensor drop-outs flagged from the data left out): {}.",
+                step.overreach
+                    .iter()
+                    .map(|o| o.sentence())
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            ));
+        }
+        if let Some(cal) = &step.calibration {
+            doc.subsection("Static and dynamic spring parameters");
+            doc.paragraph(&format!(
+                "Every dynamic fit carries the pull test as a prior: {}. The estimates beside it:",
+                cal.describe()
+            ));
+            doc.table(&calibration_table(step));
+        }
+        if !step.objections.is_empty() {
+            doc.paragraph("Estimates in question:");
+            doc.list(
+                &step
+                    .objections
+                    .iter()
+                    .map(|o| o.sentence())
+                    .collect::<Vec<_>>(),
+            );
+        }
         doc.subsection("Correlations of the physical parameters");
         doc.table(&correlation_table(&step.fit));
         doc.list(&step.fit.warnings);
@@ -422,17 +513,38 @@ pub fn render(inv: &Investigation) -> Result<RenderedReport, ReportError> {
             );
         }
         doc.paragraph(&format!("Verdict: {}", s.verdict));
+        for o in &s.overreach {
+            let words = o.sentence();
+            let mut chars = words.chars();
+            let first: String = chars
+                .next()
+                .map(|c| c.to_uppercase().collect())
+                .unwrap_or_default();
+            doc.paragraph(&format!("{first}{}.", chars.as_str()));
+        }
         if !s.diagnoses.is_empty() {
             doc.paragraph("What the residuals say is missing:");
             doc.list(&s.diagnoses);
         }
         if !s.candidates.is_empty() {
-            let mut t = Table::new(["relaxation tried", "AIC", "change in AIC"]);
+            let mut t = Table::new(["relaxation tried", "AIC", "change in AIC", "accepted"]);
             for c in &s.candidates {
                 t.push_row([
                     c.relaxation.clone(),
                     format!("{:.0}", c.aic),
                     format!("{:+.0}", c.delta_aic),
+                    if c.refused.is_empty() {
+                        "yes".to_string()
+                    } else {
+                        format!(
+                            "no: {}",
+                            c.refused
+                                .iter()
+                                .map(|o| o.sentence())
+                                .collect::<Vec<_>>()
+                                .join("; ")
+                        )
+                    },
                 ]);
             }
             doc.table(&t);
@@ -672,7 +784,7 @@ pub fn summary_text(inv: &Investigation) -> String {
         s.push_str(&format!(
             "  step {i}: {:<45} AIC {:>12.0}  {}\n",
             step.spec.label(),
-            step.fit.aic,
+            step.scoring_aic,
             if step.adequate {
                 "adequate"
             } else {
@@ -706,6 +818,9 @@ pub fn summary_text(inv: &Investigation) -> String {
                 fmt_value_unc(p.value * 1e3, p.std_err.map_or(f64::NAN, |e| e * 1e3), "ms")
             ));
         }
+    }
+    for split in &inv.splits {
+        s.push_str(&format!("{}\n", split.sentence()));
     }
     s.push_str(&format!("{}\n", inv.conclusion));
     s

@@ -29,6 +29,9 @@ pub struct Recipe {
     pub camera: Option<CameraRecipe>,
     /// The bob's geometry, written to rig.toml `[bob]`.
     pub bob: Option<BobRecipe>,
+    /// The sensors' measuring ranges, written to rig.toml `[limits]` (a
+    /// planner keeps proposed runs inside them; the synthetic sensors do not clip).
+    pub limits: Option<LimitsRecipe>,
     /// The true physical parameters.
     pub truth: TruthRecipe,
     /// Sensor and sampling effects of the recorded runs.
@@ -65,6 +68,28 @@ pub struct NominalRecipe {
     pub k_N_per_m: Option<f64>,
     /// Pre-tension guess [N].
     pub pretension_N: Option<f64>,
+}
+
+/// `[limits]`: measuring ranges, as in rig.toml.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsRecipe {
+    /// Potentiometer range.
+    pub angle: Option<RangeRecipe>,
+    /// Ultrasonic range.
+    pub stretch: Option<RangeRecipe>,
+}
+
+/// One measuring range.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RangeRecipe {
+    /// Smallest reading [unit].
+    pub min: f64,
+    /// Largest reading [unit].
+    pub max: f64,
+    /// `deg`/`rad` (angle) or `mm`/`m` (stretch).
+    pub unit: String,
 }
 
 /// `[sensors]`.
@@ -398,6 +423,24 @@ fn validate(r: &Recipe) -> Vec<(String, String)> {
         ("truth.I_cm_kg_m2", r.truth.I_cm_kg_m2),
     ] {
         need(nonneg(v), key, "must be zero or positive");
+    }
+    if let Some(limits) = &r.limits {
+        for (name, range, units) in [
+            ("angle", &limits.angle, ["deg", "rad"]),
+            ("stretch", &limits.stretch, ["mm", "m"]),
+        ] {
+            let Some(range) = range else { continue };
+            need(
+                units.contains(&range.unit.as_str()),
+                &format!("limits.{name}.unit"),
+                &format!("must be one of {}", units.join(", ")),
+            );
+            need(
+                range.min.is_finite() && range.max.is_finite() && range.min < range.max,
+                &format!("limits.{name}"),
+                "min and max must be finite with min < max",
+            );
+        }
     }
     let sensors: Vec<(&str, &SensorRecipe, [&str; 2])> = r
         .sensors
