@@ -67,8 +67,17 @@ fn effects(r: &Recipe) -> Vec<(&'static str, Option<Feature>)> {
     if t.k3_N_per_m3 != 0.0 {
         e.push(("spring stiffening", Some(Feature::SpringCubic)));
     }
-    if r.sensors.as_ref().is_some_and(|s| s.stretch.latency_s > 0.0) {
+    if r.sensors
+        .as_ref()
+        .is_some_and(|s| s.stretch.latency_s > 0.0)
+    {
         e.push(("sensor latency", None));
+    }
+    if t.c_d_N_s2_per_m2 > 0.0 {
+        e.push(("air drag", Some(Feature::AirDrag)));
+    }
+    if t.d_cm_m > 0.0 || t.I_cm_kg_m2 > 0.0 {
+        e.push(("extended bob", Some(Feature::ExtendedBob)));
     }
     e
 }

@@ -371,24 +371,6 @@ fn validate(r: &Recipe) -> Vec<(String, String)> {
     ] {
         need(v.is_none_or(nonneg), key, "must be zero or positive");
     }
-    if let Some(limits) = &r.limits {
-        for (name, range, units) in [
-            ("angle", &limits.angle, ["deg", "rad"]),
-            ("stretch", &limits.stretch, ["mm", "m"]),
-        ] {
-            let Some(range) = range else { continue };
-            need(
-                units.contains(&range.unit.as_str()),
-                &format!("limits.{name}.unit"),
-                &format!("must be one of {}", units.join(", ")),
-            );
-            need(
-                range.min.is_finite() && range.max.is_finite() && range.min < range.max,
-                &format!("limits.{name}"),
-                "min and max must be finite with min < max",
-            );
-        }
-    }
     let camera_runs = r.runs.iter().any(|run| run.format == "camera");
     let sensor_runs = r.runs.iter().any(|run| run.format != "camera");
     need(
@@ -441,6 +423,24 @@ fn validate(r: &Recipe) -> Vec<(String, String)> {
         ("truth.I_cm_kg_m2", r.truth.I_cm_kg_m2),
     ] {
         need(nonneg(v), key, "must be zero or positive");
+    }
+    if let Some(limits) = &r.limits {
+        for (name, range, units) in [
+            ("angle", &limits.angle, ["deg", "rad"]),
+            ("stretch", &limits.stretch, ["mm", "m"]),
+        ] {
+            let Some(range) = range else { continue };
+            need(
+                units.contains(&range.unit.as_str()),
+                &format!("limits.{name}.unit"),
+                &format!("must be one of {}", units.join(", ")),
+            );
+            need(
+                range.min.is_finite() && range.max.is_finite() && range.min < range.max,
+                &format!("limits.{name}"),
+                "min and max must be finite with min < max",
+            );
+        }
     }
     let sensors: Vec<(&str, &SensorRecipe, [&str; 2])> = r
         .sensors

@@ -36,3 +36,4 @@ mod synth_craig;
 mod synth_recipe;
 mod unit_slips;
 mod verdict_size_power;
+mod video_rig;
