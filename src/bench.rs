@@ -172,7 +172,7 @@ pub fn physics_start(runs: &[RunData]) -> Vec<f64> {
 }
 
 /// One simulation benchmark.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct SimBench {
     /// What was simulated.
     pub case: String,
@@ -262,7 +262,7 @@ impl Default for BenchOptions {
 
 /// The joint fit's ratio to the single-run fit, split into the code's part and
 /// the machine's: `ratio on 2 threads = work_ratio / parallel_speedup`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct JointScaling {
     /// Median of the joint fit's time on 1 thread [ms].
     pub joint_one_thread_ms: f64,
@@ -276,7 +276,7 @@ pub struct JointScaling {
 }
 
 /// A timed fit.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct FitBench {
     /// What was fitted.
     pub case: String,
@@ -312,7 +312,7 @@ pub struct FitBench {
 }
 
 /// A timed bootstrap.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct BootstrapBench {
     /// What was bootstrapped.
     pub case: String,
@@ -333,7 +333,7 @@ pub struct BootstrapBench {
 }
 
 /// The multi-start study's rule for "reached the global optimum".
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct OptimumRule {
     /// Final cost within this relative tolerance of the best cost found
     /// (over every start and the fit from the truth).
@@ -353,7 +353,7 @@ impl Default for OptimumRule {
 }
 
 /// One start of the multi-start study.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct StartOutcome {
     /// Start values of the free physical parameters.
     pub start: Vec<f64>,
@@ -374,7 +374,7 @@ pub struct StartOutcome {
 }
 
 /// Result of a multi-start study.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct MultistartSummary {
     /// How the starts were drawn.
     pub distribution: String,
@@ -511,7 +511,7 @@ pub fn multistart(
 }
 
 /// Everything `springid bench` prints.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct BenchReport {
     /// Threads rayon would use by default on this machine.
     pub machine_threads: usize,

@@ -46,7 +46,7 @@ fn decay_writes_json_and_figures_and_is_idempotent() {
     let json = std::fs::read(&json_path).unwrap();
     let v: serde_json::Value = serde_json::from_slice(&json).unwrap();
     assert_eq!(v["decay"]["channel"], "stretch");
-    assert!(v["decay"]["refinement"]["values"].as_array().unwrap().len() >= 3);
+    assert!(v["decay"]["refinement"]["values"].as_object().unwrap().len() >= 3);
     let svg = tmp.path().join("reports/craig-2017/decay-bounce-decay.svg");
     let png = tmp.path().join("reports/craig-2017/decay-bounce-decay.png");
     assert!(std::fs::read_to_string(&svg).unwrap().starts_with("<svg"));
@@ -87,11 +87,13 @@ fn bare_csv_gives_normalised_results_only() {
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["decay"]["si"].is_null());
     assert!(v["decay"]["refinement"].is_null());
-    assert!(v["decay"]["normalised"].as_array().unwrap().len() >= 2);
+    assert!(v["decay"]["normalised"].as_object().unwrap().len() >= 2);
     // No kind declared and both channels: the stretch decays more.
     assert_eq!(v["decay"]["channel"], "stretch");
-    assert!(tmp.path().join("fits/bare/decay-bounce.json").is_file());
-    assert!(tmp.path().join("reports/bare/decay-bounce.png").is_file());
+    // A bare CSV's results go beside it, not under the working directory.
+    assert!(dir.join("decay-bounce.json").is_file());
+    assert!(dir.join("decay-bounce.png").is_file());
+    assert!(!tmp.path().join("fits").exists());
 }
 
 #[test]

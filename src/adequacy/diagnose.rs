@@ -24,7 +24,7 @@ fn damping_term(channel: Channel) -> &'static str {
 }
 
 /// What a diagnosis found, with its numbers.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Finding {
     /// The measurement loses energy faster than the prediction.
@@ -80,7 +80,7 @@ pub enum Finding {
 }
 
 /// A diagnosis: channel, finding and the finding in words.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Diagnosis {
     /// Channel diagnosed.
     pub channel: Channel,
@@ -91,7 +91,7 @@ pub struct Diagnosis {
 }
 
 /// Options of [`diagnose_energy_trend`].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct EnergyTrendOptions {
     /// The decay rates must differ by this many combined standard errors.
@@ -207,7 +207,7 @@ pub fn diagnose_energy_trend(
 }
 
 /// Options of [`diagnose_constant_step`].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct ConstantStepOptions {
     /// The straight-line envelope must fit with an RMS at most this fraction
@@ -292,7 +292,7 @@ pub fn diagnose_constant_step(
 }
 
 /// Options of [`diagnose_frequency_offset`].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct FrequencyOffsetOptions {
     /// Search band (low, high) [Hz] for the dominant peak; `None`: all

@@ -9,7 +9,7 @@ use rustfft::num_complex::Complex;
 use serde::{Deserialize, Serialize};
 
 /// How an envelope was obtained.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum EnvelopeMethod {
     /// Half the peak-to-peak swing between consecutive half-cycle extrema.
@@ -19,7 +19,7 @@ pub enum EnvelopeMethod {
 }
 
 /// Amplitude envelope `A(t)` of an oscillatory signal.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Envelope {
     /// Method.
     pub method: EnvelopeMethod,
@@ -33,7 +33,7 @@ pub struct Envelope {
 }
 
 /// Options of the peak-to-peak envelope.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct PeakEnvelopeOptions {
     /// Hysteresis half-width around the signal mean, channel unit: a new
@@ -219,7 +219,7 @@ pub fn hilbert_envelope(
 }
 
 /// Which envelope shape fits better.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum EnvelopeShape {
     /// `A = A0 exp(-t/tau)`: viscous damping.
@@ -229,7 +229,7 @@ pub enum EnvelopeShape {
 }
 
 /// Exponential and straight-line fits to an envelope.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct DecayFit {
     /// Number of envelope samples used.
     pub n: usize,
@@ -383,7 +383,7 @@ fn weighted_line(x: &[f64], y: &[f64], w: &[f64]) -> Result<Line, AdequacyError>
 }
 
 /// The dominant period of an amplitude envelope.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct EnvelopePeriod {
     /// Period [s].
     pub period_s: f64,
@@ -434,7 +434,7 @@ pub fn envelope_period(envelope: &Envelope) -> Result<EnvelopePeriod, AdequacyEr
 }
 
 /// Energy exchange between two channels (e.g. swing and bounce).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct EnergyExchange {
     /// Dominant envelope period of the first channel [s].
     pub period_a_s: f64,

@@ -33,7 +33,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 
 /// A relaxation of one simplifying assumption.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 pub enum Relaxation {
     /// A model switch.
     Switch(Feature),
@@ -84,7 +84,7 @@ impl Relaxation {
 }
 
 /// A model of the hierarchy plus its measurement assumptions.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ModelSpec {
     /// Model name (`design`, `truth+spring-cubic`, ...).
     pub model: String,
@@ -137,7 +137,7 @@ impl Default for InvestigateOptions {
 }
 
 /// A sensor table refitted and compared with the calibration in rig.toml.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct SensorCheck {
     /// `angle` or `stretch`.
     pub quantity: String,
@@ -154,7 +154,7 @@ pub struct SensorCheck {
 }
 
 /// Residual analysis of one channel of one run under one model.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct ChannelReport {
     /// Channel name.
     pub channel: String,
@@ -167,7 +167,7 @@ pub struct ChannelReport {
 }
 
 /// One run under one model.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct RunReport {
     /// Run name.
     pub run: String,
@@ -178,7 +178,7 @@ pub struct RunReport {
 }
 
 /// A candidate relaxation scored at one step.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct Candidate {
     /// Relaxation tried.
     pub relaxation: String,
@@ -189,7 +189,7 @@ pub struct Candidate {
 }
 
 /// One step of the climb.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct ModelStep {
     /// The model.
     pub spec: ModelSpec,
@@ -212,7 +212,7 @@ pub struct ModelStep {
 }
 
 /// One row of the assumption audit.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct AuditRow {
     /// The simplifying assumption (the documents' words).
     pub assumption: String,
@@ -249,7 +249,7 @@ pub struct SeriesChannel {
 }
 
 /// The whole decision trail.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct Investigation {
     /// Dataset name.
     pub dataset: String,
@@ -354,7 +354,7 @@ fn start_values(previous: Option<&FitSummary>, seeds: &[(String, f64)]) -> Vec<(
     if let Some(prev) = previous {
         for name in &prev.parameter_order {
             let p = &prev.parameters[name];
-            if p.free {
+            if p.is_free() {
                 v.retain(|(n, _)| n != name);
                 v.push((name.clone(), p.value));
             }

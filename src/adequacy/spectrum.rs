@@ -27,7 +27,7 @@ pub(crate) fn fft_in_place(buf: &mut [Complex<f64>], inverse: bool) {
 }
 
 /// A signal on a uniform time grid `t_k = t0 + k dt`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct UniformSignal {
     /// First sample time [s].
     pub t0: f64,
@@ -95,7 +95,7 @@ pub(crate) fn interpolate_linear(
 }
 
 /// Options of the amplitude spectrum.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct SpectrumOptions {
     /// FFT length is `zero_pad * N` (>= 1). Zero padding interpolates the
@@ -111,7 +111,7 @@ impl Default for SpectrumOptions {
 }
 
 /// Single-sided amplitude spectrum of a mean-removed, Hann-windowed signal.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct AmplitudeSpectrum {
     /// Number of (uniform) samples N.
     pub n_samples: usize,
@@ -186,7 +186,7 @@ pub fn amplitude_spectrum(
 }
 
 /// Options of the peak search.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct PeakOptions {
     /// Return at most this many peaks. Default 5.
@@ -223,7 +223,7 @@ impl Default for PeakOptions {
 }
 
 /// A spectral peak.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct SpectralPeak {
     /// Peak frequency [Hz], refined between bins by Gaussian (log-parabolic)
     /// interpolation, exact for a Gaussian-shaped lobe and close for Hann.
@@ -321,7 +321,7 @@ pub fn dominant_peak(
 }
 
 /// A frequency the model itself produces.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ModelFrequency {
     /// Name in words ("the bounce frequency").
     pub name: String,
@@ -356,7 +356,7 @@ pub fn spring_pendulum_frequencies(bounce_hz: f64, swing_hz: f64) -> Vec<ModelFr
 
 /// How close a peak must be to a model frequency to be attributed to it:
 /// within `max(absolute_hz, relative * f_model)`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct FrequencyTolerance {
     /// Relative tolerance (dimensionless). Default 0.03 (3 %): a fit with a
@@ -377,7 +377,7 @@ impl Default for FrequencyTolerance {
 }
 
 /// A residual peak that lies near a model frequency.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct PeakFlag {
     /// The residual peak.
     pub peak: SpectralPeak,
@@ -432,7 +432,7 @@ pub fn flag_model_peaks(
 }
 
 /// Spectrum, dominant peaks and model-frequency flags of a residual in one call.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ResidualSpectrum {
     /// Natural resolution [Hz].
     pub resolution_hz: f64,

@@ -49,7 +49,7 @@ pub fn residual_rms(y: &[f64], y_hat: &[f64]) -> Result<f64, AdequacyError> {
 }
 
 /// Chi-square of a residual against a known noise floor.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ChiSquareTest {
     /// Number of samples N.
     pub n: usize,
@@ -135,7 +135,7 @@ pub fn chi_square_test(
 }
 
 /// How to estimate the noise floor from differences of the measured signal.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct NoiseFloorOptions {
     /// Difference order d (1..=4). Default 3: the third difference of a
@@ -157,7 +157,7 @@ impl Default for NoiseFloorOptions {
 }
 
 /// A noise-floor estimate from the data alone.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct NoiseFloorEstimate {
     /// Estimated noise standard deviation, channel unit.
     pub sigma: f64,
@@ -271,7 +271,7 @@ fn binomial(n: usize, k: usize) -> f64 {
 }
 
 /// Options of the residual whiteness test.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct WhitenessOptions {
     /// Largest lag L (samples). Default 25 (MATLAB `resid`).
@@ -295,7 +295,7 @@ impl Default for WhitenessOptions {
 }
 
 /// Residual whiteness: autocorrelation with bounds and the Ljung–Box test.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct WhitenessTest {
     /// Number of samples N.
     pub n: usize,
@@ -414,7 +414,7 @@ pub(crate) fn chi_square_sf(x: f64, dof: f64) -> f64 {
 }
 
 /// Which likelihood the information criteria use.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum CriterionForm {
     /// Noise sigma known (per channel): `-2 ln L = chi2 + const`, so
@@ -427,7 +427,7 @@ pub enum CriterionForm {
 
 /// AIC, AICc and BIC of a Gaussian least-squares fit. Lower is better; only
 /// differences between models fitted to the same data mean anything.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct InformationCriteria {
     /// Likelihood form used.
     pub form: CriterionForm,
@@ -504,7 +504,7 @@ impl InformationCriteria {
 }
 
 /// One run's estimate of a parameter.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct RunEstimate {
     /// Run identifier.
     pub run: String,
@@ -515,7 +515,7 @@ pub struct RunEstimate {
 }
 
 /// A run whose estimate disagrees with the others.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct RunPull {
     /// Run identifier.
     pub run: String,
@@ -527,7 +527,7 @@ pub struct RunPull {
 }
 
 /// Cross-run consistency of one parameter.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ConsistencyTest {
     /// Parameter name.
     pub parameter: String,

@@ -31,26 +31,31 @@ use serde::{Deserialize, Serialize};
 /// - `min_fit_percent = None`: fit % is always reported, and when a minimum
 ///   is set it can only reject; it never makes a model adequate by itself
 ///   (a noise-free 99 % fit can still leave structured residuals).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(default, deny_unknown_fields)]
 pub struct AdequacyThresholds {
     /// Largest allowed reduced chi-square `sum((r/sigma)^2)/(N - p)`.
     #[serde(with = "off_or")]
+    #[schemars(schema_with = "off_or::schema")]
     pub max_reduced_chi_square: Option<f64>,
     /// Smallest allowed upper-tail chi-square p-value `P(X >= chi2)`.
     #[serde(with = "off_or")]
+    #[schemars(schema_with = "off_or::schema")]
     pub min_chi_square_p: Option<f64>,
     /// Confidence of the reported reduced chi-square interval. Default 0.99.
     pub chi_square_confidence: f64,
     /// Largest allowed number of autocorrelation lags outside the bounds;
     /// `None` disables the rule.
     #[serde(with = "off_or")]
+    #[schemars(schema_with = "off_or::schema")]
     pub max_lags_outside: Option<usize>,
     /// Smallest allowed Ljung–Box p-value; `None` disables the rule.
     #[serde(with = "off_or")]
+    #[schemars(schema_with = "off_or::schema")]
     pub min_ljung_box_p: Option<f64>,
     /// Smallest allowed fit % (reject-only); `None`: reported, not judged.
     #[serde(with = "off_or")]
+    #[schemars(schema_with = "off_or::schema")]
     pub min_fit_percent: Option<f64>,
     /// Lags, bound confidence and Ljung–Box dof of the whiteness test
     /// (a `[whiteness]` table in TOML).
@@ -193,6 +198,11 @@ mod off_or {
         Word(String),
     }
 
+    /// JSON Schema of the field: a number, or the word "off".
+    pub fn schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({ "anyOf": [{ "type": "number" }, { "const": "off" }] })
+    }
+
     pub fn serialize<S: Serializer, T: Serialize>(v: &Option<T>, s: S) -> Result<S::Ok, S::Error> {
         match v {
             Some(x) => x.serialize(s),
@@ -216,7 +226,7 @@ mod off_or {
 }
 
 /// The statistics a verdict is based on, for one run-channel.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ChannelStatistics {
     /// Number of samples N.
     pub n: usize,
@@ -233,7 +243,7 @@ pub struct ChannelStatistics {
 }
 
 /// Which rule a check applies.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Rule {
     /// Reduced chi-square at most a maximum.
@@ -249,7 +259,7 @@ pub enum Rule {
 }
 
 /// One rule applied to one run-channel.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct RuleCheck {
     /// The rule.
     pub rule: Rule,
@@ -260,7 +270,7 @@ pub struct RuleCheck {
 }
 
 /// The verdict for one run-channel.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ChannelVerdict {
     /// All set rules passed.
     pub adequate: bool,
@@ -271,7 +281,7 @@ pub struct ChannelVerdict {
 }
 
 /// Statistics and verdict for one run-channel.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ChannelAssessment {
     /// The statistics.
     pub statistics: ChannelStatistics,

@@ -99,7 +99,7 @@ impl Default for LinearOptions {
 
 /// Result of a linear least-squares fit. Units follow the columns of the design
 /// and the response: estimate j is in [response unit / column-j unit].
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct LinearFit {
     /// Parameter estimates beta.
     pub estimates: Vec<f64>,

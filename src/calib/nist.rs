@@ -43,7 +43,7 @@ pub enum NistError {
 }
 
 /// One certified parameter.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct CertifiedParameter {
     /// "B0", "B1", ...
     pub name: String,
@@ -210,7 +210,7 @@ pub fn lre(value: f64, certified: f64) -> f64 {
 }
 
 /// One row of the LRE table.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct LreRow {
     /// Dataset name.
     pub dataset: String,
@@ -280,6 +280,17 @@ pub fn nist_linear_table(dir: &Path) -> Result<Vec<LreRow>, NistError> {
     let mut rows = Vec::new();
     for name in NIST_LINEAR_SETS {
         let ds = read_nist_linear(&dir.join(format!("{name}.dat")))?;
+        rows.extend(lre_rows(&ds)?);
+    }
+    Ok(rows)
+}
+
+/// [`nist_linear_table`] on the copies of the sets carried in the binary.
+pub fn nist_linear_table_embedded() -> Result<Vec<LreRow>, NistError> {
+    let mut rows = Vec::new();
+    for name in NIST_LINEAR_SETS {
+        let text = crate::strd::embedded(name).expect("every StRD linear set is embedded");
+        let ds = parse_nist_linear(name, &format!("(embedded) {name}.dat"), text)?;
         rows.extend(lre_rows(&ds)?);
     }
     Ok(rows)

@@ -142,7 +142,7 @@ impl Default for PullOptions {
 }
 
 /// Role of a point in the fit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PointRole {
     /// extension > threshold: a residual of the line
@@ -152,7 +152,7 @@ pub enum PointRole {
 }
 
 /// Per-point outcome.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct PointResult {
     /// File line.
     pub line: usize,
@@ -177,7 +177,7 @@ pub struct PointResult {
 }
 
 /// Result of the quadratic-term test.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct LinearityTest {
     /// Curvature k2 of F = Ft + k x + k2 x^2 [N/m^2].
     pub k2: Estimate,
@@ -194,7 +194,7 @@ pub struct LinearityTest {
 }
 
 /// Separate lines for the load and unload branches.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct BranchAnalysis {
     /// Fit of the loading branch alone.
     pub load: BranchLine,
@@ -217,20 +217,21 @@ pub struct BranchAnalysis {
 }
 
 /// One branch's line (unconstrained least squares on its line points).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct BranchLine {
     /// Points on the line.
     pub n: usize,
     /// Stiffness [N/m].
     pub k: Estimate,
     /// Intercept (pre-tension) [N].
+    #[serde(rename = "Ft")]
     pub ft: Estimate,
     /// Residual SD [N].
     pub residual_sd_n: f64,
 }
 
 /// Summary of the robust (Huber) fit.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct RobustSummary {
     /// Tuning constant in MAD-scale units.
     pub huber_c: f64,
@@ -243,13 +244,14 @@ pub struct RobustSummary {
 }
 
 /// Deming (errors in both variables) line.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct DemingFit {
     /// Variance ratio var(force error)/var(extension error) [N^2/m^2].
     pub lambda: f64,
     /// Slope k [N/m], SE by jackknife.
     pub k: Estimate,
     /// Intercept Ft [N], SE by jackknife.
+    #[serde(rename = "Ft")]
     pub ft: Estimate,
     /// True when the unconstrained intercept fell below Ft's lower bound (the
     /// pull test's `ft_lower_bound_n`), so Ft sits on the bound and k is the
@@ -258,7 +260,7 @@ pub struct DemingFit {
 }
 
 /// Full pull-test result (serialises to `fits/<dataset>/calibration.json`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct PullFit {
     /// "least squares" or "Huber IRLS".
     pub method: String,
@@ -273,6 +275,7 @@ pub struct PullFit {
     /// Stiffness k [N/m].
     pub k: Estimate,
     /// Pre-tension Ft [N].
+    #[serde(rename = "Ft")]
     pub ft: Estimate,
     /// Lower bound on Ft implied by the data: max(0, forces of bound points) [N].
     pub ft_lower_bound_n: f64,
@@ -592,8 +595,8 @@ pub fn fit_pull_test(points: &[PullPoint], opts: &PullOptions) -> Result<PullFit
             [line.fit.covariance[1][0], line.fit.covariance[1][1]],
         ]
     };
-    let k_est = Estimate::with_t(line.k, covariance[1][1].sqrt(), dof, opts.confidence);
-    let mut ft_est = Estimate::with_t(line.ft, covariance[0][0].sqrt(), dof, opts.confidence);
+    let k_est = Estimate::with_t(line.k, covariance[1][1].sqrt(), dof, opts.confidence, "N/m");
+    let mut ft_est = Estimate::with_t(line.ft, covariance[0][0].sqrt(), dof, opts.confidence, "N");
     // The interval is intersected with the feasible set Ft >= bound.
     ft_est.ci_low = ft_est.ci_low.max(bound);
     // R^2 about the weighted mean of the line forces (same SST for both active sets).
@@ -609,7 +612,7 @@ pub fn fit_pull_test(points: &[PullPoint], opts: &PullOptions) -> Result<PullFit
         let var = g[0] * g[0] * covariance[0][0]
             + 2.0 * g[0] * g[1] * covariance[0][1]
             + g[1] * g[1] * covariance[1][1];
-        Estimate::with_t(rs, var.sqrt(), dof, opts.confidence)
+        Estimate::with_t(rs, var.sqrt(), dof, opts.confidence, "m")
     });
 
     // Per-point residuals, studentised with the active-set leverage.
@@ -708,11 +711,12 @@ pub fn fit_pull_test(points: &[PullPoint], opts: &PullOptions) -> Result<PullFit
 }
 
 /// F = Ft + k x + k3 x^3 fitted to the points on the line.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct CubicLaw {
     /// Spring constant at zero extension [N/m].
     pub k: Estimate,
     /// Pre-tension [N].
+    #[serde(rename = "Ft")]
     pub ft: Estimate,
     /// Cubic coefficient [N/m^3].
     pub k3: Estimate,
@@ -740,19 +744,20 @@ fn cubic_law(
             ..LinearOptions::default()
         },
     )?;
-    let est = |i: usize| {
+    let est = |i: usize, unit: &'static str| {
         Estimate::with_t(
             fit.estimates[i],
             fit.std_errors[i],
             fit.dof,
             opts.confidence,
+            unit,
         )
     };
     let p = t_two_sided_p(fit.estimates[2] / fit.std_errors[2], fit.dof);
     Ok(Some(CubicLaw {
-        ft: est(0),
-        k: est(1),
-        k3: est(2),
+        ft: est(0, "N"),
+        k: est(1, "N/m"),
+        k3: est(2, "N/m^3"),
         residual_sd_n: fit.residual_sd,
         significant: p < opts.significance,
     }))
@@ -795,7 +800,7 @@ fn linearity_test(
         )
     };
     Ok(Some(LinearityTest {
-        k2: Estimate::with_t(k2, se, fit.dof, opts.confidence),
+        k2: Estimate::with_t(k2, se, fit.dof, opts.confidence, "N/m^2"),
         t,
         dof: fit.dof,
         p_value: p,
@@ -809,8 +814,8 @@ fn branch_line(x: &[f64], f: &[f64], conf: f64) -> Result<(BranchLine, f64), Pul
     Ok((
         BranchLine {
             n: x.len(),
-            k: Estimate::with_t(fit.estimates[1], fit.std_errors[1], fit.dof, conf),
-            ft: Estimate::with_t(fit.estimates[0], fit.std_errors[0], fit.dof, conf),
+            k: Estimate::with_t(fit.estimates[1], fit.std_errors[1], fit.dof, conf, "N/m"),
+            ft: Estimate::with_t(fit.estimates[0], fit.std_errors[0], fit.dof, conf, "N"),
             residual_sd_n: fit.residual_sd,
         },
         fit.rss,
@@ -969,8 +974,8 @@ fn deming_fit(x: &[f64], f: &[f64], lambda: f64, ft_min: f64, conf: f64) -> Demi
     let se_k = jk(&|v| v.1);
     DemingFit {
         lambda,
-        k: Estimate::with_t(k, se_k, n - 2, conf),
-        ft: Estimate::with_t(ft, se_ft, n - 2, conf),
+        k: Estimate::with_t(k, se_k, n - 2, conf, "N/m"),
+        ft: Estimate::with_t(ft, se_ft, n - 2, conf, "N"),
         ft_at_bound,
     }
 }

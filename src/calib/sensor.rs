@@ -72,7 +72,7 @@ impl Default for SensorOptions {
 }
 
 /// A fitted sensor calibration.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct SensorFit {
     /// Channel ("angle" or "stretch").
     pub quantity: String,
@@ -82,7 +82,12 @@ pub struct SensorFit {
     pub degree: usize,
     /// Coefficients c_0..c_degree of value = sum c_j V^j [unit / V^j]: c_0 is
     /// the offset [unit], c_1 the gain [unit/V].
+    #[serde(skip)]
     pub coefficients: Vec<Estimate>,
+    /// The same coefficients by name, as JSON gives them: `offset` (c_0),
+    /// `gain` (c_1), then `c2`, `c3`, ... each with its unit.
+    #[serde(rename = "coefficients")]
+    pub named_coefficients: crate::estimate::Estimates,
     /// Residual SD [unit].
     pub residual_sd: f64,
     /// R^2 (centred).
@@ -149,13 +154,29 @@ pub fn fit_sensor(
         .estimates
         .iter()
         .zip(&fit.std_errors)
-        .map(|(v, s)| Estimate::with_t(*v, *s, fit.dof, opts.confidence))
+        .map(|(v, s)| Estimate::with_t(*v, *s, fit.dof, opts.confidence, ""))
+        .collect::<Vec<_>>();
+    let value_unit = table.unit.as_str();
+    let named_coefficients = coefficients
+        .iter()
+        .enumerate()
+        .map(|(j, c)| {
+            let (name, unit) = match j {
+                0 => ("offset".to_string(), value_unit.to_string()),
+                1 => ("gain".to_string(), format!("{value_unit}/V")),
+                _ => (format!("c{j}"), format!("{value_unit}/V^{j}")),
+            };
+            let mut e = crate::estimate::Estimate::from(*c);
+            e.unit = unit;
+            (name, e)
+        })
         .collect();
     Ok(SensorFit {
         quantity: table.quantity.clone(),
         unit: table.unit.as_str(),
         degree: opts.degree,
         coefficients,
+        named_coefficients,
         residual_sd: fit.residual_sd,
         r_squared: fit.r_squared,
         dof: fit.dof,

@@ -43,6 +43,26 @@ pub struct CalibrateSensorArgs {
 
 pub fn run(a: &CalibrateArgs) -> anyhow::Result<()> {
     let ds = load_dataset(&a.dataset)?;
+    let name = dataset_dir_name(&a.dataset);
+    let stem = if a.robust {
+        "calibration-robust"
+    } else {
+        "calibration"
+    };
+    let path = a.fits_dir.join(&name).join(format!("{stem}.json"));
+    let options = vec![
+        ("robust", a.robust.to_string()),
+        ("deming", format!("{:?}", a.deming)),
+    ];
+    let mut inputs = std::collections::BTreeMap::new();
+    if let Some(h) = ds.input_sha256.get("pull-test.csv") {
+        inputs.insert("pull-test.csv".to_string(), h.clone());
+    }
+    if let Some(h) = ds.input_sha256.get("rig.toml") {
+        inputs.insert("rig.toml".to_string(), h.clone());
+    }
+    let made_from = super::outputs::fingerprint("calibrate", &options, &inputs);
+    super::outputs::refuse_before_work(&path, &made_from, a.force)?;
     let points = ds
         .pull_test
         .as_ref()
@@ -56,22 +76,29 @@ pub fn run(a: &CalibrateArgs) -> anyhow::Result<()> {
     };
     let fit = fit_pull_test(points, &opts)
         .map_err(|e| BadInput(format!("{}: {e}", ds.root.join("pull-test.csv").display())))?;
-    let name = dataset_dir_name(&a.dataset);
-    let json = serde_json::to_string_pretty(&serde_json::json!({
-        "dataset": ds.name,
-        "pull_test": fit,
-        "provenance": {
-            "toolkit_version": springid::io::toolkit_version(),
-            "input_sha256": ds.input_sha256.get("pull-test.csv"),
-            "options": { "robust": a.robust, "deming": a.deming },
-        }
-    }))? + "\n";
-    let stem = if a.robust {
-        "calibration-robust"
-    } else {
-        "calibration"
+    let mut estimates = springid::estimate::Estimates::new();
+    estimates.insert("k".into(), fit.k.into());
+    estimates.insert("Ft".into(), fit.ft.into());
+    if let Some(rs) = fit.static_stretch_m {
+        estimates.insert("rs".into(), rs.into());
+    }
+    let body = springid::schema::CalibrationBody {
+        dataset: ds.name.clone(),
+        estimates,
+        pull_test: fit.clone(),
+        provenance: springid::schema::Provenance {
+            toolkit_version: springid::io::toolkit_version(),
+            input_sha256: inputs,
+            options: options
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.clone()))
+                .collect(),
+        },
     };
-    let path = a.fits_dir.join(&name).join(format!("{stem}.json"));
+    let json =
+        springid::estimate::Document::new(springid::estimate::DocumentKind::Calibration, body)
+            .made_from(&made_from)
+            .to_json()?;
     springid::io::write_output(&path, json.as_bytes(), a.force)?;
     let fig = springid::report::views::pull_test_figure(&fit, &ds.name);
     let fig_stem = if a.robust {
@@ -84,13 +111,8 @@ pub fn run(a: &CalibrateArgs) -> anyhow::Result<()> {
         super::emit(&json)?;
     } else {
         super::emit(&render_text(&fit))?;
-        eprintln!(
-            "wrote {}, {}, {}",
-            path.display(),
-            saved.svg_path.display(),
-            saved.png_path.display()
-        );
     }
+    super::outputs::print_written(&[&path, &saved.svg_path, &saved.png_path]);
     Ok(())
 }
 
@@ -105,7 +127,11 @@ pub fn run_sensor(a: &CalibrateSensorArgs) -> anyhow::Result<()> {
     )
     .map_err(|e| BadInput(e.to_string()))?;
     if a.json {
-        super::emit(&(serde_json::to_string_pretty(&fit)? + "\n"))?;
+        let doc = springid::estimate::Document::new(
+            springid::estimate::DocumentKind::SensorCalibration,
+            &fit,
+        );
+        super::emit(&doc.to_json()?)?;
     } else {
         super::emit(&fit.render_text())?;
         if let Ok(toml) = fit.render_toml() {

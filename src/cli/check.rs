@@ -14,7 +14,9 @@ pub fn run(a: &CheckArgs) -> anyhow::Result<()> {
     let ds = load_dataset(&a.dataset)?;
     let summary = summarise(&ds);
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&summary)?);
+        let doc =
+            springid::estimate::Document::new(springid::estimate::DocumentKind::Check, &summary);
+        super::emit(&doc.to_json()?)?;
     } else {
         print!("{}", summary.render_text());
         println!(

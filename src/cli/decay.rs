@@ -28,12 +28,16 @@ pub struct DecayArgs {
     /// Skip the ODE refinement.
     #[arg(long)]
     no_refine: bool,
-    /// Output folder for fits.
-    #[arg(long, default_value = "fits")]
-    fits_dir: PathBuf,
-    /// Output folder for reports (figures).
-    #[arg(long, default_value = "reports")]
-    reports_dir: PathBuf,
+    /// Output folder for fits (dataset runs; default fits/).
+    #[arg(long)]
+    fits_dir: Option<PathBuf>,
+    /// Output folder for reports (dataset runs; default reports/).
+    #[arg(long)]
+    reports_dir: Option<PathBuf>,
+    /// Output folder for every result (JSON and figures); for a bare run CSV
+    /// the default is the CSV's own folder.
+    #[arg(long)]
+    out: Option<PathBuf>,
 }
 
 /// `x/runs/name` or `x/runs/name.csv` -> the CSV path.
@@ -94,6 +98,35 @@ pub fn run(a: &DecayArgs) -> anyhow::Result<()> {
                 (None, run, dataset_dir_name(folder), hashes)
             }
         };
+    // Where the results go: beside a bare CSV (or --out); for a dataset run,
+    // fits/<dataset>/ and reports/<dataset>/ (or --out, --fits-dir, --reports-dir).
+    let (json_dir, fig_dir) = match (&a.out, &ds) {
+        (Some(out), _) => (out.clone(), out.clone()),
+        (None, Some(_)) => (
+            a.fits_dir
+                .clone()
+                .unwrap_or_else(|| "fits".into())
+                .join(&dataset),
+            a.reports_dir
+                .clone()
+                .unwrap_or_else(|| "reports".into())
+                .join(&dataset),
+        ),
+        (None, None) => {
+            let beside = csv.parent().unwrap_or(Path::new(".")).to_path_buf();
+            (
+                a.fits_dir.clone().unwrap_or_else(|| beside.clone()),
+                a.reports_dir.clone().unwrap_or(beside),
+            )
+        }
+    };
+    let path = json_dir.join(format!("decay-{}.json", run.name));
+    let options = vec![
+        ("channel", format!("{:?}", a.channel)),
+        ("no_refine", a.no_refine.to_string()),
+    ];
+    let made_from = super::outputs::fingerprint("decay", &options, &hashes);
+    super::outputs::refuse_before_work(&path, &made_from, a.force)?;
     let opts = DecayOptions {
         rig: ds
             .as_ref()
@@ -139,11 +172,9 @@ pub fn run(a: &DecayArgs) -> anyhow::Result<()> {
         },
     }
     report.decay = result;
-    let json = serde_json::to_string_pretty(&report)? + "\n";
-    let path = a
-        .fits_dir
-        .join(&dataset)
-        .join(format!("decay-{}.json", run.name));
+    let json = springid::estimate::Document::new(springid::estimate::DocumentKind::Decay, &report)
+        .made_from(&made_from)
+        .to_json()?;
     springid::io::write_output(&path, json.as_bytes(), a.force)?;
     let y = match channel {
         Channel::Stretch => run.stretch_m.as_deref(),
@@ -157,12 +188,8 @@ pub fn run(a: &DecayArgs) -> anyhow::Result<()> {
         &dataset,
         prediction.as_deref(),
     );
-    let saved = springid::report::save_both(
-        &fig,
-        &a.reports_dir.join(&dataset),
-        &format!("decay-{}", run.name),
-        a.force,
-    )?;
+    let saved =
+        springid::report::save_both(&fig, &fig_dir, &format!("decay-{}", run.name), a.force)?;
     if a.json {
         super::emit(&json)?;
     } else {
@@ -172,12 +199,7 @@ pub fn run(a: &DecayArgs) -> anyhow::Result<()> {
             text.push_str(&format!("\nrefinement: none ({s})\n"));
         }
         super::emit(&text)?;
-        eprintln!(
-            "wrote {}, {}, {}",
-            path.display(),
-            saved.svg_path.display(),
-            saved.png_path.display()
-        );
     }
+    super::outputs::print_written(&[&path, &saved.svg_path, &saved.png_path]);
     Ok(())
 }

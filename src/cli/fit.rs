@@ -1,5 +1,6 @@
 use super::BadInput;
 use springid::data::load_dataset;
+use springid::estimate::{Document, DocumentKind};
 use springid::fit::bootstrap::{bootstrap, BootstrapOptions};
 use springid::fit::dynamic::DynamicOptions;
 use springid::fit::identify::{prepare, solve, summarise, IdentifyRequest};
@@ -108,8 +109,41 @@ pub fn dataset_dir_name(path: &Path) -> String {
         .unwrap_or_else(|| "dataset".into())
 }
 
+/// The options that shape a fit's result (not output flags), in a fixed order.
+fn result_options(a: &FitArgs) -> Vec<(&'static str, String)> {
+    vec![
+        ("model", a.model.clone()),
+        ("runs", a.runs.join(",")),
+        (
+            "free",
+            a.free.as_ref().map(|f| f.join(",")).unwrap_or_default(),
+        ),
+        ("fix", a.fix.clone()),
+        ("start", a.start.clone()),
+        ("offsets", a.offsets.to_string()),
+        ("prior", a.prior.join(",")),
+        ("noise", a.noise.clone()),
+        ("robust", a.robust.clone().unwrap_or_default()),
+        ("latency", a.latency.join(",")),
+        ("bootstrap", a.bootstrap.to_string()),
+        ("seed", a.seed.to_string()),
+        ("no_continuation", a.no_continuation.to_string()),
+    ]
+}
+
 pub fn run(a: &FitArgs) -> anyhow::Result<()> {
     let ds = load_dataset(&a.dataset)?;
+    // Named by what made it (model and an options tag), so a fit with other
+    // options never collides with another fit or with `investigate`'s files;
+    // a refusal to replace it is decided here, before the work.
+    let options = result_options(a);
+    let made_from = super::outputs::fingerprint("fit", &options, &ds.input_sha256);
+    let path = a.fits_dir.join(dataset_dir_name(&a.dataset)).join(format!(
+        "fit-{}-{}.json",
+        a.model.replace('+', "_"),
+        super::outputs::options_tag(&options)
+    ));
+    super::outputs::refuse_before_work(&path, &made_from, a.force)?;
     let model = SpringPendulum::from_name(&a.model)?;
     let fixed = parse_assignments(&a.fix)?;
     let mut values = parse_assignments(&a.start)?;
@@ -169,17 +203,22 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
             format!("{} replicates, seed {}", a.bootstrap, a.seed),
         );
     }
-    let json = serde_json::to_string_pretty(&summary)? + "\n";
-    let path = a
-        .fits_dir
-        .join(dataset_dir_name(&a.dataset))
-        .join(format!("{}.json", summary.model));
+    let converged = summary.converged;
+    let doc = Document::new(DocumentKind::Fit, &summary).made_from(&made_from);
+    let json = doc.to_json()?;
     springid::io::write_output(&path, json.as_bytes(), a.force)?;
     if a.json {
         super::emit(&json)?;
     } else {
         super::emit(&springid::report::fit_text::fit_table(&summary))?;
-        eprintln!("wrote {}", path.display());
+    }
+    super::outputs::print_written(&[&path]);
+    if !converged {
+        return Err(super::NoTrustworthyResult(format!(
+            "the fit did not converge ({}); the result written is not trustworthy",
+            summary.termination
+        ))
+        .into());
     }
     Ok(())
 }

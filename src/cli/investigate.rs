@@ -3,6 +3,7 @@ use super::BadInput;
 use springid::adequacy::investigate::{investigate, InvestigateOptions};
 use springid::adequacy::verdict::AdequacyThresholds;
 use springid::data::load_dataset;
+use springid::estimate::{Document, DocumentKind};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -26,6 +27,9 @@ pub struct InvestigateArgs {
     /// Output folder for reports.
     #[arg(long, default_value = "reports")]
     reports_dir: PathBuf,
+    /// Print investigation.json to stdout (instead of the summary).
+    #[arg(long)]
+    json: bool,
 }
 
 static BAR: OnceLock<indicatif::ProgressBar> = OnceLock::new();
@@ -72,9 +76,19 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
         validate: a.validate.clone(),
         ..InvestigateOptions::default()
     };
+    let mut options = vec![(
+        "validate",
+        a.validate.as_ref().map(|v| v.join(",")).unwrap_or_default(),
+    )];
     if let Some(p) = &a.thresholds {
         opts.thresholds = load_thresholds(p)?;
+        options.push(("thresholds", format!("{:?}", opts.thresholds)));
     }
+    let name = dataset_dir_name(&a.dataset);
+    let fits = a.fits_dir.join(&name);
+    let reports = a.reports_dir.join(&name);
+    let made_from = super::outputs::fingerprint("investigate", &options, &ds.input_sha256);
+    super::outputs::refuse_before_work(&fits.join("investigation.json"), &made_from, a.force)?;
     if std::io::stderr().is_terminal() {
         let bar = indicatif::ProgressBar::new_spinner();
         bar.enable_steady_tick(std::time::Duration::from_millis(120));
@@ -85,27 +99,33 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
     if let Some(bar) = BAR.get() {
         bar.finish_and_clear();
     }
-    let name = dataset_dir_name(&a.dataset);
-    let fits = a.fits_dir.join(&name);
-    let reports = a.reports_dir.join(&name);
     let mut files: Vec<(PathBuf, Vec<u8>)> = vec![];
     for step in &inv.steps {
-        let json = serde_json::to_string_pretty(&step.fit)? + "\n";
+        let json = Document::new(DocumentKind::Fit, &step.fit)
+            .made_from(&made_from)
+            .to_json()?;
         files.push((
             fits.join(format!("{}.json", step.spec.label())),
             json.into_bytes(),
         ));
     }
+    let inv_json = Document::new(DocumentKind::Investigation, &inv)
+        .made_from(&made_from)
+        .to_json()?;
     files.push((
         fits.join("investigation.json"),
-        (serde_json::to_string_pretty(&inv)? + "\n").into_bytes(),
+        inv_json.clone().into_bytes(),
     ));
     let report = springid::report::investigation::render(&inv)?;
     for (file, bytes) in report.files {
         files.push((reports.join(file), bytes));
     }
     write_all(&files, a.force)?;
-    super::emit(&report.summary_text)?;
+    if a.json {
+        super::emit(&inv_json)?;
+    } else {
+        super::emit(&report.summary_text)?;
+    }
     eprintln!(
         "wrote {} files under {} and {}; open {}",
         files.len(),

@@ -6,6 +6,7 @@ mod decay;
 mod fit;
 mod investigate;
 mod nist;
+mod outputs;
 mod simulate;
 mod synth;
 
@@ -70,6 +71,12 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct BadInput(pub String);
+
+/// Marks an error as the analysis finishing without a trustworthy result
+/// (exit code 1: did not converge, not identifiable).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct NoTrustworthyResult(pub String);
 
 /// Whether an error is bad input (exit code 2) rather than a failure of the tool.
 pub fn is_bad_input(err: &anyhow::Error) -> bool {

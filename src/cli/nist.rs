@@ -2,27 +2,42 @@ use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
 pub struct NistArgs {
-    /// Folder with the NIST StRD .dat files.
-    #[arg(long, default_value = "tests/data/nist")]
-    dir: PathBuf,
+    /// Folder with NIST StRD .dat files (default: the copies inside the binary).
+    #[arg(long)]
+    dir: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     json: bool,
 }
 
 pub fn linear(a: &NistArgs) -> anyhow::Result<()> {
-    let rows = springid::calib::nist::nist_linear_table(&a.dir)?;
+    let rows = match &a.dir {
+        Some(dir) => springid::calib::nist::nist_linear_table(dir)?,
+        None => springid::calib::nist::nist_linear_table_embedded()?,
+    };
     if a.json {
-        super::emit(&(serde_json::to_string_pretty(&rows)? + "\n"))
+        let doc = springid::estimate::Document::new(
+            springid::estimate::DocumentKind::NistLinear,
+            springid::schema::NistLinearBody { rows },
+        );
+        super::emit(&doc.to_json()?)
     } else {
         super::emit(&springid::calib::nist::render_lre_table(&rows))
     }
 }
 
 pub fn nonlinear(a: &NistArgs) -> anyhow::Result<()> {
-    let report = springid::fit::nist::run_suite(&a.dir, &springid::fit::nist::suite_options())?;
+    let options = springid::fit::nist::suite_options();
+    let report = match &a.dir {
+        Some(dir) => springid::fit::nist::run_suite(dir, &options)?,
+        None => springid::fit::nist::run_suite_embedded(&options)?,
+    };
     if a.json {
-        super::emit(&(serde_json::to_string_pretty(&report)? + "\n"))
+        let doc = springid::estimate::Document::new(
+            springid::estimate::DocumentKind::NistNonlinear,
+            &report,
+        );
+        super::emit(&doc.to_json()?)
     } else {
         super::emit(&report.render_text())
     }

@@ -1,5 +1,6 @@
 use super::BadInput;
 use springid::data::{load_rig, run_csv};
+use springid::estimate::{Document, DocumentKind};
 use springid::model::params::{parameter_vector, parse_assignments};
 use springid::model::{Model, SpringPendulum};
 use springid::sim::{simulate, Tolerances};
@@ -34,6 +35,9 @@ pub struct SimulateArgs {
     /// Replace an existing --out file.
     #[arg(long)]
     force: bool,
+    /// Print what was simulated as JSON (with the series when there is no --out).
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -47,6 +51,9 @@ pub struct LinearizeArgs {
     /// Parameter values, e.g. k=172.8,Ft=5.71.
     #[arg(long, default_value = "")]
     set: String,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -69,6 +76,9 @@ pub struct BenchArgs {
     /// Print every multi-start outcome, not only the summary.
     #[arg(long)]
     verbose: bool,
+    /// JSON (the only output form of bench; accepted for uniformity).
+    #[arg(long)]
+    json: bool,
 }
 
 fn model_and_params(
@@ -80,6 +90,16 @@ fn model_and_params(
     let model = SpringPendulum::from_name(model)?;
     let p = parameter_vector(&model, &info.rig, &info.nominal, &parse_assignments(set)?)?;
     Ok((model, p))
+}
+
+/// Parameter values by MODEL.md name.
+fn named_values(model: &SpringPendulum, p: &[f64]) -> std::collections::BTreeMap<String, f64> {
+    model
+        .parameters()
+        .iter()
+        .zip(p)
+        .map(|(s, v)| (s.name.to_string(), *v))
+        .collect()
 }
 
 pub fn run(a: &SimulateArgs) -> anyhow::Result<()> {
@@ -109,18 +129,39 @@ pub fn run(a: &SimulateArgs) -> anyhow::Result<()> {
     };
     let traj = simulate(&model, &p, &x0, 0.0, &times, &tol, None)?;
     let csv = run_csv(&times, Some(&traj.series(0)), Some(&traj.series(1)));
-    match &a.out {
-        Some(path) => {
-            springid::io::write_output(path, csv.as_bytes(), a.force)?;
-            eprintln!(
-                "wrote {} ({} samples, {} steps, {} evaluations)",
-                path.display(),
-                times.len(),
-                traj.stats.steps,
-                traj.stats.rhs_evals
-            );
-        }
-        None => super::emit(&csv)?,
+    if let Some(path) = &a.out {
+        springid::io::write_output(path, csv.as_bytes(), a.force)?;
+        eprintln!(
+            "wrote {} ({} samples, {} steps, {} evaluations)",
+            path.display(),
+            times.len(),
+            traj.stats.steps,
+            traj.stats.rhs_evals
+        );
+    }
+    if a.json {
+        let body = springid::schema::SimulationBody {
+            model: model.name(),
+            parameters: named_values(&model, &p),
+            initial_state: x0,
+            samples: times.len(),
+            steps: traj.stats.steps,
+            rhs_evals: traj.stats.rhs_evals,
+            written: a.out.as_ref().map(|p| p.display().to_string()),
+            series: a.out.is_none().then(|| {
+                [
+                    ("time_s".to_string(), times.clone()),
+                    ("stretch_m".to_string(), traj.series(0)),
+                    ("angle_rad".to_string(), traj.series(1)),
+                ]
+                .into_iter()
+                .collect()
+            }),
+        };
+        let doc = Document::new(DocumentKind::Simulation, body);
+        super::emit(&doc.to_json()?)?;
+    } else if a.out.is_none() {
+        super::emit(&csv)?;
     }
     Ok(())
 }
@@ -130,6 +171,20 @@ pub fn linearize(a: &LinearizeArgs) -> anyhow::Result<()> {
     let rs = model.static_stretch(&p);
     let (wr, wt) = model.linear_frequencies(&p);
     let tau = std::f64::consts::TAU;
+    if a.json {
+        let body = springid::schema::LinearizationBody {
+            model: model.name(),
+            static_stretch_m: rs,
+            omega_r_rad_s: wr,
+            omega_theta_rad_s: wt,
+            f_r_hz: wr / tau,
+            f_theta_hz: wt / tau,
+            ratio: wr / wt,
+            detuning_rad_s: wr - 2.0 * wt,
+            parameters: named_values(&model, &p),
+        };
+        return super::emit(&Document::new(DocumentKind::Linearization, body).to_json()?);
+    }
     println!("model        {}", model.name());
     println!("rs           {rs:.5} m   (static stretch (mu g - Ft)/k)");
     println!(
@@ -165,6 +220,5 @@ pub fn bench(a: &BenchArgs) -> anyhow::Result<()> {
             m.outcomes.retain(|o| !o.reached);
         }
     }
-    println!("{}", serde_json::to_string_pretty(&report)?);
-    Ok(())
+    super::emit(&Document::new(DocumentKind::Bench, &report).to_json()?)
 }

@@ -31,7 +31,9 @@ pub fn run(a: &SynthArgs) -> anyhow::Result<()> {
         other => anyhow::Error::new(other),
     })?;
     if a.json {
-        super::emit(&format!("{}\n", serde_json::to_string_pretty(&report)?))
+        let doc =
+            springid::estimate::Document::new(springid::estimate::DocumentKind::Synthesis, &report);
+        super::emit(&doc.to_json()?)
     } else {
         super::emit(&report.render_text())
     }

@@ -4,7 +4,7 @@ use super::types::{Dataset, RigConstants, Run};
 use serde::Serialize;
 
 /// Summary of one run's sampling.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, PartialEq, schemars::JsonSchema)]
 pub struct RunSummary {
     /// Run name.
     pub name: String,
@@ -29,12 +29,12 @@ pub struct RunSummary {
 }
 
 /// Summary of a dataset.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, PartialEq, schemars::JsonSchema)]
 pub struct DatasetSummary {
     /// Dataset name.
     pub name: String,
-    /// Rig constants present.
-    pub rig: Vec<(String, f64)>,
+    /// Rig constants present, by rig.toml name (e.g. `mass_kg`).
+    pub rig: std::collections::BTreeMap<String, f64>,
     /// Pull-test points.
     pub pull_test_points: usize,
     /// Sensor tables.
@@ -101,7 +101,7 @@ impl RigConstants {
 
 /// Summarise a loaded dataset.
 pub fn summarise(ds: &Dataset) -> DatasetSummary {
-    let mut rig = vec![];
+    let mut rig = std::collections::BTreeMap::new();
     for (k, v) in [
         ("mass_kg", ds.rig.mass_kg),
         ("spring_mass_kg", ds.rig.spring_mass_kg),
@@ -109,7 +109,7 @@ pub fn summarise(ds: &Dataset) -> DatasetSummary {
         ("gravity_m_s2", ds.rig.gravity_m_s2),
     ] {
         if let Some(v) = v {
-            rig.push((k.to_string(), v));
+            rig.insert(k.to_string(), v);
         }
     }
     let runs = ds

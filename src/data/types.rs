@@ -181,7 +181,7 @@ pub struct RunMeta {
 
 /// One of the two coordinates a run records. The decay analysis and the
 /// adequacy diagnoses both take it, so it lives with the run it indexes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Channel {
     /// Spring stretch r [m] (the bounce mode).

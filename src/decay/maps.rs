@@ -83,7 +83,7 @@ pub(crate) fn half_period_factor(a: f64) -> f64 {
 }
 
 /// Which amplitude map a run's channel follows.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum AmplitudeMap {
     /// Linear oscillator (exact viscous + Coulomb map).

@@ -93,7 +93,7 @@ pub struct DecayInput<'a> {
 
 /// Rig constants for SI conversion; any may be missing (SI values needing a
 /// missing one are not given, and the report names what is missing).
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct DecayRig {
     /// Bob mass m [kg].
     pub mass_kg: Option<f64>,
@@ -172,8 +172,10 @@ impl Default for DecayOptions {
     }
 }
 
-/// An estimate with its 95 % interval.
+/// An estimate with its 95 % interval. In JSON: `{value, ci95: [lo, hi]}`
+/// (the unit is in the field's name, e.g. `omega_d_rad_s`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(into = "IntervalJson")]
 pub struct Interval {
     /// Estimate.
     pub value: f64,
@@ -181,6 +183,66 @@ pub struct Interval {
     pub lo: f64,
     /// Upper 95 % limit.
     pub hi: f64,
+}
+
+/// The JSON form of [`Interval`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
+#[schemars(rename = "Interval")]
+pub struct IntervalJson {
+    /// Estimate.
+    pub value: f64,
+    /// 95 % interval [lo, hi].
+    pub ci95: [f64; 2],
+}
+
+impl From<Interval> for IntervalJson {
+    fn from(i: Interval) -> Self {
+        IntervalJson {
+            value: i.value,
+            ci95: [i.lo, i.hi],
+        }
+    }
+}
+
+impl schemars::JsonSchema for Interval {
+    fn inline_schema() -> bool {
+        true
+    }
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "IntervalRef".into()
+    }
+    fn json_schema(generator: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        generator.subschema_for::<IntervalJson>()
+    }
+}
+
+impl NamedEstimate {
+    /// The one estimate shape ([`crate::estimate::Estimate`]); the interval
+    /// may be clipped at a bound, so no standard error is claimed.
+    pub fn to_estimate(&self) -> crate::estimate::Estimate {
+        let mut e = crate::estimate::Estimate::with_interval(
+            self.estimate.value,
+            self.estimate.lo,
+            self.estimate.hi,
+            &self.unit,
+        );
+        e.meaning = Some(self.meaning.clone());
+        e
+    }
+}
+
+/// Serialise a list of named estimates as the map name -> estimate that
+/// every command's JSON uses.
+pub fn named_estimates_as_map<S: serde::Serializer>(
+    list: &[NamedEstimate],
+    s: S,
+) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeMap;
+    let mut map = s.serialize_map(Some(list.len()))?;
+    for e in list {
+        map.serialize_entry(&e.name, &e.to_estimate())?;
+    }
+    map.end()
 }
 
 impl Interval {
@@ -212,7 +274,7 @@ impl Interval {
 }
 
 /// A named quantity with unit and interval (normalised, SI or refined values).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct NamedEstimate {
     /// Short name, e.g. "c_theta".
     pub name: String,
@@ -234,7 +296,7 @@ fn named(name: &str, unit: &str, estimate: Interval, meaning: &str) -> NamedEsti
 }
 
 /// Frequency of the decaying oscillation.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Frequency {
     /// Damped angular frequency [rad/s] (small-amplitude for the pendulum map).
     pub omega_d_rad_s: Interval,
@@ -254,7 +316,7 @@ pub struct Frequency {
 }
 
 /// Estimation method.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// Weighted regression of ln A on the half-cycle index (viscous).
@@ -280,7 +342,7 @@ impl Method {
 }
 
 /// One method's estimates.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct MethodResult {
     /// Which method.
     pub method: Method,
@@ -296,7 +358,7 @@ pub struct MethodResult {
 }
 
 /// Candidate damping laws.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum DampingModel {
     /// viscous only
@@ -342,11 +404,13 @@ impl DampingModel {
 }
 
 /// One candidate law's fit.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ModelFit {
     /// Which law.
     pub model: DampingModel,
     /// Fitted parameters (offset, first amplitude, and the law's terms).
+    #[serde(serialize_with = "named_estimates_as_map")]
+    #[schemars(with = "crate::estimate::Estimates")]
     pub params: Vec<NamedEstimate>,
     /// Number of parameters (offset, and first amplitude for an envelope fit, included).
     pub n_params: usize,
@@ -371,7 +435,7 @@ pub struct ModelFit {
 }
 
 /// F-test of a nested pair.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct FTest {
     /// The term tested, e.g. "Coulomb".
     pub term: String,
@@ -390,7 +454,7 @@ pub struct FTest {
 /// envelope fit, a one-step fit does not accumulate a law's small misfit
 /// over a hundred swings, so the information criteria compare the laws and
 /// not their accumulated drift.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ModelChoice {
     /// Chosen law (lowest BIC).
     pub chosen: DampingModel,
@@ -403,7 +467,7 @@ pub struct ModelChoice {
 }
 
 /// The energy-exchange check.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Exchange {
     /// True when the run shows exchange (or a non-monotone envelope).
     pub flagged: bool,
@@ -415,12 +479,14 @@ pub struct Exchange {
 
 /// A later, better estimate (e.g. the full ODE over both channels) attached
 /// beside this analysis by another part of the toolkit.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Refinement {
     /// What produced it, e.g. "full-model fit over both channels".
     pub source: String,
     /// Refined values; names matching [`DecayResult::si`] or
     /// [`DecayResult::normalised`] are shown side by side.
+    #[serde(serialize_with = "named_estimates_as_map")]
+    #[schemars(with = "crate::estimate::Estimates")]
     pub values: Vec<NamedEstimate>,
     /// Samples fitted (all channels).
     pub n_samples: usize,
@@ -433,9 +499,11 @@ pub struct Refinement {
 }
 
 /// SI damping parameters from rig constants.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct SiDamping {
     /// Converted values.
+    #[serde(serialize_with = "named_estimates_as_map")]
+    #[schemars(with = "crate::estimate::Estimates")]
     pub values: Vec<NamedEstimate>,
     /// Equations and assumptions used.
     pub basis: String,
@@ -444,7 +512,7 @@ pub struct SiDamping {
 }
 
 /// Full result of one run's decay analysis (`fits/<dataset>/decay-<run>.json`).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct DecayResult {
     /// Run name.
     pub run: String,
@@ -475,6 +543,8 @@ pub struct DecayResult {
     /// Model comparison.
     pub choice: ModelChoice,
     /// Normalised damping values of the chosen model (no rig constants needed).
+    #[serde(serialize_with = "named_estimates_as_map")]
+    #[schemars(with = "crate::estimate::Estimates")]
     pub normalised: Vec<NamedEstimate>,
     /// SI values, when rig constants were given.
     pub si: Option<SiDamping>,
@@ -491,7 +561,7 @@ pub struct DecayResult {
 
 /// One damping law drawn over the data: its envelope fit through the turning
 /// points and its one-step peak-map line. Computed here so figures only draw.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct LawCurves {
     /// Which law.
     pub model: DampingModel,

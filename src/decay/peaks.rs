@@ -8,7 +8,7 @@ use crate::signal::median_in_place;
 use nalgebra::DMatrix;
 
 /// Kind of turning point.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum PeakKind {
     /// local maximum (above the equilibrium)
@@ -18,7 +18,7 @@ pub enum PeakKind {
 }
 
 /// One turning point.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct Peak {
     /// Time of the turning point [s] (parabola vertex).
     pub time_s: f64,

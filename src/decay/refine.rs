@@ -74,7 +74,7 @@ impl Default for RefineOptions {
 }
 
 /// Which refinement was made.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum RefineCase {
     /// Bounce: k, Ft, c_r over the stretch channel.
@@ -188,7 +188,7 @@ pub fn refine(
         let Some(p) = summary.parameters.get(spec.name) else {
             continue;
         };
-        if !p.free {
+        if !p.is_free() {
             continue;
         }
         let (lo, hi) = p.ci95.map_or((f64::NAN, f64::NAN), |c| (c[0], c[1]));
@@ -488,7 +488,7 @@ fn ds_without_runs(ds: &Dataset) -> Dataset {
 
 /// `fits/<dataset>/decay-<run>.json`: the analysis, with the refinement's fit
 /// behind it when one was made.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct DecayReport {
     /// Dataset name (the CSV's folder name for a bare run).
     pub dataset: String,

@@ -13,7 +13,7 @@ use super::linalg::qr_pivot;
 use super::{BoundSide, LmOptions};
 
 /// Why a parameter is flagged as not identifiable.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub enum NotIdentifiable {
     /// Its column of the Jacobian is zero: the residuals do not depend on it.
     NoSensitivity,
@@ -31,7 +31,7 @@ pub enum NotIdentifiable {
 }
 
 /// Uncertainty of the fitted parameters at the solution.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct Uncertainty {
     /// Degrees of freedom `m - p_free` (p_free: parameters not at a bound).
     pub dof: usize,

@@ -27,7 +27,7 @@ pub struct BootstrapOptions {
 }
 
 /// Bootstrap percentile interval of one parameter.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, PartialEq, schemars::JsonSchema)]
 pub struct BootstrapInterval {
     /// 2.5th percentile.
     pub lo: f64,
@@ -38,7 +38,7 @@ pub struct BootstrapInterval {
 }
 
 /// Result of a bootstrap.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, PartialEq, schemars::JsonSchema)]
 pub struct BootstrapSummary {
     /// Replicates asked for.
     pub replicates: usize,

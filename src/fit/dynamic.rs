@@ -59,7 +59,7 @@ pub struct RunData {
 
 /// A Gaussian prior on a parameter (e.g. the pull-test calibration of k and Ft),
 /// entering the cost as one more residual `(p - mean) / sd`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Prior {
     /// Index in the model's parameter vector.
     pub param: usize,
@@ -88,7 +88,7 @@ pub struct FitSetup {
 }
 
 /// A channel's sensor latency.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Latency {
     /// Channel name (`stretch_m`, `angle_rad`).
     pub channel: String,
@@ -148,7 +148,7 @@ impl Default for DynamicOptions {
 }
 
 /// Column layout of the decision vector.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Layout {
     /// Free physical parameters come first, in this order (model indices).
     pub free: Vec<usize>,
@@ -161,7 +161,7 @@ pub struct Layout {
 }
 
 /// A run's columns in the decision vector.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct RunBlock {
     /// Initial-state components estimated, with their column.
     pub initial: Vec<(usize, usize)>,
@@ -588,7 +588,7 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 }
 
 /// One stage of the horizon continuation.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct StageReport {
     /// Window length [s] (infinite: the whole record).
     pub window_s: f64,

@@ -86,23 +86,11 @@ pub fn estimation_runs(ds: &Dataset) -> Vec<String> {
     ds.runs.iter().map(|r| r.name.clone()).collect()
 }
 
-/// A parameter in the JSON output.
-#[derive(Debug, Clone, Serialize)]
-pub struct ParamOut {
-    /// Estimate (or held value).
-    pub value: f64,
-    /// Standard error (residual-variance scaled), when free and identifiable.
-    pub std_err: Option<f64>,
-    /// 95% confidence interval (t distribution), when it has a standard error.
-    pub ci95: Option<[f64; 2]>,
-    /// Unit.
-    pub unit: String,
-    /// Whether it was fitted.
-    pub free: bool,
-}
+/// A parameter in the JSON output: the one estimate shape of every command.
+pub type ParamOut = crate::estimate::Estimate;
 
 /// Initial state in the JSON output.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct InitialOut {
     /// r(0) [m]
     pub r: f64,
@@ -117,7 +105,7 @@ pub struct InitialOut {
 }
 
 /// Provenance of a result.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct Provenance {
     /// Toolkit version.
     pub toolkit_version: String,
@@ -128,7 +116,7 @@ pub struct Provenance {
 }
 
 /// `fits/<dataset>/<model>.json`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct FitSummary {
     /// Dataset name.
     pub dataset: String,
@@ -533,7 +521,9 @@ pub fn summarise(
                 std_err,
                 ci95: std_err.map(|s| [fit.params[j] - t * s, fit.params[j] + t * s]),
                 unit: spec.unit.to_string(),
-                free: col.is_some(),
+                ci95_profile: None,
+                free: Some(col.is_some()),
+                meaning: None,
             },
         );
     }
@@ -592,7 +582,9 @@ pub fn summarise(
                 std_err,
                 ci95: std_err.map(|s| [value - t * s, value + t * s]),
                 unit: "s".into(),
-                free: true,
+                ci95_profile: None,
+                free: Some(true),
+                meaning: None,
             },
         );
     }

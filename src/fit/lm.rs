@@ -514,7 +514,7 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
 }
 
 /// Outcome of a fit. Not converging is an outcome (see `termination`), not an error.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct FitResult {
     /// Best parameters, in the problem's units.
     pub parameters: Vec<f64>,

@@ -155,7 +155,7 @@ impl Jacobian {
 
 /// Why an evaluation could not be completed (e.g. the integrator blew up for a wild
 /// step). The solver treats it as a rejected step, never as a crash.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct EvalFailure {
     /// Human-readable reason.
     pub reason: String,
@@ -195,7 +195,7 @@ impl<T: LeastSquaresProblem + ?Sized> LeastSquaresProblem for &T {
 
 /// Box constraints `lower_j <= p_j <= upper_j` (bounds may be infinite), respected
 /// exactly by every iterate.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Bounds {
     /// Lower bounds, in the units of each parameter (`-inf` for none).
     pub lower: Vec<f64>,
@@ -264,7 +264,7 @@ impl Bounds {
 }
 
 /// Which side of its box a parameter sits on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 pub enum BoundSide {
     /// At its lower bound.
     Lower,
@@ -274,7 +274,7 @@ pub enum BoundSide {
 
 /// Robust loss applied to each weighted residual `r` (dimensionless, sigma units).
 /// With `s = r^2`, the fitted objective is `1/2 sum rho(s)`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default, schemars::JsonSchema)]
 pub enum RobustLoss {
     /// Ordinary least squares, `rho(s) = s`.
     #[default]
@@ -341,7 +341,7 @@ impl RobustLoss {
 /// `lmder` where it has one, with tolerances tighter than MINPACK's sqrt(eps)
 /// (1.5e-8) so that parameters get about 10 digits on well-posed problems;
 /// [`nist::suite_options`] tightens them further for the NIST certification runs.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct LmOptions {
     /// Relative reduction tolerance (MINPACK `ftol`): stop when both the actual
     /// and the predicted relative reductions of the cost are ≤ `ftol`. Default 1e-10.
@@ -453,7 +453,7 @@ impl LmOptions {
 }
 
 /// Why the solver stopped. MINPACK's `info` codes 1–8 plus limits.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 pub enum Termination {
     /// Actual and predicted relative cost reductions ≤ `ftol` (MINPACK info 1).
     Ftol,
@@ -537,7 +537,7 @@ impl std::fmt::Display for Termination {
 }
 
 /// A failed evaluation during a fit.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct FailedEvaluation {
     /// 1-based index of the evaluation among all evaluations of the fit.
     pub evaluation: usize,

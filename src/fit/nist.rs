@@ -53,7 +53,7 @@ pub enum NistError {
 }
 
 /// The model families of the suite.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 pub enum NistModel {
     /// `b1 (1 - exp(-b2 x))` (Misra1a, BoxBOD).
     ExpRise,
@@ -499,7 +499,7 @@ pub fn lre(value: f64, certified: f64) -> f64 {
 }
 
 /// One fit of the suite.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct NistRow {
     /// Dataset name.
     pub problem: String,
@@ -528,7 +528,7 @@ pub struct NistRow {
 pub const SOLVED_LRE: f64 = 6.0;
 
 /// The suite's results.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct NistReport {
     /// Solver options used for every run.
     pub options: LmOptions,
@@ -593,6 +593,25 @@ pub fn run_suite(folder: &Path, options: &LmOptions) -> Result<NistReport, NistE
     let mut rows = Vec::new();
     for name in PROBLEMS {
         let problem = NistProblem::from_file(&folder.join(format!("{name}.dat")))?;
+        for start in [1, 2] {
+            rows.push(run_problem(&problem, start, options));
+        }
+    }
+    Ok(NistReport {
+        options: options.clone(),
+        rows,
+    })
+}
+
+/// [`run_suite`] on the copies of the problems carried in the binary.
+pub fn run_suite_embedded(options: &LmOptions) -> Result<NistReport, NistError> {
+    let mut rows = Vec::new();
+    for name in PROBLEMS {
+        let text = crate::strd::embedded(name).expect("every StRD nonlinear problem is embedded");
+        let problem = NistProblem::parse(name, text).map_err(|message| NistError::Format {
+            path: format!("(embedded) {name}.dat").into(),
+            message,
+        })?;
         for start in [1, 2] {
             rows.push(run_problem(&problem, start, options));
         }

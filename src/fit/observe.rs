@@ -71,7 +71,7 @@ impl Observe<LmState> for ProgressObserver {
 }
 
 /// One row of a [`CostHistory`].
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct HistoryEntry {
     /// Iteration number (0 = start point).
     pub iteration: u64,

@@ -12,7 +12,9 @@ use super::{Model, ModelError, ParamSpec};
 pub const COULOMB_SMOOTHING_RAD_S: f64 = 2.5e-4;
 
 /// An assumption of the design model that a switch relaxes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize)]
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, schemars::JsonSchema,
+)]
 pub enum Feature {
     /// Spring inertia: M = m + m_s/3, mu = m + m_s/2 (frees `m_s` as a used constant).
     SpringMass,

@@ -38,7 +38,9 @@ pub fn fit_table(s: &FitSummary) -> String {
                 "    {name:<8} = {:<12.6} +/- {:<10.3e} 95% [{lo:.6}, {hi:.6}] {}",
                 p.value, se, p.unit
             ),
-            _ if p.free => format!("    {name:<8} = {:<12.6} (no interval) {}", p.value, p.unit),
+            _ if p.is_free() => {
+                format!("    {name:<8} = {:<12.6} (no interval) {}", p.value, p.unit)
+            }
             _ => format!("    {name:<8} = {:<12.6} (held) {}", p.value, p.unit),
         };
         out.push_str(&line);

@@ -26,7 +26,7 @@ pub fn escape_html(text: &str) -> String {
 }
 
 /// The kind of a highlighted box.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub enum Callout {
     /// Neutral note.
     Note,

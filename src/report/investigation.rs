@@ -81,7 +81,7 @@ fn parameter_rows(fit: &FitSummary) -> Table {
         let p = &fit.parameters[name];
         t.push_row([
             name.clone(),
-            if p.free {
+            if p.is_free() {
                 fmt_value_unc(p.value, p.std_err.unwrap_or(f64::NAN), &p.unit)
             } else {
                 format!("{} {} (held)", fmt_sig(p.value, 6), p.unit)
@@ -89,7 +89,7 @@ fn parameter_rows(fit: &FitSummary) -> Table {
             p.ci95
                 .map(|[lo, hi]| fmt_ci(lo, hi, &p.unit))
                 .unwrap_or_else(|| "-".into()),
-            if p.free { "yes" } else { "no" }.into(),
+            if p.is_free() { "yes" } else { "no" }.into(),
         ]);
     }
     for (ch, p) in &fit.latency {
@@ -690,7 +690,7 @@ pub fn summary_text(inv: &Investigation) -> String {
         s.push_str(&format!("chosen model: {}\n", step.spec.label()));
         for name in &step.fit.parameter_order {
             let p = &step.fit.parameters[name];
-            if p.free {
+            if p.is_free() {
                 s.push_str(&format!(
                     "  {name:<8} {:<28} 95% {}\n",
                     fmt_value_unc(p.value, p.std_err.unwrap_or(f64::NAN), &p.unit),

@@ -24,7 +24,7 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 /// An sRGB colour (0–255 per channel).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub struct Rgb(pub u8, pub u8, pub u8);
 
 impl Rgb {
@@ -82,7 +82,7 @@ pub fn palette(i: usize) -> Rgb {
 }
 
 /// How a series is drawn.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub enum SeriesKind {
     /// Connected line; non-finite values break it into pieces.
     Line,
@@ -95,7 +95,7 @@ pub enum SeriesKind {
 }
 
 /// One data series of a panel.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct Series {
     /// Legend text; empty hides it from the legend.
     pub name: String,
@@ -164,7 +164,7 @@ impl Series {
 
 /// A horizontal (in [`Panel::hlines`]) or vertical (in [`Panel::vlines`])
 /// reference line across the whole plot.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct RefLine {
     /// Position, in the axis unit.
     pub value: f64,
@@ -198,7 +198,7 @@ impl RefLine {
 }
 
 /// Where a panel's legend goes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub enum Legend {
     /// A strip between the panel title and the plot (never covers data).
     Above,
@@ -207,7 +207,7 @@ pub enum Legend {
 }
 
 /// One plot: axes, series, reference lines.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct Panel {
     /// Title above the plot (may be empty).
     pub title: String,
@@ -305,7 +305,7 @@ impl Panel {
 }
 
 /// One image made of rows of panels.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct FigureSet {
     /// Title across the top (may be absent).
     pub title: Option<String>,

@@ -2,7 +2,7 @@
 //! HTML and Markdown builders so both render the same content.
 
 /// Horizontal alignment of a column.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub enum Align {
     /// Text columns.
     Left,
@@ -13,7 +13,7 @@ pub enum Align {
 /// A table of text cells. Rows shorter than the header are padded with empty
 /// cells when rendered; if a row is longer, empty header cells are added, so
 /// no cell is ever dropped.
-#[derive(Debug, Clone, Default, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct Table {
     /// Column headings (units belong here, e.g. "k [N/m]").
     pub headers: Vec<String>,

@@ -28,7 +28,7 @@ impl Default for Tolerances {
 }
 
 /// Work counters of one integration.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub struct Stats {
     /// Accepted steps.
     pub steps: usize,

@@ -33,7 +33,7 @@ pub struct GeneratedFile {
 }
 
 /// What was done to one run (also recorded in TRUTH.toml).
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct RunTruth {
     /// Run name.
     pub name: String,

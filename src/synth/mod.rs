@@ -85,7 +85,7 @@ pub struct SynthOptions {
 }
 
 /// One file written.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct FileReport {
     /// Path relative to the dataset folder.
     pub path: String,
@@ -98,7 +98,7 @@ pub struct FileReport {
 }
 
 /// What `springid synth` did.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct SynthReport {
     /// Dataset name.
     pub dataset: String,
