@@ -46,7 +46,13 @@ fn decay_writes_json_and_figures_and_is_idempotent() {
     let json = std::fs::read(&json_path).unwrap();
     let v: serde_json::Value = serde_json::from_slice(&json).unwrap();
     assert_eq!(v["decay"]["channel"], "stretch");
-    assert!(v["decay"]["refinement"]["values"].as_object().unwrap().len() >= 3);
+    assert!(
+        v["decay"]["refinement"]["values"]
+            .as_object()
+            .unwrap()
+            .len()
+            >= 3
+    );
     let svg = tmp.path().join("reports/craig-2017/decay-bounce-decay.svg");
     let png = tmp.path().join("reports/craig-2017/decay-bounce-decay.png");
     assert!(std::fs::read_to_string(&svg).unwrap().starts_with("<svg"));

@@ -30,14 +30,22 @@ pub struct InvestigateArgs {
     /// Print investigation.json to stdout (instead of the summary).
     #[arg(long)]
     json: bool,
+    /// No progress lines.
+    #[arg(long)]
+    quiet: bool,
 }
 
 static BAR: OnceLock<indicatif::ProgressBar> = OnceLock::new();
+static START: OnceLock<std::time::Instant> = OnceLock::new();
 
+/// A spinner on a terminal; plain step lines with the elapsed time on a
+/// pipe, so a logged run is not silent for minutes.
 fn show_progress(what: &str) {
     if let Some(bar) = BAR.get() {
         bar.set_message(what.to_string());
         bar.tick();
+    } else if let Some(start) = START.get() {
+        eprintln!("[{:7.1} s] {what}", start.elapsed().as_secs_f64());
     }
 }
 
@@ -89,10 +97,14 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
     let reports = a.reports_dir.join(&name);
     let made_from = super::outputs::fingerprint("investigate", &options, &ds.input_sha256);
     super::outputs::refuse_before_work(&fits.join("investigation.json"), &made_from, a.force)?;
-    if std::io::stderr().is_terminal() {
+    if a.quiet {
+    } else if std::io::stderr().is_terminal() {
         let bar = indicatif::ProgressBar::new_spinner();
         bar.enable_steady_tick(std::time::Duration::from_millis(120));
         let _ = BAR.set(bar);
+        opts.progress = Some(show_progress);
+    } else {
+        let _ = START.set(std::time::Instant::now());
         opts.progress = Some(show_progress);
     }
     let inv = investigate(&ds, &opts).map_err(|e| BadInput(e.to_string()))?;

@@ -12,7 +12,8 @@ pub struct NistArgs {
 
 pub fn linear(a: &NistArgs) -> anyhow::Result<()> {
     let rows = match &a.dir {
-        Some(dir) => springid::calib::nist::nist_linear_table(dir)?,
+        Some(dir) => springid::calib::nist::nist_linear_table(dir)
+            .map_err(|e| super::BadInput(e.to_string()))?,
         None => springid::calib::nist::nist_linear_table_embedded()?,
     };
     if a.json {
@@ -29,7 +30,8 @@ pub fn linear(a: &NistArgs) -> anyhow::Result<()> {
 pub fn nonlinear(a: &NistArgs) -> anyhow::Result<()> {
     let options = springid::fit::nist::suite_options();
     let report = match &a.dir {
-        Some(dir) => springid::fit::nist::run_suite(dir, &options)?,
+        Some(dir) => springid::fit::nist::run_suite(dir, &options)
+            .map_err(|e| super::BadInput(e.to_string()))?,
         None => springid::fit::nist::run_suite_embedded(&options)?,
     };
     if a.json {
