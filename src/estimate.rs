@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 pub const SCHEMA_VERSION: u32 = 1;
 
 /// An estimated (or held) quantity with its uncertainty.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Estimate {
     /// Point estimate [unit].
     pub value: f64,
@@ -26,9 +26,13 @@ pub struct Estimate {
     pub ci95: Option<[f64; 2]>,
     /// Unit, e.g. "N/m" ("" for a dimensionless quantity).
     pub unit: String,
-    /// 95 % profile-likelihood interval [unit], where one was computed.
+    /// 95 % profile-likelihood interval [unit], where one was computed:
+    /// `[lo, hi]`, null for an open side; a side on a physical bound ends at the bound.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub ci95_profile: Option<[f64; 2]>,
+    pub ci95_profile: Option<[Option<f64>; 2]>,
+    /// Identifiability from the profile, where one was computed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub identifiability: Option<crate::fit::profile::Identifiability>,
     /// Whether it was fitted (false: held at `value`), where that applies.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub free: Option<bool>,
@@ -47,6 +51,7 @@ impl Estimate {
             ci95: known.then_some([value - t * std_err, value + t * std_err]),
             unit: unit.to_string(),
             ci95_profile: None,
+            identifiability: None,
             free: None,
             meaning: None,
         }
@@ -66,6 +71,7 @@ impl Estimate {
             ci95: (lo.is_finite() || hi.is_finite()).then_some([lo, hi]),
             unit: unit.to_string(),
             ci95_profile: None,
+            identifiability: None,
             free: None,
             meaning: None,
         }

@@ -7,8 +7,11 @@ mod fit;
 mod investigate;
 mod nist;
 mod outputs;
+mod plan;
+mod resonance;
 mod simulate;
 mod synth;
+mod verdict_check;
 
 use clap::{Parser, Subcommand};
 
@@ -45,8 +48,14 @@ enum Command {
     NistLinear(nist::NistArgs),
     /// Certified accuracy of the nonlinear least-squares engine (NIST StRD, LRE table).
     NistNonlinear(nist::NistArgs),
+    /// Design the next experiment: the run that most shrinks the intervals you care about.
+    Plan(plan::PlanArgs),
     /// Rebuild a synthetic dataset from its recipe (deterministic: same recipe, same bytes).
     Synth(synth::SynthArgs),
+    /// Why energy moves between bounce and swing: the 2:1 mass with its interval, the unstable mass band per bounce amplitude (exact Floquet), predicted vs measured exchange per run.
+    Resonance(resonance::ResonanceArgs),
+    /// Size and power of the adequacy verdict over noise realisations of a synthetic recipe.
+    VerdictCheck(verdict_check::VerdictCheckArgs),
 }
 
 /// Run a parsed command line.
@@ -62,8 +71,11 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Fit(a) => fit::run(&a),
         Command::Investigate(a) => investigate::run(&a),
         Command::Decay(a) => decay::run(&a),
+        Command::Plan(a) => plan::run(&a),
         Command::NistLinear(a) => nist::linear(&a),
         Command::NistNonlinear(a) => nist::nonlinear(&a),
+        Command::Resonance(a) => resonance::run(&a),
+        Command::VerdictCheck(a) => verdict_check::run(&a),
     }
 }
 

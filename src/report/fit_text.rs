@@ -59,6 +59,46 @@ pub fn fit_table(s: &FitSummary) -> String {
             )),
         }
     }
+    if let Some(p) = &s.marker_m {
+        out.push_str(&match (p.std_err, p.ci95) {
+            (Some(se), Some([lo, hi])) => format!(
+                "    marker_m = {:<12.6} +/- {se:.3e}   95% [{lo:.6}, {hi:.6}] m (camera marker beyond the spring's end)\n",
+                p.value
+            ),
+            _ if p.is_free() => format!("    marker_m = {:<12.6} (no interval) m\n", p.value),
+            _ => format!("    marker_m = {:<12.6} (held) m\n", p.value),
+        });
+    }
+    for (run, offs) in &s.offsets {
+        for (ch, v) in offs {
+            if ch == "x_m" || ch == "y_m" {
+                out.push_str(&format!(
+                    "    pivot {} of run {run} = {v:.6} m (tracker frame)\n",
+                    if ch == "x_m" { "x" } else { "y" }
+                ));
+            }
+        }
+    }
+    if let Some(ps) = &s.profiles {
+        out.push_str(&format!(
+            "[[Profiles]] 95% profile-likelihood intervals (objective rise 3.84 s^2; open side: none; a bound closes a side), {} refits\n",
+            ps.refits
+        ));
+        let end = |v: Option<f64>| v.map_or("open".to_string(), |x| format!("{x:.6e}"));
+        for p in &ps.profiles {
+            out.push_str(&format!(
+                "    {:<8} 95% [{}, {}]  {}{}\n",
+                p.name,
+                end(p.ci95[0]),
+                end(p.ci95[1]),
+                p.identifiability.as_str(),
+                p.compensating
+                    .as_ref()
+                    .map(|(n, r)| format!("; compensated by {n} ({r:+.2} SE per SE)"))
+                    .unwrap_or_default()
+            ));
+        }
+    }
     if let Some(b) = &s.bootstrap {
         out.push_str(&format!(
             "[[Bootstrap]] {} replicates ({} converged), seed {}, blocks of {} samples\n",
