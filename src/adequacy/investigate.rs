@@ -39,7 +39,7 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 
 /// A relaxation of one simplifying assumption.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 pub enum Relaxation {
     /// A model switch.
     Switch(Feature),
@@ -144,7 +144,7 @@ impl Relaxation {
 }
 
 /// A model of the hierarchy plus its measurement assumptions.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ModelSpec {
     /// Model name (`design`, `truth+spring-cubic`, ...).
     pub model: String,
@@ -209,7 +209,7 @@ impl Default for InvestigateOptions {
 }
 
 /// A sensor table refitted and compared with the calibration in rig.toml.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct SensorCheck {
     /// `angle` or `stretch`.
     pub quantity: String,
@@ -226,7 +226,7 @@ pub struct SensorCheck {
 }
 
 /// Residual analysis of one channel of one run under one model.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct ChannelReport {
     /// Channel name.
     pub channel: String,
@@ -239,7 +239,7 @@ pub struct ChannelReport {
 }
 
 /// One run under one model.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct RunReport {
     /// Run name.
     pub run: String,
@@ -250,7 +250,7 @@ pub struct RunReport {
 }
 
 /// A candidate relaxation scored at one step.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct Candidate {
     /// Relaxation tried.
     pub relaxation: String,
@@ -264,7 +264,7 @@ pub struct Candidate {
 }
 
 /// One step of the climb.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct ModelStep {
     /// The model.
     pub spec: ModelSpec,
@@ -304,7 +304,7 @@ pub struct ModelStep {
 }
 
 /// The best model when none is adequate, and how far it is.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct BestInadequate {
     /// Model label.
     pub model: String,
@@ -317,7 +317,7 @@ pub struct BestInadequate {
 }
 
 /// One row of the assumption audit.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct AuditRow {
     /// The simplifying assumption (the documents' words).
     pub assumption: String,
@@ -354,7 +354,7 @@ pub struct SeriesChannel {
 }
 
 /// The whole decision trail.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct Investigation {
     /// Dataset name.
     pub dataset: String,
@@ -477,12 +477,12 @@ fn start_values(previous: Option<&FitSummary>, seeds: &[(String, f64)]) -> Vec<(
     if let Some(prev) = previous {
         for name in &prev.parameter_order {
             let p = &prev.parameters[name];
-            if p.free {
+            if p.is_free() {
                 v.retain(|(n, _)| n != name);
                 v.push((name.clone(), p.value));
             }
         }
-        if let Some(m) = prev.marker_m.as_ref().filter(|m| m.free) {
+        if let Some(m) = prev.marker_m.as_ref().filter(|m| m.is_free()) {
             v.retain(|(n, _)| n != MARKER);
             v.push((MARKER.to_string(), m.value));
         }
@@ -1854,7 +1854,7 @@ fn audit(
 }
 
 /// The held-out verdict of one model, exactly as the climb judges it.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct HeldOutVerdict {
     /// Adequate on every channel of every validation run.
     pub adequate: bool,

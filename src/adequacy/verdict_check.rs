@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 /// One row of the table: a model judged over the realisations.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct VerdictRow {
     /// `true model` or `without <effect>`.
     pub model: String,
@@ -32,7 +32,7 @@ pub struct VerdictRow {
 }
 
 /// The whole measurement.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct VerdictCheck {
     /// Recipe name.
     pub recipe: String,

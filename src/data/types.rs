@@ -115,7 +115,7 @@ pub struct Sensors {
 
 /// A sensor's measuring range from `[limits]` of rig.toml, in SI (rad or m):
 /// a reading outside it is clipped or lost, so a planned run must stay inside.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct SensorRange {
     /// Smallest value the sensor reads (SI).
     pub min: f64,
@@ -131,7 +131,7 @@ impl SensorRange {
 }
 
 /// `[limits]` of rig.toml: the sensors' measuring ranges (each optional).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Limits {
     /// Potentiometer range for theta [rad].
     pub angle: Option<SensorRange>,
@@ -228,7 +228,7 @@ pub struct RunMeta {
 
 /// One of the two coordinates a run records. The decay analysis and the
 /// adequacy diagnoses both take it, so it lives with the run it indexes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum Channel {
     /// Spring stretch r [m] (the bounce mode).

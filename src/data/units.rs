@@ -22,7 +22,7 @@ const STRETCH_RANGE_M: (f64, f64) = (-1.0, 10.0);
 const SHORTEST_SWING_PERIOD_S: f64 = 0.5;
 
 /// Which unit a channel seems to be in instead of the one it is labelled with.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "kebab-case")]
 pub enum UnitSlipKind {
     /// `angle_rad` values beyond pi: degrees.
@@ -46,7 +46,7 @@ pub enum UnitSlipKind {
 }
 
 /// One unit slip, with the file it is in and a sentence for the user.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct UnitSlip {
     /// File the channel came from.
     pub file: PathBuf,

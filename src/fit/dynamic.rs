@@ -28,7 +28,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 /// What a recorded channel measures, as a function of the model's state.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 pub enum Observation {
     /// One state component directly (`stretch_m` reads r, `angle_rad` theta).
     State(usize),
@@ -78,7 +78,7 @@ pub struct RunData {
 /// Gaussian measurement, so that a chain of priors p(a) p(b | a) ... carries a
 /// full covariance (the factorisation of a multivariate normal into
 /// conditionals; see [`joint_gaussian_priors`]).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Prior {
     /// Index in the model's parameter vector.
     pub param: usize,
@@ -91,7 +91,7 @@ pub struct Prior {
 }
 
 /// One parameter a [`Prior`] is conditioned on.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct PriorCondition {
     /// Index in the model's parameter vector.
     pub param: usize,
@@ -202,7 +202,7 @@ pub struct FitSetup {
 }
 
 /// The marker offset `marker_m` of camera-tracked runs [m] (MODEL.md "Camera tracking").
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct MarkerOffset {
     /// Start value when estimated, held value otherwise [m].
     pub value: f64,
@@ -215,7 +215,7 @@ pub struct MarkerOffset {
 }
 
 /// A bound on a model parameter from a measurement, with where it comes from.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ParamLimit {
     /// Index in the model's parameter vector.
     pub param: usize,
@@ -228,7 +228,7 @@ pub struct ParamLimit {
 }
 
 /// A channel's sensor latency.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Latency {
     /// Channel name (`stretch_m`, `angle_rad`).
     pub channel: String,
@@ -288,7 +288,7 @@ impl Default for DynamicOptions {
 }
 
 /// Column layout of the decision vector.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Layout {
     /// Free physical parameters come first, in this order (model indices).
     pub free: Vec<usize>,
@@ -303,7 +303,7 @@ pub struct Layout {
 }
 
 /// A run's columns in the decision vector.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct RunBlock {
     /// Initial-state components estimated, with their column.
     pub initial: Vec<(usize, usize)>,
@@ -833,7 +833,7 @@ fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
 }
 
 /// One stage of the horizon continuation.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct StageReport {
     /// Window length [s] (infinite: the whole record).
     pub window_s: f64,

@@ -97,31 +97,11 @@ pub fn estimation_runs(ds: &Dataset) -> Vec<String> {
         .collect()
 }
 
-/// A parameter in the JSON output.
-#[derive(Debug, Clone, Serialize)]
-pub struct ParamOut {
-    /// Estimate (or held value).
-    pub value: f64,
-    /// Standard error (residual-variance scaled), when free and identifiable.
-    pub std_err: Option<f64>,
-    /// 95% confidence interval (t distribution), when it has a standard error.
-    pub ci95: Option<[f64; 2]>,
-    /// Unit.
-    pub unit: String,
-    /// Whether it was fitted.
-    pub free: bool,
-    /// 95 % profile-likelihood interval ([`super::profile`]): `[lo, hi]`,
-    /// `null` for an open side; a side on a physical bound ends at the bound.
-    /// `None` (absent) when profiles were not computed.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub ci95_profile: Option<[Option<f64>; 2]>,
-    /// Classification from the profile.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub identifiability: Option<super::profile::Identifiability>,
-}
+/// A parameter in the JSON output: the one estimate shape of every command.
+pub type ParamOut = crate::estimate::Estimate;
 
 /// Initial state in the JSON output.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct InitialOut {
     /// r(0) [m]
     pub r: f64,
@@ -136,7 +116,7 @@ pub struct InitialOut {
 }
 
 /// Provenance of a result.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct Provenance {
     /// Toolkit version.
     pub toolkit_version: String,
@@ -147,7 +127,7 @@ pub struct Provenance {
 }
 
 /// `fits/<dataset>/<model>.json`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct FitSummary {
     /// Dataset name.
     pub dataset: String,
@@ -274,7 +254,7 @@ impl FitSummary {
                 Some(c) => self.latency.get(c),
                 None => self.parameters.get(&name),
             };
-            let Some(out) = out.filter(|o| o.free) else {
+            let Some(out) = out.filter(|o| o.is_free()) else {
                 continue;
             };
             let profile = self
@@ -791,8 +771,9 @@ pub fn summarise(
                 std_err,
                 ci95: std_err.map(|s| [fit.params[j] - t * s, fit.params[j] + t * s]),
                 unit: spec.unit.to_string(),
-                free: col.is_some(),
                 ci95_profile: None,
+                free: Some(col.is_some()),
+                meaning: None,
                 identifiability: None,
             },
         );
@@ -852,8 +833,9 @@ pub fn summarise(
                 std_err,
                 ci95: std_err.map(|s| [value - t * s, value + t * s]),
                 unit: "s".into(),
-                free: true,
                 ci95_profile: None,
+                free: Some(true),
+                meaning: None,
                 identifiability: None,
             },
         );
@@ -867,9 +849,10 @@ pub fn summarise(
             std_err,
             ci95: std_err.map(|s| [value - t * s, value + t * s]),
             unit: "m".into(),
-            free: m.free,
+            free: m.free.into(),
             ci95_profile: None,
             identifiability: None,
+            meaning: None,
         }
     });
     let fitted_rig_constants: Vec<String> = fit

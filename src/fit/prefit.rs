@@ -35,7 +35,7 @@ pub const COLLINEARITY_LIMIT: f64 = 20.0;
 pub const MIN_SIGNAL_RMS_SIGMAS: f64 = 1.5;
 
 /// One run-channel's signal against its noise.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct ChannelSignal {
     /// Run name.
     pub run: String,
@@ -46,7 +46,7 @@ pub struct ChannelSignal {
 }
 
 /// A direction of the column-scaled parameters the data barely resolve.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct WeakDirection {
     /// `1 / sigma_k` of the direction (dimensionless).
     pub collinearity: f64,
@@ -55,7 +55,7 @@ pub struct WeakDirection {
 }
 
 /// The pre-fit identifiability report.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct PreFit {
     /// Per run-channel signal.
     pub signal: Vec<ChannelSignal>,

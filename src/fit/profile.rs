@@ -39,7 +39,7 @@ pub const CHI2_1_95: f64 = 3.841_458_820_694_124;
 const STEPS: [f64; 10] = [1.0, 2.0, 3.0, 5.0, 8.0, 13.0, 21.0, 34.0, 55.0, 89.0];
 
 /// How a parameter's profile classifies it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Identifiability {
     /// Both sides of the profile are closed (a crossing or a bound), at least one by a crossing.
@@ -62,7 +62,7 @@ impl Identifiability {
 }
 
 /// How one side of a profile ends.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum SideEnd {
     /// The profile crosses the threshold: the interval ends at the crossing.
@@ -76,7 +76,7 @@ pub enum SideEnd {
 }
 
 /// One point of a profile.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct ProfilePoint {
     /// The profiled parameter's value (its unit).
     pub value: f64,
@@ -87,7 +87,7 @@ pub struct ProfilePoint {
 }
 
 /// The profile of one parameter.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct ParameterProfile {
     /// Parameter name (a model parameter, or `latency of <channel>`).
     pub name: String,
@@ -111,7 +111,7 @@ pub struct ParameterProfile {
 }
 
 /// Profiles of every free physical parameter and latency of a fit.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct Profiles {
     /// One per profiled parameter.
     pub profiles: Vec<ParameterProfile>,

@@ -21,7 +21,7 @@ use crate::model::{Feature, Model, SpringPendulum};
 use serde::Serialize;
 
 /// Which reading of the pull test a model is compared with.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 #[serde(tag = "law", rename_all = "snake_case")]
 pub enum CalibrationLaw {
     /// The linear law `F = Ft + k x`.
@@ -37,7 +37,7 @@ pub enum CalibrationLaw {
 }
 
 /// The pull test read as an independent measurement of a model's spring parameters.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Calibration {
     /// The law read.
     pub law: CalibrationLaw,
@@ -195,7 +195,7 @@ fn tangent(law: [f64; 3], covariance: &[[f64; 3]; 3], w: f64) -> Option<Calibrat
 }
 
 /// A dynamic estimate beside its static measurement.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct StaticBesideDynamic {
     /// Parameter name.
     pub parameter: String,
@@ -219,7 +219,7 @@ pub fn beside(
         .enumerate()
         .filter_map(|(i, name)| {
             let p = fit.parameters.get(name)?;
-            if !p.free {
+            if !p.is_free() {
                 return None;
             }
             let se_static = cal.covariance[i][i].sqrt();

@@ -33,7 +33,7 @@ pub const PULL_TOLERANCE_Z: f64 = 1.0;
 pub const MAX_DOWNWEIGHTED_FRACTION: f64 = 0.02;
 
 /// Which end of its range a parameter sits on.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum BoundSide {
     /// The lower bound.
@@ -43,7 +43,7 @@ pub enum BoundSide {
 }
 
 /// Why an estimate cannot describe a real rig.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum NonPhysicalKind {
     /// A sensor latency below zero: the reading would come before the motion.
@@ -51,7 +51,7 @@ pub enum NonPhysicalKind {
 }
 
 /// Something wrong with a fit's estimates.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Objection {
     /// The estimate disagrees with an independent (static) measurement.
@@ -167,7 +167,7 @@ pub fn on_bounds(model: &SpringPendulum, fit: &FitSummary) -> Vec<Objection> {
         let Some(p) = fit.parameters.get(spec.name) else {
             continue;
         };
-        if !p.free {
+        if !p.is_free() {
             continue;
         }
         let (mut lower, mut upper) = (spec.lower, spec.upper);
@@ -312,7 +312,7 @@ pub fn step_objections(from: Judged<'_>, to: Judged<'_>) -> Vec<Objection> {
 
 /// A robust loss that down-weighted more than [`MAX_DOWNWEIGHTED_FRACTION`]
 /// of a run-channel's samples.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Overreach {
     /// Run.
     pub run: String,
@@ -394,9 +394,10 @@ mod tests {
                     std_err,
                     ci95: None,
                     unit: spec.unit.to_string(),
-                    free: is_free,
+                    free: Some(is_free),
                     ci95_profile: None,
                     identifiability: None,
+                    meaning: None,
                 },
             );
         }
@@ -409,9 +410,10 @@ mod tests {
                     std_err: Some(e),
                     ci95: None,
                     unit: "s".into(),
-                    free: true,
+                    free: Some(true),
                     ci95_profile: None,
                     identifiability: None,
+                    meaning: None,
                 },
             );
         }

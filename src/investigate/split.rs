@@ -16,7 +16,7 @@ use serde::Serialize;
 pub const MIN_PART_SAMPLES: usize = 100;
 
 /// How a run was split.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct TimeSplit {
     /// The recorded run.
     pub run: String,

@@ -6,7 +6,7 @@ use crate::data::Channel;
 use serde::Serialize;
 
 /// A physical effect a misfit points to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum PhysicalEffect {
     /// The bounce loses energy the model does not (radial or air damping).
@@ -56,7 +56,7 @@ impl PhysicalEffect {
 }
 
 /// One symptom of a model's misfit on one run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum Symptom {
     /// A residual diagnosis of [`crate::adequacy::diagnose`].

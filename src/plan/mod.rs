@@ -41,7 +41,7 @@ pub enum PlanError {
 }
 
 /// A candidate run: how to release the rig and what to record.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Design {
     /// Release stretch r(0) [m].
     pub r0: f64,
@@ -85,7 +85,7 @@ impl Design {
 
 /// How candidates are ranked; every value is "lower is better" and in relative
 /// units (each parameter scaled by its current value).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub enum Criterion {
     /// D-optimal: `det(F_rel)^(-1/2n)`, the geometric mean of the relative
     /// standard deviations along the principal axes.
@@ -119,7 +119,7 @@ impl Criterion {
 }
 
 /// Why a candidate run is outside the rig's limits.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub enum Infeasible {
     /// The stretch reaches zero: the coils close and the spring goes slack.
     SpringSlack {
@@ -148,7 +148,7 @@ const BOX_MARGIN: f64 = 0.02;
 pub const DEFAULT_MAX_ANGLE_RAD: f64 = std::f64::consts::FRAC_PI_6;
 
 /// The box of release states searched for a set of recorded channels.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ReleaseBox {
     /// r0 range [m].
     pub r: (f64, f64),

@@ -17,7 +17,7 @@ pub const KIND: &str = "springid.plan";
 pub type PerParam = BTreeMap<String, Option<f64>>;
 
 /// One proposed run.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct ProposalOut {
     /// 1 is best.
     pub rank: usize,
@@ -54,7 +54,7 @@ pub struct ProposalOut {
 }
 
 /// A parameter the runs so far cannot identify, and what would.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct IdentifiabilityOut {
     /// Parameter.
     pub parameter: String,
@@ -67,7 +67,7 @@ pub struct IdentifiabilityOut {
 }
 
 /// Counts of the search.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct SearchStats {
     /// Grid designs scored.
     pub grid_designs: usize,
@@ -84,7 +84,7 @@ pub struct SearchStats {
 }
 
 /// The whole plan.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct PlanReport {
     /// Layout version.
     pub schema_version: u32,
@@ -127,7 +127,7 @@ pub struct PlanReport {
 }
 
 /// A user's design: scored, or why it is outside the limits.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct CandidateOut {
     /// The design.
     pub design: Design,

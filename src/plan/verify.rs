@@ -16,7 +16,7 @@ use statrs::distribution::{ChiSquared, ContinuousCDF};
 use std::collections::BTreeMap;
 
 /// Predicted against realised half-width of one parameter.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, PartialEq, schemars::JsonSchema)]
 pub struct Agreement {
     /// Predicted 95% half-width (parameter unit).
     pub predicted: f64,
@@ -34,7 +34,7 @@ pub struct Agreement {
 }
 
 /// Result of a Monte-Carlo check.
-#[derive(Debug, Clone, Serialize, PartialEq)]
+#[derive(Debug, Clone, Serialize, PartialEq, schemars::JsonSchema)]
 pub struct Verification {
     /// Replicates simulated.
     pub replicates: usize,

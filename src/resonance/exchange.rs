@@ -224,7 +224,7 @@ pub struct ExchangeTrace {
 }
 
 /// The tests behind the exchange verdict.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct ExchangeEvidence {
     /// Largest |theta| over the release swing amplitude.
     pub swing_growth: f64,

@@ -27,7 +27,7 @@ const ORBIT_TOL: Tolerances = Tolerances {
 };
 
 /// Which dissipation the linearised swing equation carries.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Damping {
     /// Every dissipation term off: the conservative band.
@@ -212,7 +212,7 @@ pub fn slack_mass(model: &SpringPendulum, p: &[f64], a: f64) -> Option<f64> {
 }
 
 /// The swing block of the monodromy over one bounce period.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct Monodromy {
     /// Bounce period [s] of the exact orbit.
     pub period_s: f64,
@@ -320,7 +320,7 @@ pub fn swing_monodromy(
 }
 
 /// The principal instability band at one bounce amplitude.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, schemars::JsonSchema)]
 pub struct Band {
     /// Lightest unstable bob mass [kg] (the slack mass when slack-limited).
     pub lo: f64,

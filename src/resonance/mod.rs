@@ -129,7 +129,7 @@ pub struct Record {
 }
 
 /// Where a run's initial state came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum InitialSource {
     /// Estimated by the fit the model comes from.
@@ -174,7 +174,7 @@ pub struct ResonanceInput {
 }
 
 /// One amplitude's mass band.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct BandOut {
     /// Bounce amplitude a [m]: released at rest from rs + a.
     pub amplitude_m: f64,
@@ -199,7 +199,7 @@ pub struct BandOut {
 }
 
 /// A band without intervals.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct SimpleBand {
     /// Lightest unstable mass [kg].
     pub lo: f64,
@@ -212,7 +212,7 @@ pub struct SimpleBand {
 }
 
 /// The classic (Vitt-Gorelik) band beside the exact one.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ClassicBand {
     /// Lower edge [kg].
     pub lo: f64,
@@ -226,7 +226,7 @@ pub struct ClassicBand {
 }
 
 /// The damping threshold of the bounce amplitude.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Threshold {
     /// Pivot viscous damping the threshold is for [N m s/rad].
     pub c_theta: f64,
@@ -242,7 +242,7 @@ pub struct Threshold {
 }
 
 /// Exchange periods of a run.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct PeriodOut {
     /// From the model's simulation of the run (interval from the fit's covariance).
     pub predicted: Option<Estimate>,
@@ -259,7 +259,7 @@ pub struct PeriodOut {
 }
 
 /// The largest swing both ways [rad].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct SwingRange {
     /// Most negative angle.
     pub negative: f64,
@@ -268,7 +268,7 @@ pub struct SwingRange {
 }
 
 /// Largest swing, predicted and measured.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct MaxSwingOut {
     /// From the simulation.
     pub predicted: Option<SwingRange>,
@@ -277,7 +277,7 @@ pub struct MaxSwingOut {
 }
 
 /// Release of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ReleaseOut {
     /// r(0) [m].
     pub r_m: f64,
@@ -292,7 +292,7 @@ pub struct ReleaseOut {
 }
 
 /// One run's exchange.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct RunOut {
     /// Run name.
     pub run: String,
@@ -319,7 +319,7 @@ pub struct RunOut {
 }
 
 /// `resonance.json`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct ResonanceReport {
     /// Layout version.
     pub schema_version: u32,

@@ -5,7 +5,7 @@ use serde::Serialize;
 
 /// A derived value with its standard error and 95% interval (both absent when
 /// no covariance is known, e.g. for a rig file's nominal values).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Estimate {
     /// Value at the fitted (or given) parameters.
     pub value: f64,

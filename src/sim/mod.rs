@@ -37,7 +37,7 @@ pub fn step_budget(n_outputs: usize) -> usize {
 }
 
 /// Work counters of one integration.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, schemars::JsonSchema)]
 pub struct Stats {
     /// Accepted steps.
     pub steps: usize,

@@ -86,7 +86,7 @@ pub struct SynthOptions {
 }
 
 /// One file written.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct FileReport {
     /// Path relative to the dataset folder.
     pub path: String,
@@ -99,7 +99,7 @@ pub struct FileReport {
 }
 
 /// What `springid synth` did.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct SynthReport {
     /// Dataset name.
     pub dataset: String,
