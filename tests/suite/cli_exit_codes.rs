@@ -2,9 +2,7 @@
 //! trustworthy result, 2 bad input or usage; a refusal to replace results is
 //! decided before any work.
 
-mod common;
-
-use common::{root, springid};
+use crate::common::{root, springid};
 use std::time::Instant;
 
 fn code(args: &[&str]) -> (i32, String) {

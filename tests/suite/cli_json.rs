@@ -2,9 +2,7 @@
 //! (`schema/<kind>.json`), and every estimate in it has the one shape
 //! `{value, std_err, ci95, unit}`.
 
-mod common;
-
-use common::{odd_estimates, root, springid, validate_document};
+use crate::common::{odd_estimates, root, springid, validate_document};
 use serde_json::Value;
 
 fn assert_valid(doc: &Value, what: &str) {

@@ -9,6 +9,7 @@ mod calib_pull;
 mod calib_sensor;
 mod cli_exit_codes;
 mod cli_json;
+mod common;
 mod data_bad_input;
 mod data_limits;
 mod decay_cli;
