@@ -176,7 +176,7 @@ pub fn refuse_uninformative(ds: &springid::data::Dataset, runs: &[String]) -> an
         .collect();
     if !runs.is_empty() && silent.len() == runs.len() {
         anyhow::bail!(
-            "not identifiable: every run to estimate from shows no motion above its noise, so no parameter can be identified and nothing is reported as a result:\n  {}",
+            "not identifiable from these data: every run to estimate from shows no motion above its noise, so no parameter can be identified and nothing is reported as a result:\n  {}",
             silent.join("\n  ")
         );
     }

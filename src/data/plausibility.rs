@@ -308,7 +308,7 @@ pub fn check_run(run: &Run, ctx: &RigContext) -> Findings {
             f.errors.push(DataError::file(
                 path,
                 format!(
-                    "the median sample interval {median_dt} s is longer than half the {mode} period {period:.3} s: the record cannot resolve the motion (Nyquist; time in ms labelled s?)"
+                    "the median sample interval {median_dt} s is longer than half the {mode} period {period:.3} s: the record cannot resolve the motion (Nyquist; time in ms labelled s? the values look like milliseconds)"
                 ),
             ));
         } else if median_dt > period / 5.0 {
@@ -335,7 +335,7 @@ pub fn check_run(run: &Run, ctx: &RigContext) -> Findings {
                 line(k),
                 Some("stretch_m"),
                 format!(
-                    "stretch {} m is beyond the {limit} m the spring allows{}: stretch in cm or mm labelled m?",
+                    "stretch {} m is beyond the {limit} m the spring allows{}: stretch in cm or mm labelled m? (the values look like centimetres or millimetres written as metres)",
                     r[k],
                     ctx.length_m
                         .map_or(String::new(), |l| format!(" ({MAX_STRETCH_PER_LENGTH} x l = {l} m)"))

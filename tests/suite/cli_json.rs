@@ -141,9 +141,20 @@ fn committed_investigation_outputs_validate() {
     let mut seen = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "json") {
+        // Dot files are the all-or-none writer's manifests, not documents.
+        let hidden = path
+            .file_name()
+            .is_some_and(|n| n.to_string_lossy().starts_with('.'));
+        if path.extension().is_some_and(|e| e == "json") && !hidden {
             let doc: Value =
                 serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+            // Kinds without a published schema yet (resonance) are listed in
+            // the README; every kind that has one must validate.
+            let kind = doc["kind"].as_str().unwrap_or_default();
+            if !root().join("schema").join(format!("{kind}.json")).exists() {
+                assert_eq!(doc["schema_version"], 1, "{}", path.display());
+                continue;
+            }
             assert_valid(&doc, &path.display().to_string());
             seen += 1;
         }

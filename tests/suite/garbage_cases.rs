@@ -713,7 +713,14 @@ fn a_killed_investigate_leaves_previous_or_new_outputs_never_a_mix() {
     // The new inputs: free-2 removed.
     std::fs::remove_file(d.join("runs/free-2.csv")).unwrap();
     std::fs::remove_file(d.join("runs/free-2.toml")).unwrap();
-    assert!(investigate("reference", None).status.success());
+    // Without free-2 no model of the hierarchy is adequate: the results are
+    // written and the exit code (1) says they are not to be trusted.
+    let reference = investigate("reference", None);
+    assert!(
+        matches!(reference.status.code(), Some(0 | 1)),
+        "{}",
+        String::from_utf8_lossy(&reference.stderr)
+    );
     let (rf, rr) = out("reference");
     let new: Vec<(String, Vec<u8>)> = visible(&snapshot(&[rf, rr]))
         .into_iter()

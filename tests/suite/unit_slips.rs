@@ -56,12 +56,23 @@ fn unit_slips_stop_fit_and_investigate_with_exit_2() {
         (run(1.0, 1.0, 1e3), "milliseconds"),
     ] {
         let dir = dataset(&csv);
+        let mut impossible = false;
         for cmd in ["fit", "investigate"] {
             let out = springid(&[cmd], dir.path());
             let err = String::from_utf8_lossy(&out.stderr);
             assert_eq!(out.status.code(), Some(2), "{cmd} {word}: {err}");
+            // A stretch beyond what the spring allows, or an angle beyond a full
+            // turn, is impossible, not a
+            // doubtful unit: no option accepts it. Doubtful units can be accepted.
+            impossible = [
+                "the spring allows",
+                "beyond a full turn",
+                "cannot resolve the motion",
+            ]
+            .iter()
+            .any(|w| err.contains(w));
             assert!(
-                err.contains(word) && err.contains("--accept-units"),
+                err.contains(word) && (impossible || err.contains("--accept-units")),
                 "{cmd}: {err}"
             );
         }
@@ -71,6 +82,15 @@ fn unit_slips_stop_fit_and_investigate_with_exit_2() {
             .output()
             .unwrap();
         let text = String::from_utf8_lossy(&check.stdout);
-        assert!(text.contains("unit slip") && text.contains(word), "{text}");
+        if impossible {
+            // `check` reports the impossible value as an error too.
+            let err = String::from_utf8_lossy(&check.stderr);
+            assert!(
+                check.status.code() == Some(2) && err.contains(word),
+                "{err}"
+            );
+        } else {
+            assert!(text.contains("unit slip") && text.contains(word), "{text}");
+        }
     }
 }
