@@ -276,7 +276,7 @@ impl PyParameter {
             std_err: p.std_err,
             ci95: p.ci95.map(|c| (c[0], c[1])),
             unit: p.unit.clone(),
-            free: p.free,
+            free: p.is_free(),
         }
     }
 }
