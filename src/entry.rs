@@ -401,13 +401,30 @@ pub fn fit(
     bootstrap_options: Option<&BootstrapOptions>,
 ) -> Result<FitOutcome, CallError> {
     let prepared = prepare(ds, req)?;
+    // What the command line adds to a fit, in the same order: the pre-fit
+    // identifiability sentences, then (for a converged fit) the profiles.
+    let pre = crate::fit::prefit::prefit(&req.model, &prepared.setup, &req.options.tol);
     let fitted = solve(&req.model, &prepared, req)?;
     let mut summary = summarise(ds, req, &prepared, &fitted);
+    summary.warnings.extend(
+        pre.sentences
+            .iter()
+            .map(|s| format!("before fitting: {s}.")),
+    );
+    summary.prefit = Some(pre);
+    if summary.converged {
+        let mut options = req.options.clone();
+        options.lm.loss = req.loss;
+        if let Some(p) = crate::fit::profile::profile_all(&req.model, &fitted, &options) {
+            summary.attach_profiles(p);
+        }
+    }
     if let Some(boot) = bootstrap_options.filter(|b| b.replicates > 0) {
         summary.bootstrap = Some(
             bootstrap(&req.model, &prepared.setup, &fitted, &req.options, boot)
                 .map_err(|e| CallError::Bootstrap(e.reason))?,
         );
+        summary.refresh_interval_warnings();
         summary.provenance.options.insert(
             "bootstrap".into(),
             format!("{} replicates, seed {}", boot.replicates, boot.seed),
