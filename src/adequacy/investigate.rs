@@ -1656,15 +1656,13 @@ fn conclude(steps: &[ModelStep]) -> (String, Option<BestInadequate>) {
             .iter()
             .find(|b| b.parameter == "k")
             .map(|b| {
+                // The report's one number style (uncertainty by the PDG rule, the
+                // value to its place): a fixed two decimals printed "30.60 +- 0.00".
+                use crate::report::format::fmt_value_unc;
                 format!(
-                    " Its dynamic k = {:.2}{} N/m beside the pull test's {:.2} +- {:.2} N/m: {:+.2} % ({:.1} combined standard errors).",
-                    b.dynamic_value.0,
-                    b.dynamic_value
-                        .1
-                        .map(|e| format!(" +- {e:.2}"))
-                        .unwrap_or_default(),
-                    b.static_value.0,
-                    b.static_value.1,
+                    " Its dynamic k = {} beside the pull test's {}: {:+.2} % ({:.1} combined standard errors).",
+                    fmt_value_unc(b.dynamic_value.0, b.dynamic_value.1.unwrap_or(f64::NAN), "N/m"),
+                    fmt_value_unc(b.static_value.0, b.static_value.1, "N/m"),
                     100.0 * b.relative_difference,
                     b.z.abs()
                 )
