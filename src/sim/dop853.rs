@@ -256,6 +256,11 @@ const EXPO: f64 = 1.0 / 8.0;
 
 /// `out[i] = y[i] + h * sum_j a_j k_j[i]` for `i` in `range`, over the `(j, a_j)`
 /// pairs of `row` (`k` holds the stages, `n` values each).
+///
+/// The sum runs across the components, one stage at a time, so the compiler
+/// vectorises it (the stages of the sensitivities are tens of components
+/// wide); each component still adds its terms in the row's order, so the
+/// result is the same to the bit as summing one component at a time.
 #[inline(always)]
 fn combine(
     out: &mut [f64],
@@ -266,12 +271,32 @@ fn combine(
     row: &[(usize, f64)],
     range: std::ops::Range<usize>,
 ) {
-    for i in range {
-        let mut s = 0.0;
-        for &(j, a) in row {
-            s += a * k[j * n + i];
+    let out = &mut out[range.clone()];
+    let y = &y[range.clone()];
+    out.fill(0.0);
+    for &(j, a) in row {
+        let kj = &k[j * n + range.start..j * n + range.end];
+        for (o, &v) in out.iter_mut().zip(kj) {
+            *o += a * v;
         }
-        out[i] = y[i] + h * s;
+    }
+    for (o, &yi) in out.iter_mut().zip(y) {
+        *o = yi + h * *o;
+    }
+}
+
+/// `out[i] = h * sum_j d_j k_{stage_j}[i]` over every component: one row of
+/// the dense-output coefficients, summed across components as [`combine`] does.
+#[inline(always)]
+fn dense_row(out: &mut [f64], h: f64, k: &[f64], n: usize, row: &[f64; 12]) {
+    out.fill(0.0);
+    for (&j, &d) in D_STAGES.iter().zip(row) {
+        for (o, &v) in out.iter_mut().zip(&k[j * n..(j + 1) * n]) {
+            *o += d * v;
+        }
+    }
+    for o in out.iter_mut() {
+        *o *= h;
     }
 }
 
@@ -487,13 +512,9 @@ where
                 d1[i] = ydiff;
                 d2[i] = bspl;
                 d3[i] = ydiff - h * k[12 * n + i] - bspl;
-                for (r, drow) in D.iter().enumerate() {
-                    let mut s = 0.0;
-                    for (&j, &d) in D_STAGES.iter().zip(drow) {
-                        s += d * k[j * n + i];
-                    }
-                    tail[r * n + i] = h * s;
-                }
+            }
+            for (r, drow) in D.iter().enumerate() {
+                dense_row(&mut tail[r * n..(r + 1) * n], h, &k, n, drow);
             }
             ok = dense.iter().all(|v| v.is_finite());
         }
@@ -506,10 +527,12 @@ where
                 } else {
                     let s = (t_out[next_out] - t) / h;
                     let s1 = 1.0 - s;
-                    for (i, o) in row.iter_mut().enumerate() {
-                        let d = |r: usize| dense[r * n + i];
-                        let high = d(4) + s * (d(5) + s1 * (d(6) + s * d(7)));
-                        *o = d(0) + s * (d(1) + s1 * (d(2) + s * (d(3) + s1 * high)));
+                    // Slices of one length, so the loop runs without bounds checks.
+                    let d: [&[f64]; 8] = std::array::from_fn(|r| &dense[r * n..(r + 1) * n]);
+                    let row = &mut row[..n];
+                    for i in 0..n {
+                        let high = d[4][i] + s * (d[5][i] + s1 * (d[6][i] + s * d[7][i]));
+                        row[i] = d[0][i] + s * (d[1][i] + s1 * (d[2][i] + s * (d[3][i] + s1 * high)));
                     }
                 }
                 next_out += 1;
