@@ -16,7 +16,7 @@ use crate::fit::dynamic::{
 use crate::fit::identify::start_value_and_rate;
 use crate::model::{Model, SpringPendulum};
 use crate::signal::median;
-use crate::sim::{simulate, IntegrationError, SensitivitySpec, Tolerances};
+use crate::sim::{simulate, DryFriction, IntegrationError, SensitivitySpec, Tolerances};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -213,6 +213,27 @@ pub fn simulation_benchmarks(repeats: usize) -> Vec<SimBench> {
     let (sens_s, sens) = median_time(repeats, || {
         simulate(&model, &BENCH_TRUTH, &x0, 0.0, &times, &tol, Some(&spec)).expect("benchmark run")
     });
+    // The same runs with dry friction switched at located events (the climb's
+    // ranking fits) instead of the smooth tanh(theta'/eps).
+    let switched = Tolerances {
+        dry_friction: DryFriction::Switched,
+        ..tol
+    };
+    let (switched_s, switched_plain) = median_time(repeats, || {
+        simulate(&model, &BENCH_TRUTH, &x0, 0.0, &times, &switched, None).expect("benchmark run")
+    });
+    let (switched_sens_s, switched_sens) = median_time(repeats, || {
+        simulate(
+            &model,
+            &BENCH_TRUTH,
+            &x0,
+            0.0,
+            &times,
+            &switched,
+            Some(&spec),
+        )
+        .expect("benchmark run")
+    });
     let row = |case: &str, s: f64, stats: crate::sim::Stats| SimBench {
         case: case.to_string(),
         median_ms: s * 1e3,
@@ -235,6 +256,22 @@ pub fn simulation_benchmarks(repeats: usize) -> Vec<SimBench> {
             ),
             sens_s,
             sens.stats,
+        ),
+        row(
+            &format!(
+                "{} as above, plain, dry friction switched at located events",
+                model.name()
+            ),
+            switched_s,
+            switched_plain.stats,
+        ),
+        row(
+            &format!(
+                "{} as above, with sensitivities, dry friction switched at located events",
+                model.name()
+            ),
+            switched_sens_s,
+            switched_sens.stats,
         ),
     ]
 }

@@ -30,19 +30,24 @@ pub(super) const CANDIDATE_MAX_ITERATIONS: u64 = 60;
 /// `sqrt(n) tol` = 0.2 standard errors of it. A converged fit uses 0.003.
 pub const RANKING_OFFSET_TOL: f64 = 0.05;
 
-/// Relative integrator tolerance of a ranking (and screening) fit: chi-square
-/// then jitters by about 1e-2, below the AIC precision the offset test gives
-/// and far below the AIC differences that rank relaxations, at about half the
-/// integration work of 1e-9 (DOP853's steps grow as tol^(-1/8)).
-pub const RANKING_RTOL: f64 = 1e-7;
+/// Relative integrator tolerance of a ranking (and screening) fit. Over 60 s
+/// of the truth model (swings of 0.02 and 0.27 rad) the integration error is
+/// then at most 1.3e-6 rad and 4e-7 m, and the sum of (error / noise)^2 at
+/// the craig-2017 sensors' noise is under 3e-3 per run (a test holds it under
+/// 0.01), so chi-square moves by about 0.1: below the AIC precision the
+/// offset test gives and far below the AIC differences that rank
+/// relaxations, at 45 % of the steps of 1e-9 (DOP853's steps grow as
+/// tol^(-1/8); 580 against 1297 for that run).
+pub const RANKING_RTOL: f64 = 1e-6;
 
 /// How precisely a fit of the climb is solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(super) enum Precision {
     /// Enough to rank models the climb passes by: capped at
     /// [`CANDIDATE_MAX_ITERATIONS`], stopped at [`RANKING_OFFSET_TOL`], the
-    /// model integrated to [`RANKING_RTOL`]. A model judged adequate on a
-    /// ranking fit is fitted again at [`Precision::Converged`].
+    /// model integrated to [`RANKING_RTOL`] with dry friction by its exact
+    /// law ([`crate::sim::DryFriction::Switched`]). A model judged adequate on
+    /// a ranking fit is fitted again at [`Precision::Converged`].
     Ranking,
     /// The configured fit options, to convergence: the chosen model's numbers.
     Converged,
@@ -59,6 +64,10 @@ impl Precision {
                     .map_or(RANKING_OFFSET_TOL, |t| t.max(RANKING_OFFSET_TOL)),
             );
             req.options.tol.rtol = req.options.tol.rtol.max(RANKING_RTOL);
+            // Dry friction by its exact law (the smooth law's limit, at half
+            // the steps): ranking needs no smooth objective, a fit to
+            // convergence does (see `DryFriction`).
+            req.options.tol.dry_friction = crate::sim::DryFriction::Switched;
         }
     }
 }

@@ -194,8 +194,26 @@ pub fn investigate(
         // A robust loss that down-weights much of a channel hides a wrong
         // model: the step is reported from a plain least-squares refit.
         let overreach = overreaching(&scored, opts.loss);
-        let plain = if overreach.is_empty() {
-            None
+        let model = model_of(&spec);
+        let remaining: Vec<Relaxation> = Relaxation::for_dataset(ds)
+            .into_iter()
+            .filter(|r| !has(&spec, *r))
+            .collect();
+        let keep = opts.fit_best_candidates.unwrap_or(remaining.len());
+        let ctx = candidates::Context {
+            ds,
+            estimation_runs: &estimation_runs,
+            seed_values: &seed_values,
+            fit_marker,
+            opts,
+            calibration_of: &calibration_of,
+            spec: &spec,
+            model: &model,
+            scored: &scored,
+        };
+        let screens = keep < remaining.len();
+        let (plain, mut screened) = if overreach.is_empty() {
+            (None, None)
         } else {
             progress(
                 opts,
@@ -203,31 +221,45 @@ pub fn investigate(
             );
             work.fits += 1;
             work.warm_started += 1;
-            match plain_refit(
-                ds,
-                &spec,
-                &scored,
-                RefitOf {
-                    runs: &estimation_runs,
-                    calibration: calibration.as_ref(),
-                    fit_marker,
-                    precision,
-                },
-                opts,
-            ) {
-                Ok(p) => Some(p),
+            let refit = || {
+                plain_refit(
+                    ds,
+                    &spec,
+                    &scored,
+                    RefitOf {
+                        runs: &estimation_runs,
+                        calibration: calibration.as_ref(),
+                        fit_marker,
+                        precision,
+                    },
+                    opts,
+                )
+            };
+            // A model whose robust fit overreaches is all but never adequate:
+            // its relaxations are screened beside the refit (both start from
+            // the robust fit), on the cores the refit leaves idle. The
+            // screening is dropped if the model is judged adequate after all.
+            let (refit, screened) = if screens {
+                let (refit, order) =
+                    rayon::join(refit, || candidates::screened_order(&ctx, &remaining));
+                work.screening_fits += remaining.len();
+                (refit, Some(order))
+            } else {
+                (refit(), None)
+            };
+            match refit {
+                Ok(p) => (Some(p), screened),
                 Err(e) => {
                     notes.push(format!(
                         "{}: the plain least-squares refit failed ({e}); the robust fit is reported",
                         spec.label()
                     ));
-                    None
+                    (None, screened)
                 }
             }
         };
         let solved = plain.as_ref().unwrap_or(&scored);
         let fit = &solved.summary;
-        let model = model_of(&spec);
         let params: Vec<f64> = fit
             .parameter_order
             .iter()
@@ -451,29 +483,15 @@ pub fn investigate(
         let mut best: Option<(Relaxation, ModelSpec, Solved)> = None;
         let mut refused_better: Vec<String> = vec![];
         if !adequate {
-            let remaining: Vec<Relaxation> = Relaxation::for_dataset(ds)
-                .into_iter()
-                .filter(|r| !has(&spec, *r))
-                .collect();
             progress(
                 opts,
                 &format!("try {} relaxations of {}", remaining.len(), spec.label()),
             );
-            let ctx = candidates::Context {
-                ds,
-                estimation_runs: &estimation_runs,
-                seed_values: &seed_values,
-                fit_marker,
-                opts,
-                calibration_of: &calibration_of,
-                spec: &spec,
-                model: &model,
-                scored: &scored,
-            };
-            let keep = opts.fit_best_candidates.unwrap_or(remaining.len());
-            let order: Vec<candidates::Screened> = if keep < remaining.len() {
-                work.screening_fits += remaining.len();
-                candidates::screened_order(&ctx, &remaining)
+            let order: Vec<candidates::Screened> = if screens {
+                screened.take().unwrap_or_else(|| {
+                    work.screening_fits += remaining.len();
+                    candidates::screened_order(&ctx, &remaining)
+                })
             } else {
                 remaining
                     .iter()

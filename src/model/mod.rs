@@ -70,6 +70,30 @@ pub trait Model: Send + Sync {
     fn jacobians(&self, x: &[f64], p: &[f64], dfdx: &mut [f64], dfdp: &mut [f64]) {
         fd_jacobians(self, x, p, dfdx, dfdp);
     }
+    /// The state whose sign switches a discontinuous term of the model, if it
+    /// has one (the pivot velocity of dry friction, MODEL.md's `sgn(theta')`).
+    /// With [`crate::sim::DryFriction::Switched`], [`crate::sim::simulate`]
+    /// integrates its exact law: the term's sign held between switches it
+    /// locates, sticking included. [`Model::rhs`] stays the model's smooth law.
+    fn switched_state(&self) -> Option<usize> {
+        None
+    }
+    /// The right-hand side with the switched term's sign held at `sign`
+    /// (-1, 0 or +1) instead of the smooth law of [`Model::rhs`].
+    fn rhs_switched(&self, x: &[f64], p: &[f64], _sign: f64, dx: &mut [f64]) {
+        self.rhs(x, p, dx);
+    }
+    /// Jacobians of [`Model::rhs_switched`] (the held sign does not depend on the state).
+    fn jacobians_switched(
+        &self,
+        x: &[f64],
+        p: &[f64],
+        _sign: f64,
+        dfdx: &mut [f64],
+        dfdp: &mut [f64],
+    ) {
+        self.jacobians(x, p, dfdx, dfdp);
+    }
     /// Where a marker `marker_m` [m] beyond the end of the model's spring is, for
     /// camera-tracked runs, with `d(x, y)/dx` (2 x n, row-major) and `d(x, y)/dp`
     /// (2 x n_p) written into the slices. `None`: the model has no such point.

@@ -12,6 +12,28 @@ use crate::data::Channel;
 /// instead of chattering.
 pub const COULOMB_SMOOTHING_RAD_S: f64 = 2.5e-4;
 
+/// How the Coulomb torque's sign is taken: the smooth law of [`Model::rhs`]
+/// (`tanh(theta'/eps)`), or held at -1, 0 or +1 between the located switches
+/// of [`Model::rhs_switched`] (MODEL.md's exact `sgn(theta')`).
+#[derive(Debug, Clone, Copy)]
+enum DrySign {
+    Smooth,
+    Held(f64),
+}
+
+impl DrySign {
+    /// The sign factor s and its derivative ds/dtheta' at `thd`.
+    fn at(self, thd: f64) -> (f64, f64) {
+        match self {
+            DrySign::Smooth => {
+                let s = (thd / COULOMB_SMOOTHING_RAD_S).tanh();
+                (s, (1.0 - s * s) / COULOMB_SMOOTHING_RAD_S)
+            }
+            DrySign::Held(s) => (s, 0.0),
+        }
+    }
+}
+
 /// An assumption of the design model that a switch relaxes.
 #[derive(
     Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, schemars::JsonSchema,
@@ -314,8 +336,8 @@ impl SpringPendulum {
     }
 
     /// The right-hand side in the general form (see [`General`]).
-    fn rhs_general(&self, x: &[f64], p: &[f64], dx: &mut [f64]) {
-        let q = General::new(&self.full(p), x);
+    fn rhs_general(&self, x: &[f64], p: &[f64], dry: DrySign, dx: &mut [f64]) {
+        let q = General::new(&self.full(p), x, dry);
         dx[0] = x[2];
         dx[1] = x[3];
         dx[2] = q.n_r / q.big_m;
@@ -323,9 +345,16 @@ impl SpringPendulum {
     }
 
     /// Exact Jacobians of [`Self::rhs_general`].
-    fn jacobians_general(&self, x: &[f64], p: &[f64], dfdx: &mut [f64], dfdp: &mut [f64]) {
+    fn jacobians_general(
+        &self,
+        x: &[f64],
+        p: &[f64],
+        dry: DrySign,
+        dfdx: &mut [f64],
+        dfdp: &mut [f64],
+    ) {
         let f = self.full(p);
-        let q = General::new(&f, x);
+        let q = General::new(&f, x, dry);
         let (r, th, rd, thd) = (x[0], x[1], x[2], x[3]);
         let (sin, cos) = th.sin_cos();
         let (bm, j) = (q.big_m, q.j);
@@ -395,6 +424,94 @@ impl SpringPendulum {
             dfdp[3 * np + jj] = f3[slot];
         }
     }
+
+    /// The right-hand side with the Coulomb sign taken as `dry` says.
+    fn rhs_with(&self, x: &[f64], p: &[f64], dry: DrySign, dx: &mut [f64]) {
+        if self.general_form() {
+            return self.rhs_general(x, p, dry, dx);
+        }
+        let f = self.full(p);
+        let (r, th, rd, thd) = (x[0], x[1], x[2], x[3]);
+        let big_m = f.m + f.ms / 3.0;
+        let mu_over_m = (f.m + f.ms / 2.0) / big_m;
+        let len = f.l + r;
+        let (sin, cos) = th.sin_cos();
+        let friction = f.ct * thd + f.tc * dry.at(thd).0;
+        dx[0] = rd;
+        dx[1] = thd;
+        let spring = f.ft + f.k * r + f.k3 * r * r * r;
+        dx[2] = len * thd * thd - (spring + f.cr * rd) / big_m + mu_over_m * f.g * cos;
+        dx[3] =
+            -2.0 * rd * thd / len - mu_over_m * f.g * sin / len - friction / (big_m * len * len);
+    }
+
+    /// Exact Jacobians of [`Self::rhs_with`].
+    fn jacobians_with(
+        &self,
+        x: &[f64],
+        p: &[f64],
+        dry: DrySign,
+        dfdx: &mut [f64],
+        dfdp: &mut [f64],
+    ) {
+        if self.general_form() {
+            return self.jacobians_general(x, p, dry, dfdx, dfdp);
+        }
+        let f = self.full(p);
+        let (r, th, rd, thd) = (x[0], x[1], x[2], x[3]);
+        let big_m = f.m + f.ms / 3.0;
+        let mu = f.m + f.ms / 2.0;
+        let mu_over_m = mu / big_m;
+        let len = f.l + r;
+        let (sin, cos) = th.sin_cos();
+        let (s, ds) = dry.at(thd);
+        let friction = f.ct * thd + f.tc * s;
+        let radial = f.k * r + f.ft + f.k3 * r * r * r + f.cr * rd;
+        let ml2 = big_m * len * len;
+
+        dfdx.fill(0.0);
+        dfdx[2] = 1.0; // dr/dt = r'
+        dfdx[4 + 3] = 1.0; // dtheta/dt = theta'
+        dfdx[8] = thd * thd - (f.k + 3.0 * f.k3 * r * r) / big_m;
+        dfdx[8 + 1] = -mu_over_m * f.g * sin;
+        dfdx[8 + 2] = -f.cr / big_m;
+        dfdx[8 + 3] = 2.0 * len * thd;
+        // f3 depends on r only through L = l + r.
+        let df3_dlen = 2.0 * rd * thd / (len * len)
+            + mu_over_m * f.g * sin / (len * len)
+            + 2.0 * friction / (ml2 * len);
+        dfdx[12] = df3_dlen;
+        dfdx[12 + 1] = -mu_over_m * f.g * cos / len;
+        dfdx[12 + 2] = -2.0 * thd / len;
+        dfdx[12 + 3] = -2.0 * rd / len - (f.ct + f.tc * ds) / ml2;
+
+        // Derivatives of the full slot vector, then picked for the used slots.
+        // d(mu/M)/dm = (M - mu)/M^2, d(mu/M)/dm_s = (M/2 - mu/3)/M^2.
+        let dratio_dm = (big_m - mu) / (big_m * big_m);
+        let dratio_dms = (big_m / 2.0 - mu / 3.0) / (big_m * big_m);
+        let mut f2 = [0.0; N_SLOTS];
+        let mut f3 = [0.0; N_SLOTS];
+        f2[K] = -r / big_m;
+        f2[FT] = -1.0 / big_m;
+        f2[CR] = -rd / big_m;
+        f2[K3] = -r * r * r / big_m;
+        f2[M] = radial / (big_m * big_m) + dratio_dm * f.g * cos;
+        f2[MS] = radial / (3.0 * big_m * big_m) + dratio_dms * f.g * cos;
+        f2[L] = thd * thd;
+        f2[G] = mu_over_m * cos;
+        f3[CT] = -thd / ml2;
+        f3[TC] = -s / ml2;
+        f3[M] = -dratio_dm * f.g * sin / len + friction / (big_m * ml2);
+        f3[MS] = -dratio_dms * f.g * sin / len + friction / (3.0 * big_m * ml2);
+        f3[L] = df3_dlen;
+        f3[G] = -mu_over_m * sin / len;
+        let np = self.slots.len();
+        dfdp[..4 * np].fill(0.0);
+        for (j, &slot) in self.slots.iter().enumerate() {
+            dfdp[2 * np + j] = f2[slot];
+            dfdp[3 * np + j] = f3[slot];
+        }
+    }
 }
 
 /// The quantities of MODEL.md's extended-bob equations at one state. With
@@ -425,7 +542,7 @@ struct General {
 }
 
 impl General {
-    fn new(f: &Full, x: &[f64]) -> Self {
+    fn new(f: &Full, x: &[f64], dry: DrySign) -> Self {
         let (r, th, rd, thd) = (x[0], x[1], x[2], x[3]);
         let len = f.l + r;
         let rho = len + f.dcm;
@@ -435,8 +552,7 @@ impl General {
         let j = f.m * rho * rho + f.icm + f.ms / 3.0 * len * len;
         let g_arm = f.m * rho + f.ms / 2.0 * len;
         let v = (rd * rd + rho * rho * thd * thd).sqrt();
-        let s = (thd / COULOMB_SMOOTHING_RAD_S).tanh();
-        let ds = (1.0 - s * s) / COULOMB_SMOOTHING_RAD_S;
+        let (s, ds) = dry.at(thd);
         let (sin, cos) = th.sin_cos();
         let spring = f.ft + f.k * r + f.k3 * r * r * r;
         let n_r = a * thd * thd - spring + mu * f.g * cos - f.cr * rd - f.cd * v * rd;
@@ -493,83 +609,31 @@ impl Model for SpringPendulum {
     }
 
     fn rhs(&self, x: &[f64], p: &[f64], dx: &mut [f64]) {
-        if self.general_form() {
-            return self.rhs_general(x, p, dx);
-        }
-        let f = self.full(p);
-        let (r, th, rd, thd) = (x[0], x[1], x[2], x[3]);
-        let big_m = f.m + f.ms / 3.0;
-        let mu_over_m = (f.m + f.ms / 2.0) / big_m;
-        let len = f.l + r;
-        let (sin, cos) = th.sin_cos();
-        let friction = f.ct * thd + f.tc * (thd / COULOMB_SMOOTHING_RAD_S).tanh();
-        dx[0] = rd;
-        dx[1] = thd;
-        let spring = f.ft + f.k * r + f.k3 * r * r * r;
-        dx[2] = len * thd * thd - (spring + f.cr * rd) / big_m + mu_over_m * f.g * cos;
-        dx[3] =
-            -2.0 * rd * thd / len - mu_over_m * f.g * sin / len - friction / (big_m * len * len);
+        self.rhs_with(x, p, DrySign::Smooth, dx);
     }
 
     fn jacobians(&self, x: &[f64], p: &[f64], dfdx: &mut [f64], dfdp: &mut [f64]) {
-        if self.general_form() {
-            return self.jacobians_general(x, p, dfdx, dfdp);
-        }
-        let f = self.full(p);
-        let (r, th, rd, thd) = (x[0], x[1], x[2], x[3]);
-        let big_m = f.m + f.ms / 3.0;
-        let mu = f.m + f.ms / 2.0;
-        let mu_over_m = mu / big_m;
-        let len = f.l + r;
-        let (sin, cos) = th.sin_cos();
-        let s = (thd / COULOMB_SMOOTHING_RAD_S).tanh();
-        let ds = (1.0 - s * s) / COULOMB_SMOOTHING_RAD_S;
-        let friction = f.ct * thd + f.tc * s;
-        let radial = f.k * r + f.ft + f.k3 * r * r * r + f.cr * rd;
-        let ml2 = big_m * len * len;
+        self.jacobians_with(x, p, DrySign::Smooth, dfdx, dfdp);
+    }
 
-        dfdx.fill(0.0);
-        dfdx[2] = 1.0; // dr/dt = r'
-        dfdx[4 + 3] = 1.0; // dtheta/dt = theta'
-        dfdx[8] = thd * thd - (f.k + 3.0 * f.k3 * r * r) / big_m;
-        dfdx[8 + 1] = -mu_over_m * f.g * sin;
-        dfdx[8 + 2] = -f.cr / big_m;
-        dfdx[8 + 3] = 2.0 * len * thd;
-        // f3 depends on r only through L = l + r.
-        let df3_dlen = 2.0 * rd * thd / (len * len)
-            + mu_over_m * f.g * sin / (len * len)
-            + 2.0 * friction / (ml2 * len);
-        dfdx[12] = df3_dlen;
-        dfdx[12 + 1] = -mu_over_m * f.g * cos / len;
-        dfdx[12 + 2] = -2.0 * thd / len;
-        dfdx[12 + 3] = -2.0 * rd / len - (f.ct + f.tc * ds) / ml2;
+    fn switched_state(&self) -> Option<usize> {
+        // theta', whose sign switches the pivot's dry friction.
+        self.has(Feature::PivotCoulomb).then_some(3)
+    }
 
-        // Derivatives of the full slot vector, then picked for the used slots.
-        // d(mu/M)/dm = (M - mu)/M^2, d(mu/M)/dm_s = (M/2 - mu/3)/M^2.
-        let dratio_dm = (big_m - mu) / (big_m * big_m);
-        let dratio_dms = (big_m / 2.0 - mu / 3.0) / (big_m * big_m);
-        let mut f2 = [0.0; N_SLOTS];
-        let mut f3 = [0.0; N_SLOTS];
-        f2[K] = -r / big_m;
-        f2[FT] = -1.0 / big_m;
-        f2[CR] = -rd / big_m;
-        f2[K3] = -r * r * r / big_m;
-        f2[M] = radial / (big_m * big_m) + dratio_dm * f.g * cos;
-        f2[MS] = radial / (3.0 * big_m * big_m) + dratio_dms * f.g * cos;
-        f2[L] = thd * thd;
-        f2[G] = mu_over_m * cos;
-        f3[CT] = -thd / ml2;
-        f3[TC] = -s / ml2;
-        f3[M] = -dratio_dm * f.g * sin / len + friction / (big_m * ml2);
-        f3[MS] = -dratio_dms * f.g * sin / len + friction / (3.0 * big_m * ml2);
-        f3[L] = df3_dlen;
-        f3[G] = -mu_over_m * sin / len;
-        let np = self.slots.len();
-        dfdp[..4 * np].fill(0.0);
-        for (j, &slot) in self.slots.iter().enumerate() {
-            dfdp[2 * np + j] = f2[slot];
-            dfdp[3 * np + j] = f3[slot];
-        }
+    fn rhs_switched(&self, x: &[f64], p: &[f64], sign: f64, dx: &mut [f64]) {
+        self.rhs_with(x, p, DrySign::Held(sign), dx);
+    }
+
+    fn jacobians_switched(
+        &self,
+        x: &[f64],
+        p: &[f64],
+        sign: f64,
+        dfdx: &mut [f64],
+        dfdp: &mut [f64],
+    ) {
+        self.jacobians_with(x, p, DrySign::Held(sign), dfdx, dfdp);
     }
 
     fn energy(&self, x: &[f64], p: &[f64]) -> Option<f64> {
@@ -577,7 +641,7 @@ impl Model for SpringPendulum {
         let (r, th, rd, thd) = (x[0], x[1], x[2], x[3]);
         if self.general_form() {
             // T = 1/2 M_r r'^2 + 1/2 J theta'^2, V = 1/2 k r^2 + k3 r^4/4 + Ft r - g G cos(theta).
-            let q = General::new(&f, x);
+            let q = General::new(&f, x, DrySign::Smooth);
             let kinetic = 0.5 * q.big_m * rd * rd + 0.5 * q.j * thd * thd;
             let potential =
                 0.5 * f.k * r * r + 0.25 * f.k3 * r.powi(4) + f.ft * r - f.g * q.g_arm * th.cos();
@@ -626,7 +690,7 @@ impl Model for SpringPendulum {
     fn dissipated_power(&self, x: &[f64], p: &[f64]) -> Option<f64> {
         // c_r r'^2 + c_theta theta'^2 + tau_c theta' tanh(theta'/eps) + c_d |v|^3.
         let f = self.full(p);
-        let q = General::new(&f, x);
+        let q = General::new(&f, x, DrySign::Smooth);
         let (rd, thd) = (x[2], x[3]);
         Some(f.cr * rd * rd + f.ct * thd * thd + f.tc * thd * q.s + f.cd * q.v * q.v * q.v)
     }

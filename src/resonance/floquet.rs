@@ -16,7 +16,7 @@
 
 use super::ResonanceError;
 use crate::model::{Model, SpringPendulum};
-use crate::sim::{simulate, SensitivitySpec, Tolerances};
+use crate::sim::{simulate, DryFriction, SensitivitySpec, Tolerances};
 
 /// Integrator tolerances of the orbit and monodromy integrations (relative,
 /// absolute in m, rad, m/s, rad/s): the margin is then accurate to ~1e-9.
@@ -24,6 +24,7 @@ const ORBIT_TOL: Tolerances = Tolerances {
     rtol: 1e-11,
     atol: 1e-14,
     max_steps: 200_000,
+    dry_friction: DryFriction::Smooth,
 };
 
 /// Which dissipation the linearised swing equation carries.

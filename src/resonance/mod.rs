@@ -22,7 +22,7 @@ pub mod uncertainty;
 pub use types::*;
 
 use crate::model::{Model, SpringPendulum};
-use crate::sim::{simulate, IntegrationError, Tolerances};
+use crate::sim::{simulate, DryFriction, IntegrationError, Tolerances};
 use exchange::{ExchangeEvidence, ExchangeOptions, ExchangeTrace, StateSeries};
 use floquet::{Band, Damping};
 use rayon::prelude::*;
@@ -130,6 +130,7 @@ const RUN_TOL: Tolerances = Tolerances {
     rtol: 1e-10,
     atol: 1e-13,
     max_steps: 5_000_000,
+    dry_friction: DryFriction::Smooth,
 };
 
 /// Simulate a run from its initial state over `times` and return the states.

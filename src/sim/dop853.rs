@@ -273,31 +273,99 @@ fn combine(
 ) {
     let out = &mut out[range.clone()];
     let y = &y[range.clone()];
-    out.fill(0.0);
-    for &(j, a) in row {
-        let kj = &k[j * n + range.start..j * n + range.end];
-        for (o, &v) in out.iter_mut().zip(kj) {
-            *o += a * v;
+    let stage = |j: usize| &k[j * n + range.start..j * n + range.end];
+    // The first term starts the sum (0 + x is x), so no pass clears it.
+    match row.split_first() {
+        Some((&(j, a), rest)) => {
+            for (o, &v) in out.iter_mut().zip(stage(j)) {
+                *o = a * v;
+            }
+            for &(j, a) in rest {
+                for (o, &v) in out.iter_mut().zip(stage(j)) {
+                    *o += a * v;
+                }
+            }
         }
+        None => out.fill(0.0),
     }
     for (o, &yi) in out.iter_mut().zip(y) {
         *o = yi + h * *o;
     }
 }
 
-/// `out[i] = h * sum_j d_j k_{stage_j}[i]` over every component: one row of
+/// `out[i] = h * sum_j d_j k_{stage_j}[i]` for `i` in `range`: one row of
 /// the dense-output coefficients, summed across components as [`combine`] does.
 #[inline(always)]
-fn dense_row(out: &mut [f64], h: f64, k: &[f64], n: usize, row: &[f64; 12]) {
+fn dense_row(
+    out: &mut [f64],
+    h: f64,
+    k: &[f64],
+    n: usize,
+    row: &[f64; 12],
+    range: std::ops::Range<usize>,
+) {
+    let out = &mut out[range.clone()];
     out.fill(0.0);
     for (&j, &d) in D_STAGES.iter().zip(row) {
-        for (o, &v) in out.iter_mut().zip(&k[j * n..(j + 1) * n]) {
+        for (o, &v) in out
+            .iter_mut()
+            .zip(&k[j * n + range.start..j * n + range.end])
+        {
             *o += d * v;
         }
     }
     for o in out.iter_mut() {
         *o *= h;
     }
+}
+
+/// The interpolant's coefficients of the step `(y, h) -> y1` for the
+/// components of `range`, from its stages (16 of them, `n` values each).
+#[inline(always)]
+fn dense_coefficients(
+    dense: &mut [f64],
+    y: &[f64],
+    y1: &[f64],
+    k: &[f64],
+    n: usize,
+    h: f64,
+    range: std::ops::Range<usize>,
+) {
+    let (d0, tail) = dense.split_at_mut(n);
+    let (d1, tail) = tail.split_at_mut(n);
+    let (d2, tail) = tail.split_at_mut(n);
+    let (d3, tail) = tail.split_at_mut(n);
+    for i in range.clone() {
+        let ydiff = y1[i] - y[i];
+        let bspl = h * k[i] - ydiff;
+        d0[i] = y[i];
+        d1[i] = ydiff;
+        d2[i] = bspl;
+        d3[i] = ydiff - h * k[12 * n + i] - bspl;
+    }
+    for (r, drow) in D.iter().enumerate() {
+        dense_row(&mut tail[r * n..(r + 1) * n], h, k, n, drow, range.clone());
+    }
+}
+
+/// Whether the interpolant's coefficients of `range` are all finite.
+fn dense_finite(dense: &[f64], n: usize, range: std::ops::Range<usize>) -> bool {
+    (0..8).all(|r| all_finite(&dense[r * n + range.start..r * n + range.end]))
+}
+
+/// Whether every value is finite, without a branch per value: `x * 0` is 0
+/// for a finite `x` and NaN for an infinity or NaN, and NaN survives the sums
+/// (four of them, so the loop vectorises).
+fn all_finite(values: &[f64]) -> bool {
+    let mut lanes = [0.0f64; 4];
+    let chunks = values.chunks_exact(4);
+    let tail: f64 = chunks.remainder().iter().map(|v| v * 0.0).sum();
+    for c in chunks {
+        for (lane, v) in lanes.iter_mut().zip(c) {
+            *lane += v * 0.0;
+        }
+    }
+    (lanes.iter().sum::<f64>() + tail).is_finite()
 }
 
 /// The right-hand side split in two: the leading components (the state, which
@@ -324,6 +392,83 @@ impl<L: FnMut(f64, &[f64], &mut [f64])> System<L, NoRest> {
     }
 }
 
+/// Discontinuities of the right-hand side that the integration stops at
+/// (dry friction switching with the sign of a velocity): the system is smooth
+/// between events, so every step is taken with a smooth right-hand side and
+/// the error control never has to resolve a jump.
+pub trait Events {
+    /// The first event inside the accepted step from `t` to `t_new`, if any
+    /// (a time in `(t, t_new]`). `lead_at(tau, x)` writes the step's
+    /// interpolant of the leading part at `tau` into `x`.
+    fn locate(
+        &mut self,
+        t: f64,
+        t_new: f64,
+        lead_at: &mut dyn FnMut(f64, &mut [f64]),
+    ) -> Option<f64>;
+    /// Switch the system at the event time `t`: the closures of the
+    /// [`System`] see the new mode from now on, and `y` (the whole vector,
+    /// state then rest) is mapped across the event.
+    fn switch(&mut self, t: f64, y: &mut [f64]);
+    /// Whether there are events to look for (steps without need no interpolant).
+    fn active(&self) -> bool {
+        true
+    }
+}
+
+/// No events.
+pub struct NoEvents;
+
+impl Events for NoEvents {
+    fn locate(&mut self, _: f64, _: f64, _: &mut dyn FnMut(f64, &mut [f64])) -> Option<f64> {
+        None
+    }
+    fn switch(&mut self, _: f64, _: &mut [f64]) {}
+    fn active(&self) -> bool {
+        false
+    }
+}
+
+/// The interpolant of the step from `t` with size `h` at `tau`, for the
+/// components of `range` (the coefficients in `dense`, `n` values each).
+#[inline(always)]
+fn interpolate(
+    dense: &[f64],
+    n: usize,
+    t: f64,
+    h: f64,
+    tau: f64,
+    out: &mut [f64],
+    range: std::ops::Range<usize>,
+) {
+    let s = (tau - t) / h;
+    let s1 = 1.0 - s;
+    // Slices of one length, so the loop runs without bounds checks.
+    let d: [&[f64]; 8] = std::array::from_fn(|r| &dense[r * n + range.start..r * n + range.end]);
+    let out = &mut out[..range.len()];
+    for i in 0..out.len() {
+        let high = d[4][i] + s * (d[5][i] + s1 * (d[6][i] + s * d[7][i]));
+        out[i] = d[0][i] + s * (d[1][i] + s1 * (d[2][i] + s * (d[3][i] + s1 * high)));
+    }
+}
+
+/// [`integrate_with_events`] without events.
+pub fn integrate<L, R>(
+    system: System<L, R>,
+    t0: f64,
+    y0: &[f64],
+    t_out: &[f64],
+    err_dim: usize,
+    tol: &Tolerances,
+    out: &mut [f64],
+) -> Result<Stats, IntegrationError>
+where
+    L: FnMut(f64, &[f64], &mut [f64]),
+    R: FnMut(f64, &[f64], &mut [f64]),
+{
+    integrate_with_events(system, t0, y0, t_out, err_dim, tol, out, &mut NoEvents)
+}
+
 /// Integrate `y' = f(t, y)` from `(t0, y0)` and write `y` at every time of
 /// `t_out` (non-decreasing, `>= t0`) into `out` (row-major, `t_out.len() x n`).
 ///
@@ -335,8 +480,14 @@ impl<L: FnMut(f64, &[f64], &mut [f64])> System<L, NoRest> {
 /// not finite is rejected and retried smaller; persistent failure ends in an
 /// error, never in NaN output. `Stats::rhs_evals` counts every evaluation of
 /// the leading part, the three extra dense-output stages (spent only on steps
-/// that contain an output time) included.
-pub fn integrate<L, R>(
+/// that contain an output time or an event) included.
+///
+/// After every accepted step `events` is asked whether an event lies inside
+/// it; if so the step ends at the event (its outputs up to there come from
+/// the step's interpolant), `events` switches the system, and the
+/// integration restarts from there with the step size the controller chose.
+#[allow(clippy::too_many_arguments)]
+pub fn integrate_with_events<L, R>(
     mut system: System<L, R>,
     t0: f64,
     y0: &[f64],
@@ -344,6 +495,7 @@ pub fn integrate<L, R>(
     err_dim: usize,
     tol: &Tolerances,
     out: &mut [f64],
+    events: &mut dyn Events,
 ) -> Result<Stats, IntegrationError>
 where
     L: FnMut(f64, &[f64], &mut [f64]),
@@ -492,55 +644,69 @@ where
             stats.rhs_evals += 1;
             ok = k[12 * n..13 * n].iter().all(|v| v.is_finite());
         }
-        // Outputs strictly inside the step need the interpolant; one at the
-        // step's end is y1 itself.
-        let interpolate = ok && next_out < t_out.len() && t_out[next_out] < t_new;
-        if interpolate {
+        // Outputs strictly inside the step need the interpolant (one at the
+        // step's end is y1 itself), and so does looking for an event: its
+        // leading part first, the rest only when an output or an event needs it.
+        let outputs_inside = ok && next_out < t_out.len() && t_out[next_out] < t_new;
+        let watch = ok && events.active();
+        if outputs_inside || watch {
             for s in 13..16 {
                 lead_stage!(s, t, h);
-                rest_stage!(s, t, h);
             }
             stats.rhs_evals += 3;
-            let (d0, tail) = dense.split_at_mut(n);
-            let (d1, tail) = tail.split_at_mut(n);
-            let (d2, tail) = tail.split_at_mut(n);
-            let (d3, tail) = tail.split_at_mut(n);
-            for i in 0..n {
-                let ydiff = y1[i] - y[i];
-                let bspl = h * k[i] - ydiff;
-                d0[i] = y[i];
-                d1[i] = ydiff;
-                d2[i] = bspl;
-                d3[i] = ydiff - h * k[12 * n + i] - bspl;
+            dense_coefficients(&mut dense, &y, &y1, &k, n, h, 0..e);
+            ok = dense_finite(&dense, n, 0..e);
+        }
+        let event = if watch && ok {
+            events
+                .locate(t, t_new, &mut |tau, x| {
+                    interpolate(&dense, n, t, h, tau, x, 0..e)
+                })
+                .filter(|&te| te > t && te <= t_new)
+        } else {
+            None
+        };
+        if ok && e < n && (outputs_inside || event.is_some()) {
+            for s in 13..16 {
+                rest_stage!(s, t, h);
             }
-            for (r, drow) in D.iter().enumerate() {
-                dense_row(&mut tail[r * n..(r + 1) * n], h, &k, n, drow);
-            }
-            ok = dense.iter().all(|v| v.is_finite());
+            dense_coefficients(&mut dense, &y, &y1, &k, n, h, e..n);
+            ok = dense_finite(&dense, n, e..n);
         }
 
         if ok {
-            while next_out < t_out.len() && t_out[next_out] <= t_new {
+            // The step ends at its event, if it has one.
+            let t_stop = event.unwrap_or(t_new);
+            while next_out < t_out.len() && t_out[next_out] <= t_stop {
                 let row = &mut out[next_out * n..(next_out + 1) * n];
                 if t_out[next_out] == t_new {
                     row.copy_from_slice(&y1);
                 } else {
-                    let s = (t_out[next_out] - t) / h;
-                    let s1 = 1.0 - s;
-                    // Slices of one length, so the loop runs without bounds checks.
-                    let d: [&[f64]; 8] = std::array::from_fn(|r| &dense[r * n..(r + 1) * n]);
-                    let row = &mut row[..n];
-                    for i in 0..n {
-                        let high = d[4][i] + s * (d[5][i] + s1 * (d[6][i] + s * d[7][i]));
-                        row[i] = d[0][i] + s * (d[1][i] + s1 * (d[2][i] + s * (d[3][i] + s1 * high)));
-                    }
+                    interpolate(&dense, n, t, h, t_out[next_out], row, 0..n);
                 }
                 next_out += 1;
             }
             stats.steps += 1;
-            t = t_new;
-            std::mem::swap(&mut y, &mut y1);
-            k.copy_within(12 * n..13 * n, 0);
+            if let Some(te) = event {
+                // Restart at the event: the state there from the interpolant,
+                // mapped across the switch, and the new mode's derivative.
+                interpolate(&dense, n, t, h, te, &mut y1, 0..n);
+                std::mem::swap(&mut y, &mut y1);
+                events.switch(te, &mut y);
+                t = te;
+                (system.lead)(t, &y[..e], &mut k[..e]);
+                if let Some(rest) = system.rest.as_mut() {
+                    rest(t, &y, &mut k[e..n]);
+                }
+                stats.rhs_evals += 1;
+                if !k[..n].iter().all(|v| v.is_finite()) {
+                    return Err(IntegrationError::StepSizeUnderflow { t });
+                }
+            } else {
+                t = t_new;
+                std::mem::swap(&mut y, &mut y1);
+                k.copy_within(12 * n..13 * n, 0);
+            }
             if next_out == t_out.len() {
                 return Ok(stats);
             }

@@ -2,11 +2,13 @@
 //! sensitivities (variational equations) for the fitter.
 
 pub mod dop853;
+pub mod switching;
 
 use crate::model::Model;
 
 /// Relative and absolute tolerances; a component is accurate when its local
-/// error is below `atol + rtol * |y|` (in the component's own unit).
+/// error is below `atol + rtol * |y|` (in the component's own unit). With
+/// them, how a switched term (dry friction) is integrated.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tolerances {
     /// Relative tolerance (dimensionless).
@@ -15,6 +17,8 @@ pub struct Tolerances {
     pub atol: f64,
     /// Give up after this many steps.
     pub max_steps: usize,
+    /// The model's smooth law, or its exact limit between located switches.
+    pub dry_friction: DryFriction,
 }
 
 impl Default for Tolerances {
@@ -23,8 +27,27 @@ impl Default for Tolerances {
             rtol: 1e-9,
             atol: 1e-12,
             max_steps: 2_000_000,
+            dry_friction: DryFriction::Smooth,
         }
     }
+}
+
+/// How a model's switched term ([`Model::switched_state`]: MODEL.md's
+/// `tau_c sgn(theta')`) is integrated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DryFriction {
+    /// The model's own smooth law ([`Model::rhs`]: `tanh(theta'/eps)`). Its
+    /// trajectories, and so a fit's objective, are smooth in the parameters
+    /// also where the swing comes to rest; crossing the band `|theta'| < eps`
+    /// takes about 15 short steps each time.
+    Smooth,
+    /// The sign held between switches the integrator locates, sticking
+    /// included ([`switching`]): the limit of the smooth law as eps -> 0
+    /// (2e-4 rad apart over 60 s of the truth model at eps = 2.5e-4 rad/s),
+    /// at about half the steps. Where a run's swing comes to rest the
+    /// objective has kinks (a reversal becoming a stop), so it serves the
+    /// climb's ranking fits, not fits to convergence.
+    Switched,
 }
 
 /// Step budget of one integration with `n_outputs` output times: a fixed
@@ -170,6 +193,9 @@ pub fn integrator_work() -> u64 {
 /// `times` (non-decreasing, `>= t0`). With `sens`, integrates the variational
 /// equations `S' = f_x S + f_p` alongside; error control covers the state only
 /// (the sensitivities inherit its step sequence, as in CVODES' partial error control).
+///
+/// With [`DryFriction::Switched`] a model's switched term is integrated by
+/// its exact law (see [`switching`]).
 pub fn simulate(
     model: &dyn Model,
     p: &[f64],
@@ -179,18 +205,64 @@ pub fn simulate(
     tol: &Tolerances,
     sens: Option<&SensitivitySpec>,
 ) -> Result<Trajectory, IntegrationError> {
+    let switched = match tol.dry_friction {
+        DryFriction::Smooth => None,
+        DryFriction::Switched => model.switched_state(),
+    };
+    run(model, p, x0, t0, times, tol, sens, switched)
+}
+
+/// The integration of [`simulate`], switched on state `switched` or smooth.
+#[allow(clippy::too_many_arguments)]
+fn run(
+    model: &dyn Model,
+    p: &[f64],
+    x0: &[f64],
+    t0: f64,
+    times: &[f64],
+    tol: &Tolerances,
+    sens: Option<&SensitivitySpec>,
+    switched: Option<usize>,
+) -> Result<Trajectory, IntegrationError> {
     let n = model.n_states();
     assert_eq!(x0.len(), n, "initial state length");
+    // The held sign of the switched term (unused by a smooth integration).
+    let v = switched.unwrap_or(0);
+    let sign = std::cell::Cell::new(match switched {
+        Some(v) => switching::initial_sign(model, x0, p, v),
+        None => 0.0,
+    });
+    let lead = |_, x: &[f64], dx: &mut [f64]| match switched {
+        Some(v) => switching::held_rhs(model, x, p, v, sign.get(), dx),
+        None => model.rhs(x, p, dx),
+    };
+    let ns = sens.map_or(0, |spec| spec.columns(n));
+    let mut switches = switching::Switches {
+        model,
+        p,
+        v,
+        n,
+        n_sens: ns,
+        sign: &sign,
+        count: 0,
+    };
+    let no_events = switched.is_none();
+    let events: &mut dyn dop853::Events = if no_events {
+        &mut dop853::NoEvents
+    } else {
+        &mut switches
+    };
     let Some(spec) = sens else {
         let mut states = vec![0.0; n * times.len()];
-        let stats = dop853::integrate(
-            dop853::System::whole(|_, x: &[f64], dx: &mut [f64]| model.rhs(x, p, dx)),
+        let stats = dop853::integrate_with_events(
+            dop853::System::whole(lead),
             t0,
             x0,
             times,
             n,
             tol,
             &mut states,
+            events,
         )?;
         count_work(&stats, n, n);
         return Ok(Trajectory {
@@ -203,7 +275,6 @@ pub fn simulate(
     };
 
     let np = p.len();
-    let ns = spec.columns(n);
     let dim = n + n * ns;
     let mut z0 = vec![0.0; dim];
     z0[..n].copy_from_slice(x0);
@@ -212,16 +283,33 @@ pub fn simulate(
             z0[n + i * ns + spec.params.len() + i] = 1.0;
         }
     }
+    if switched.is_some() && sign.get() == 0.0 {
+        // Starting stuck: the held state does not respond to its own start.
+        z0[n + v * ns..n + (v + 1) * ns].fill(0.0);
+    }
     let mut fx = vec![0.0; n * n];
     let mut fp = vec![0.0; n * np];
     let mut out = vec![0.0; dim * times.len()];
     let system = dop853::System {
-        lead: |_, x: &[f64], dx: &mut [f64]| model.rhs(x, p, dx),
+        lead,
         rest: Some(|_, z: &[f64], ds: &mut [f64]| {
             let (x, s) = z.split_at(n);
-            model.jacobians(x, p, &mut fx, &mut fp);
+            let held = match switched {
+                Some(_) => {
+                    model.jacobians_switched(x, p, sign.get(), &mut fx, &mut fp);
+                    sign.get() == 0.0
+                }
+                None => {
+                    model.jacobians(x, p, &mut fx, &mut fp);
+                    false
+                }
+            };
             for i in 0..n {
                 let row = &mut ds[i * ns..(i + 1) * ns];
+                if held && i == v {
+                    row.fill(0.0);
+                    continue;
+                }
                 for (j, &pj) in spec.params.iter().enumerate() {
                     row[j] = fp[i * np + pj];
                 }
@@ -238,7 +326,7 @@ pub fn simulate(
             }
         }),
     };
-    let stats = dop853::integrate(system, t0, &z0, times, n, tol, &mut out)?;
+    let stats = dop853::integrate_with_events(system, t0, &z0, times, n, tol, &mut out, events)?;
     count_work(&stats, n, dim);
     Ok(Trajectory {
         times: times.to_vec(),

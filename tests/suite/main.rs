@@ -47,6 +47,7 @@ mod resonance;
 mod schema_files;
 mod sim_camera;
 mod sim_physics;
+mod switching;
 mod synth_craig;
 mod synth_recipe;
 mod unit_slips;

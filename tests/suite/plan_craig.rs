@@ -47,7 +47,11 @@ fn context(runs: &[&str], model: &str, latency: bool) -> PlanContext<'static> {
     };
     let prepared = prepare(&ds, &req).unwrap();
     let fit = solve(model, &prepared, &req).unwrap();
-    assert!(fit.result.converged);
+    assert!(
+        fit.result.converged,
+        "{:?} after {} iterations",
+        fit.result.termination, fit.result.iterations
+    );
     PlanContext::new(
         model,
         fit.solved.clone(),

@@ -24,6 +24,7 @@ fn brute_force_swing(model: &SpringPendulum, p: &[f64], a: f64, seed: f64, durat
         rtol: 1e-11,
         atol: 1e-16,
         max_steps: 50_000_000,
+        ..Tolerances::default()
     };
     let traj = simulate(model, p, &[rs + a, seed, 0.0, 0.0], 0.0, &times, &tol, None).unwrap();
     traj.series(1).iter().fold(0.0f64, |m, v| m.max(v.abs()))

@@ -193,6 +193,7 @@ fn a_stalled_integration_ends_at_its_time_budget() {
         max_steps: 20_000,
         rtol: 1e-12,
         atol: 1e-14,
+        ..Tolerances::default()
     };
     let times: Vec<f64> = (0..=1000).map(|i| i as f64).collect();
     let mut out = vec![0.0; 2 * times.len()];
