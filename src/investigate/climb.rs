@@ -212,16 +212,57 @@ pub fn investigate(
             scored: &scored,
         };
         let screens = keep < remaining.len();
-        let (plain, mut screened) = if overreach.is_empty() {
-            (None, None)
-        } else {
+        if !overreach.is_empty() {
             progress(
                 opts,
                 &format!("plain least-squares refit of {}", spec.label()),
             );
             work.fits += 1;
             work.warm_started += 1;
-            let refit = || {
+        }
+        // Held-out runs: physical parameters held, only the start estimated
+        // (fitted here, judged below).
+        let validate = |solved: &Solved| {
+            let fit = &solved.summary;
+            let held: Vec<(String, f64)> = fit
+                .parameter_order
+                .iter()
+                .map(|n| (n.clone(), fit.parameters[n].value))
+                .chain(fit.marker_m.as_ref().map(|m| (MARKER.to_string(), m.value)))
+                .collect();
+            let latency = fit.latency.get(&Channel::Stretch).map_or(0.0, |p| p.value);
+            validation_runs
+                .iter()
+                .map(|v| {
+                    let req = at_precision(request(
+                        &spec,
+                        vec![v.clone()],
+                        held.clone(),
+                        Some(vec![]),
+                        Some(latency),
+                        false,
+                        opts,
+                    ));
+                    let outcome = fit_and_predict(ds, &req, None).map(|vs| {
+                        // Judged on the residual whitened against the
+                        // estimation's parameter uncertainty (see `heldout`).
+                        let whitened = super::heldout::whitened_residuals(
+                            &req.model,
+                            &solved.fit,
+                            &vs.fit,
+                            &req.options.tol,
+                            opts.dropout_sigmas,
+                        );
+                        (vs, whitened)
+                    });
+                    (v.clone(), outcome)
+                })
+                .collect::<Vec<_>>()
+        };
+        // The plain refit (when the robust loss overreaches), then the
+        // held-out fits of the fit the step is judged on.
+        let judged_fits = || {
+            let plain = (!overreach.is_empty()).then(|| {
                 plain_refit(
                     ds,
                     &spec,
@@ -234,29 +275,35 @@ pub fn investigate(
                     },
                     opts,
                 )
-            };
-            // A model whose robust fit overreaches is all but never adequate:
-            // its relaxations are screened beside the refit (both start from
-            // the robust fit), on the cores the refit leaves idle. The
-            // screening is dropped if the model is judged adequate after all.
-            let (refit, screened) = if screens {
-                let (refit, order) =
-                    rayon::join(refit, || candidates::screened_order(&ctx, &remaining));
-                work.screening_fits += remaining.len();
-                (refit, Some(order))
-            } else {
-                (refit(), None)
-            };
-            match refit {
-                Ok(p) => (Some(p), screened),
-                Err(e) => {
-                    notes.push(format!(
-                        "{}: the plain least-squares refit failed ({e}); the robust fit is reported",
-                        spec.label()
-                    ));
-                    (None, screened)
-                }
+            });
+            let validations = validate(match &plain {
+                Some(Ok(p)) => p,
+                _ => &scored,
+            });
+            (plain, validations)
+        };
+        // A model passed by on a ranking fit is all but never adequate: its
+        // relaxations are screened beside those fits (the screening starts
+        // from the scored fit, not from them), on the cores they leave idle,
+        // and the screening is dropped if the model is adequate after all.
+        let ((plain, validations), mut screened) = if screens && !converging {
+            let (judged, order) =
+                rayon::join(judged_fits, || candidates::screened_order(&ctx, &remaining));
+            work.screening_fits += remaining.len();
+            (judged, Some(order))
+        } else {
+            (judged_fits(), None)
+        };
+        let plain = match plain {
+            Some(Err(e)) => {
+                notes.push(format!(
+                    "{}: the plain least-squares refit failed ({e}); the robust fit is reported",
+                    spec.label()
+                ));
+                None
             }
+            Some(Ok(p)) => Some(p),
+            None => None,
         };
         let solved = plain.as_ref().unwrap_or(&scored);
         let fit = &solved.summary;
@@ -267,7 +314,6 @@ pub fn investigate(
             .collect();
         let (wr, wt) = model.linear_frequencies(&params);
         let freqs = (wr / std::f64::consts::TAU, wt / std::f64::consts::TAU);
-        let latency_value = fit.latency.get(&Channel::Stretch).map(|p| p.value);
         let mut runs: Vec<RunReport> = vec![];
         let mut keep_series = |fr: &FittedRun, role: Role| {
             let entry = match series.iter_mut().position(|s| s.run == fr.name) {
@@ -308,36 +354,11 @@ pub fn investigate(
                     .collect(),
             });
         }
-        // Held-out runs: physical parameters held, only the start estimated.
-        let held: Vec<(String, f64)> = fit
-            .parameter_order
-            .iter()
-            .map(|n| (n.clone(), fit.parameters[n].value))
-            .chain(fit.marker_m.as_ref().map(|m| (MARKER.to_string(), m.value)))
-            .collect();
-        for v in &validation_runs {
-            let req = at_precision(request(
-                &spec,
-                vec![v.clone()],
-                held.clone(),
-                Some(vec![]),
-                Some(latency_value.unwrap_or(0.0)),
-                false,
-                opts,
-            ));
+        for (v, outcome) in validations {
             work.fits += 1;
             work.warm_started += 1;
-            match fit_and_predict(ds, &req, None) {
-                Ok(vs) => {
-                    // Judged on the residual whitened against the estimation's
-                    // parameter uncertainty (see `heldout`); figures show the plain prediction.
-                    let whitened = super::heldout::whitened_residuals(
-                        &req.model,
-                        &solved.fit,
-                        &vs.fit,
-                        &req.options.tol,
-                        opts.dropout_sigmas,
-                    );
+            match outcome {
+                Ok((vs, whitened)) => {
                     if whitened.is_none() {
                         notes.push(format!(
                             "{}: validation run {v} judged without the parameter uncertainty (no covariance or sensitivities)",

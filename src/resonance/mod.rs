@@ -583,9 +583,10 @@ fn run_out(
         let states = simulate_states(model, q, &x0, &times)?;
         Ok(exchange::analyse(model, q, &states, &options(q, 0.0)))
     };
-    let predicted = predict(p)?;
+    let states = simulate_states(model, p, &x0, &times)?;
+    let predicted = exchange::analyse(model, p, &states, &options(p, 0.0));
     let mut run_notes = vec![];
-    if let Ok(states) = simulate_states(model, p, &x0, &times) {
+    {
         let r_min = states.r.iter().copied().fold(f64::INFINITY, f64::min);
         if r_min < 0.0 {
             run_notes.push(format!(
