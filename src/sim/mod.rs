@@ -244,7 +244,6 @@ fn run(
         n,
         n_sens: ns,
         sign: &sign,
-        count: 0,
     };
     let no_events = switched.is_none();
     let events: &mut dyn dop853::Events = if no_events {

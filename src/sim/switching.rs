@@ -90,8 +90,6 @@ pub struct Switches<'a> {
     pub n_sens: usize,
     /// The held sign.
     pub sign: &'a Cell<f64>,
-    /// Events passed so far.
-    pub count: usize,
 }
 
 /// Interior points of a step at which the event function is sampled, as
@@ -195,7 +193,6 @@ impl Events for Switches<'_> {
             // an event (each would be a step of zero length).
             new = if a_plus + a_minus > 0.0 { 1.0 } else { -1.0 };
         }
-        self.count += 1;
         if ns > 0 && old != 0.0 {
             // S+ = S- + (f+ - f-) S-[v] / f-[v]: f- under the old sign, f+
             // under the new one (stuck: the switched state held).
