@@ -1,4 +1,4 @@
-//! Helpers shared by the command-line tests.
+//! Helpers shared by the tests.
 #![allow(dead_code)]
 
 use serde_json::Value;
@@ -211,4 +211,11 @@ pub fn odd_estimates(doc: &Value, at: &str, out: &mut Vec<String>) {
         }
         _ => {}
     }
+}
+
+/// Sample times `0, 1/rate, ..., duration` [s].
+pub fn grid(duration: f64, rate: f64) -> Vec<f64> {
+    (0..=(duration * rate).round() as usize)
+        .map(|i| i as f64 / rate)
+        .collect()
 }

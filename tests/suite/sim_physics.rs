@@ -1,16 +1,11 @@
 //! The simulator against physics the model guarantees.
 
+use crate::common::grid;
 use springid::model::{Model, SpringPendulum};
 use springid::sim::{simulate, SensitivitySpec, Tolerances};
 
 const DESIGN: [f64; 5] = [172.8, 5.71, 1.815, 0.333, 9.81];
 const TRUTH: [f64; 9] = [172.8, 5.71, 0.35, 0.004, 0.002, 1.815, 0.1445, 0.333, 9.81];
-
-fn grid(duration: f64, rate: f64) -> Vec<f64> {
-    (0..=(duration * rate).round() as usize)
-        .map(|i| i as f64 / rate)
-        .collect()
-}
 
 #[test]
 fn conservative_models_conserve_energy_to_1e_8_over_60_s() {

@@ -5,6 +5,7 @@
 //! the sensitivities carried across switches and stops are the derivatives of
 //! the solution (central differences of independent integrations).
 
+use crate::common::grid;
 use springid::data::Channel;
 use springid::investigate::RANKING_RTOL;
 use springid::model::{Model, ParamSpec, SpringPendulum};
@@ -12,12 +13,6 @@ use springid::sim::{simulate, DryFriction, SensitivitySpec, Tolerances, Trajecto
 
 /// The craig-2017 truth: k, Ft, c_r, c_theta, tau_c, m, m_s, l, g.
 const TRUTH: [f64; 9] = [171.4, 5.83, 0.138, 0.010, 0.003, 1.815, 0.1445, 0.333, 9.81];
-
-fn grid(duration: f64, rate: f64) -> Vec<f64> {
-    (0..=(duration * rate).round() as usize)
-        .map(|i| i as f64 / rate)
-        .collect()
-}
 
 fn switched(rtol: f64) -> Tolerances {
     Tolerances {
