@@ -365,6 +365,12 @@ pub struct FitResult {
     pub chi_square: f64,
     /// The minimised objective `1/2 sum rho(r_i^2)`; equals `cost` without a robust loss.
     pub robust_cost: f64,
+    /// The objective at the start (projected onto the bounds): a descent never
+    /// ends above it, so a fit started where a nested model's solution is
+    /// reproduced can be held to that model's objective (the climb's nesting
+    /// invariant).
+    #[serde(skip)]
+    pub initial_robust_cost: f64,
     /// Outer iterations (Jacobians used for a step).
     pub iterations: u64,
     /// Residual evaluations, failed ones included.
@@ -465,6 +471,7 @@ pub fn fit_with_observers<P: LeastSquaresProblem>(
         termination: None,
     };
     solver.fnorm = solver.robust_fnorm(&solver.residuals);
+    let initial_robust_cost = 0.5 * solver.fnorm * solver.fnorm;
 
     let mut exec = Executor::new(problem, solver)
         .configure(|s| s.max_iters(options.max_iterations))
@@ -533,6 +540,7 @@ pub fn fit_with_observers<P: LeastSquaresProblem>(
         cost: 0.5 * chi_square,
         chi_square,
         robust_cost: 0.5 * solver.fnorm * solver.fnorm,
+        initial_robust_cost,
         iterations,
         evaluations: solver.evaluations,
         jacobian_evaluations: solver.jacobian_evaluations,

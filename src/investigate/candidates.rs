@@ -99,8 +99,16 @@ pub(super) struct Tried {
     pub(super) spec: ModelSpec,
     pub(super) calibration: Option<Calibration>,
     pub(super) result: Result<Solved, InvestigateError>,
-    /// Fits it took (a second one when a new parameter ran onto its bound).
+    /// Fits it took (a second one when a new parameter ran onto its bound, a
+    /// retry when a fit broke the nesting invariant).
     pub(super) fits: usize,
+    /// The objective (`2 x robust cost`) of the fit's start: the current
+    /// model reproduced (the relaxation off), at the candidate's precision and
+    /// with its prior. A nested candidate's descent never ends above it; the
+    /// gain the selection rule tests is measured from it. `None` when the
+    /// relaxation is not nested in the current model by a parameter value
+    /// (the spring's mass is a rig constant, not a parameter at zero).
+    pub(super) reference: Option<f64>,
 }
 
 /// How much fitting a climb did (the bench reports it).
@@ -120,7 +128,21 @@ pub struct ClimbWork {
 /// The request for a candidate specification, started from `from` (the
 /// current model's fit, or the candidate's own screening fit).
 fn candidate_request(ctx: &Context, next: &ModelSpec, from: &FitSummary) -> IdentifyRequest {
-    let values = start_values(Some(from), ctx.seed_values);
+    let mut values = start_values(Some(from), ctx.seed_values);
+    // A parameter the current model does not have starts where its effect is
+    // off (zero: no damping, no drag, a linear spring, a point bob, no delay),
+    // not at a decay run's estimate: started there the candidate reproduces
+    // the current model, so its fit cannot end above it (the nesting
+    // invariant of `select`). A value `from` carries (a screening fit's) wins.
+    let next_model = model_of(next);
+    for p in next_model.parameters() {
+        let new = ctx.model.param_index(p.name).is_none();
+        let carried = from.parameters.get(p.name).is_some_and(|e| e.is_free());
+        if new && !p.rig_constant && !carried && p.lower <= 0.0 && p.upper >= 0.0 {
+            values.retain(|(n, _)| n != p.name);
+            values.push((p.name.to_string(), 0.0));
+        }
+    }
     let mut req = request(
         next,
         ctx.estimation_runs.to_vec(),
@@ -165,6 +187,8 @@ pub(super) fn warm_start(setup: &mut FitSetup, neighbour: &FitSetup) {
 pub(super) struct ScreenedStart {
     summary: FitSummary,
     setup: FitSetup,
+    /// The objective of the screening's nested start (see [`Tried::reference`]).
+    reference: Option<f64>,
 }
 
 /// A relaxation after screening.
@@ -191,19 +215,10 @@ impl Screened {
 /// solution: its AIC is an upper bound on the candidate's that ranks it.
 fn screen(ctx: &Context, r: Relaxation) -> Result<(f64, ScreenedStart), InvestigateError> {
     let next = with_relaxation(ctx.spec, r);
+    // Started where the relaxation is off (see `candidate_request`): the
+    // screening AIC cannot exceed the current model's by more than the
+    // penalty of the new parameters.
     let mut req = candidate_request(ctx, &next, &ctx.scored.summary);
-    // A parameter the relaxation adds starts from its independent measurement
-    // (a decay run's damping) when there is one, else at zero, where its
-    // effect is off (its lower bound): started there the candidate reproduces
-    // the current model, so its screening AIC cannot exceed the current one's
-    // by more than the penalty of the new parameters.
-    let next_model = model_of(&next);
-    for p in next_model.parameters() {
-        let seeded = ctx.seed_values.iter().any(|(n, _)| n == p.name);
-        if !p.rig_constant && !seeded && ctx.model.param_index(p.name).is_none() {
-            req.values.push((p.name.to_string(), 0.0));
-        }
-    }
     req.options.first_window_s = None;
     req.options.lm.max_iterations = SCREEN_ITERATIONS;
     req.options.lm.analyze = false;
@@ -211,28 +226,44 @@ fn screen(ctx: &Context, r: Relaxation) -> Result<(f64, ScreenedStart), Investig
     warm_start(&mut prepared.setup, &ctx.scored.fit.solved);
     let fit = solve(&req.model, &prepared, &req)?;
     let summary = summarise(ctx.ds, &req, &prepared, &fit);
+    let reference = nested(r).then_some(2.0 * fit.result.initial_robust_cost);
     Ok((
         summary.aic,
         ScreenedStart {
             summary,
             setup: fit.solved,
+            reference,
         },
     ))
+}
+
+/// Whether a relaxation is nested in the model it relaxes by a parameter
+/// value (its parameters at zero reproduce the model): every one but the
+/// spring's mass, whose `m_s` is a measured rig constant.
+pub(super) fn nested(r: Relaxation) -> bool {
+    r != Relaxation::Switch(crate::model::Feature::SpringMass)
 }
 
 /// Fit a candidate in full (within [`CANDIDATE_MAX_ITERATIONS`]). Parameters
 /// the relaxation adds that run onto a bound are not resolved by the data:
 /// held there, the rest of the relaxation is scored (unless nothing of it
-/// would be left).
+/// would be left). A nested candidate whose fit ends above its nested start
+/// broke the invariant (it cannot, by descent, unless the start was not the
+/// current model): it is fitted again from the current model itself.
 fn fit_candidate(ctx: &Context, r: Relaxation, screened: Option<&ScreenedStart>) -> Tried {
     let next = with_relaxation(ctx.spec, r);
     let cal = (ctx.calibration_of)(&next);
-    let (from, warm) = match screened {
-        Some(s) => (&s.summary, &s.setup),
-        None => (&ctx.scored.summary, &ctx.scored.fit.solved),
+    // A screening that kept no nested start is not continued (its end could
+    // not be held to the invariant).
+    let screened = screened.filter(|s| s.reference.is_some() || !nested(r));
+    let first = fit_from(ctx, r, &next, cal.as_ref(), screened);
+    let mut fits = 1;
+    let (solved, reference) = if first.breaks_nesting() {
+        fits += 1;
+        fit_from(ctx, r, &next, cal.as_ref(), None).into_parts()
+    } else {
+        first.into_parts()
     };
-    let req = candidate_request(ctx, &next, from);
-    let solved = fit_and_predict_from(ctx.ds, &req, cal.as_ref(), Some(warm));
     let next_model = model_of(&next);
     let new_on_bound: Vec<(String, f64)> = solved
         .as_ref()
@@ -259,22 +290,79 @@ fn fit_candidate(ctx: &Context, r: Relaxation, screened: Option<&ScreenedStart>)
             spec: next,
             calibration: cal,
             result: solved,
-            fits: 1,
+            fits,
+            reference,
         };
     }
     let mut held = next;
     held.held.extend(new_on_bound);
-    // Restarted from the current model (where the held values are off), not
-    // from a fit that ran onto the bound.
-    let req = candidate_request(ctx, &held, &ctx.scored.summary);
-    let solved = fit_and_predict_from(ctx.ds, &req, cal.as_ref(), Some(&ctx.scored.fit.solved));
+    // Restarted from the current model, not from a fit that ran onto the
+    // bound; its gain is measured from the same reference as the free fit's
+    // (the current model at this precision and prior: a held value need not
+    // be the one that switches its effect off).
+    let (solved, _) = fit_from(ctx, r, &held, cal.as_ref(), None).into_parts();
     Tried {
         relaxation: r,
         spec: held,
         calibration: cal,
         result: solved,
-        fits: 2,
+        fits: fits + 1,
+        reference,
     }
+}
+
+/// One fit of a candidate and the objective of its nested start.
+struct Attempt {
+    solved: Result<Solved, InvestigateError>,
+    reference: Option<f64>,
+}
+
+impl Attempt {
+    /// Whether the fit ended above its nested start by more than the
+    /// integrator's noise in the objective (a descent cannot: the start was
+    /// not what it claims, or the fit failed).
+    fn breaks_nesting(&self) -> bool {
+        match (&self.solved, self.reference) {
+            (Ok(s), Some(r)) => s.summary.objective > r + NESTING_SLACK,
+            _ => false,
+        }
+    }
+
+    fn into_parts(self) -> (Result<Solved, InvestigateError>, Option<f64>) {
+        (self.solved, self.reference)
+    }
+}
+
+/// Objective units a nested candidate may end above its start before it is
+/// a broken fit: the objective is a sum of squared residuals in noise units,
+/// and the ranking integrator's error moves it by about 0.1 (see
+/// [`RANKING_RTOL`]); a descent itself never rises.
+pub(super) const NESTING_SLACK: f64 = 1.0;
+
+/// Fit `spec` (the relaxation `r` of the current model) from the screening
+/// fit's end, or from the current model with the relaxation off.
+fn fit_from(
+    ctx: &Context,
+    r: Relaxation,
+    spec: &ModelSpec,
+    cal: Option<&Calibration>,
+    screened: Option<&ScreenedStart>,
+) -> Attempt {
+    let (from, warm) = match screened {
+        Some(s) => (&s.summary, &s.setup),
+        None => (&ctx.scored.summary, &ctx.scored.fit.solved),
+    };
+    let req = candidate_request(ctx, spec, from);
+    let solved = fit_and_predict_from(ctx.ds, &req, cal, Some(warm));
+    let reference = match screened {
+        Some(s) => s.reference,
+        None => solved
+            .as_ref()
+            .ok()
+            .filter(|_| nested(r))
+            .map(|s| 2.0 * s.fit.result.initial_robust_cost),
+    };
+    Attempt { solved, reference }
 }
 
 /// Screen every relaxation (in parallel) and order them by their screening
@@ -310,4 +398,54 @@ pub(super) fn fit_candidates(ctx: &Context, batch: &[Screened]) -> Vec<Tried> {
         .par_iter()
         .map(|s| fit_candidate(ctx, s.relaxation, s.start.as_ref()))
         .collect()
+}
+
+/// The relaxations of the current model whose parameters a candidate's fit
+/// drove onto a bound (the objections it raised that the current model's fit
+/// did not): stand-ins the relaxation replaces. Empty when any objection is
+/// of another kind, or names a parameter of the relaxation itself.
+pub(super) fn stand_ins(ctx: &Context, objections: &[Objection]) -> Vec<Relaxation> {
+    let mut out = vec![];
+    for o in objections {
+        let Objection::OnBound { parameter, .. } = o else {
+            return vec![];
+        };
+        let owner = if parameter.starts_with("latency of") {
+            ctx.spec
+                .stretch_latency
+                .then_some(Relaxation::StretchLatency)
+        } else {
+            owner_of(ctx.spec, parameter)
+        };
+        match owner {
+            Some(r) if !out.contains(&r) => out.push(r),
+            Some(_) => {}
+            None => return vec![],
+        }
+    }
+    out
+}
+
+/// A swap: the candidate `tried` with the stand-ins it drove to their bound
+/// removed, fitted from the candidate's solution (the stand-ins were off
+/// there, so it starts where the candidate ended). Its gain is measured from
+/// the candidate's reference (the current model at the same precision).
+pub(super) fn fit_swap(ctx: &Context, tried: &Tried, dropped: &[Relaxation]) -> Option<Tried> {
+    let from = tried.result.as_ref().ok()?;
+    let spec = dropped
+        .iter()
+        .fold(tried.spec.clone(), |s, r| without_relaxation(&s, *r));
+    let cal = (ctx.calibration_of)(&spec);
+    let mut req = candidate_request(ctx, &spec, &from.summary);
+    req.values
+        .retain(|(n, _)| model_of(&spec).param_index(n).is_some() || n == MARKER);
+    let result = fit_and_predict_from(ctx.ds, &req, cal.as_ref(), Some(&from.fit.solved));
+    Some(Tried {
+        relaxation: tried.relaxation,
+        spec,
+        calibration: cal,
+        result,
+        fits: 1,
+        reference: tried.reference,
+    })
 }

@@ -499,10 +499,8 @@ pub fn investigate(
         };
 
         // Score every remaining relaxation from this model: screen them all,
-        // fit the most promising in full (see `candidates`).
-        let mut candidates = vec![];
-        let mut best: Option<(Relaxation, ModelSpec, Solved)> = None;
-        let mut refused_better: Vec<String> = vec![];
+        // fit the most promising in full, choose by the one rule (`select`).
+        let mut choice = None;
         if !adequate {
             progress(
                 opts,
@@ -524,94 +522,19 @@ pub fn investigate(
                 fit: &scored.summary,
                 calibration: calibration.as_ref(),
             };
-            let mut fitted_upto = 0;
-            while fitted_upto < order.len() {
-                // The best `keep` first; the rest only when none of those is
-                // accepted with a real gain (a stop is never decided on screening).
-                let batch_end = if fitted_upto == 0 {
-                    keep.max(1).min(order.len())
-                } else {
-                    order.len()
-                };
-                let batch = &order[fitted_upto..batch_end];
-                fitted_upto = batch_end;
-                for t in candidates::fit_candidates(&ctx, batch) {
-                    work.candidate_fits += t.fits;
-                    work.fits += t.fits;
-                    work.warm_started += t.fits;
-                    let (r, next, cal) = (t.relaxation, t.spec, t.calibration);
-                    match t.result {
-                        Ok(s) => {
-                            let next_model = model_of(&next);
-                            let refused = step_objections(
-                                from,
-                                Judged {
-                                    model: &next_model,
-                                    fit: &s.summary,
-                                    calibration: cal.as_ref(),
-                                },
-                            );
-                            candidates.push(Candidate {
-                                relaxation: candidate_name(r, &spec, &next),
-                                aic: s.summary.aic,
-                                fitted: true,
-                                delta_aic: s.summary.aic - scoring_aic,
-                                refused: refused.clone(),
-                            });
-                            if !refused.is_empty() {
-                                continue;
-                            }
-                            let better = best
-                                .as_ref()
-                                .is_none_or(|(_, _, b)| s.summary.aic < b.summary.aic);
-                            if better {
-                                best = Some((r, next, s));
-                            }
-                        }
-                        Err(e) => notes.push(format!("{} + {}: {e}", spec.label(), r.name())),
-                    }
-                }
-                let gains = best
-                    .as_ref()
-                    .is_some_and(|(_, _, b)| b.summary.aic < scoring_aic - opts.min_aic_gain);
-                if gains {
-                    break;
-                }
-            }
-            // Screened only: listed with their screening AIC (an upper bound).
-            for o in &order[fitted_upto..] {
-                if let Some(aic) = o.aic {
-                    let r = o.relaxation;
-                    candidates.push(Candidate {
-                        relaxation: candidate_name(r, &spec, &with_relaxation(&spec, r)),
-                        aic,
-                        fitted: false,
-                        delta_aic: aic - scoring_aic,
-                        refused: vec![],
-                    });
-                }
-            }
-            // Refused relaxations that would have won: the trail says why not.
-            let bar = best
-                .as_ref()
-                .map_or(scoring_aic - opts.min_aic_gain, |(_, _, b)| b.summary.aic);
-            refused_better = candidates
-                .iter()
-                .filter(|c| !c.refused.is_empty() && c.aic < bar)
-                .map(|c| {
-                    format!(
-                        "{} would lower the AIC by {:.0} but is not accepted: {}",
-                        c.relaxation,
-                        -c.delta_aic,
-                        c.refused
-                            .iter()
-                            .map(Objection::sentence)
-                            .collect::<Vec<_>>()
-                            .join("; ")
-                    )
-                })
-                .collect();
+            let c = select::try_relaxations(&ctx, &order, keep, from, opts.selection_level);
+            work.candidate_fits += c.fits;
+            work.fits += c.fits;
+            work.warm_started += c.fits;
+            choice = Some(c);
         }
+        let (candidates, accepted, refused_better) = match choice {
+            Some(c) => {
+                notes.extend(c.notes);
+                (c.candidates, c.accepted, c.refused_better)
+            }
+            None => (vec![], None, vec![]),
+        };
         let mut step_fit = solved.summary.clone();
         if adequate {
             // The chosen model's profile likelihoods, for the report.
@@ -645,50 +568,24 @@ pub fn investigate(
         if adequate {
             break;
         }
-        match best {
-            Some((r, next, s)) if s.summary.aic < scoring_aic - opts.min_aic_gain => {
-                let mut why: Vec<String> = symptoms
-                    .iter()
-                    .filter(|d| r.answers(d))
-                    .map(Symptom::sentence)
-                    .collect();
-                let tried = steps.last().map_or(&[][..], |s| &s.candidates[..]);
-                let fitted = tried.iter().filter(|c| c.fitted).count();
-                why.push(format!(
-                    "relaxing \"{}\" ({}) lowers the AIC by {:.0}, the most of the {} relaxations tried{}{}",
-                    r.assumption(),
-                    r.adds(),
-                    scoring_aic - s.summary.aic,
-                    tried.len(),
-                    if fitted < tried.len() {
-                        format!(" (the {fitted} that screened best fitted in full)")
-                    } else {
-                        String::new()
-                    },
-                    if refused_better.is_empty() { "" } else { " that are accepted" }
-                ));
-                for (name, value) in next.held.iter().filter(|h| !spec.held.contains(h)) {
-                    why.push(format!(
-                        "{name} ran onto its bound {value} when fitted: the data do not resolve it, so it is held there"
-                    ));
-                }
-                why.extend(refused_better);
-                because = why;
-                added = Some(r.name().to_string());
-                spec = next;
-                current = Some(s);
+        match accepted {
+            Some(a) => {
+                because = reasons_for(&a, &symptoms, &spec, steps.last(), refused_better);
+                added = Some(a.relaxation.name().to_string());
+                spec = a.spec;
+                current = Some(a.solved);
                 converging = false;
             }
-            _ => {
+            None => {
                 notes.extend(
                     refused_better
                         .iter()
                         .map(|w| format!("{}: {w}", spec.label())),
                 );
                 notes.push(format!(
-                    "no accepted relaxation lowers the AIC of {} by more than {}: the climb stops",
+                    "no relaxation of {} passes the likelihood-ratio test at the {} level without objections: the climb stops",
                     spec.label(),
-                    opts.min_aic_gain
+                    opts.selection_level
                 ));
                 break;
             }
@@ -705,7 +602,7 @@ pub fn investigate(
     provenance.insert("toolkit_version".into(), crate::io::toolkit_version());
     provenance.insert("loss".into(), format!("{:?}", opts.loss));
     provenance.insert("dropout_sigmas".into(), opts.dropout_sigmas.to_string());
-    provenance.insert("min_aic_gain".into(), opts.min_aic_gain.to_string());
+    provenance.insert("selection_level".into(), opts.selection_level.to_string());
     provenance.insert("validation_runs".into(), validation_runs.join(","));
     if !splits.is_empty() {
         provenance.insert("split_fraction".into(), opts.split_fraction.to_string());
@@ -734,4 +631,55 @@ pub fn investigate(
         series,
         decay_signals,
     })
+}
+
+/// Why the climb takes a relaxation: the symptoms it answers, its test, the
+/// parameters held on a bound, the stand-ins it replaces, the refused ones.
+fn reasons_for(
+    a: &select::Accepted,
+    symptoms: &[Symptom],
+    spec: &ModelSpec,
+    step: Option<&ModelStep>,
+    refused_better: Vec<String>,
+) -> Vec<String> {
+    let r = a.relaxation;
+    let mut why: Vec<String> = symptoms
+        .iter()
+        .filter(|d| r.answers(d))
+        .map(Symptom::sentence)
+        .collect();
+    let tried = step.map_or(&[][..], |s| &s.candidates[..]);
+    let fitted = tried.iter().filter(|c| c.fitted).count();
+    why.push(format!(
+        "relaxing \"{}\" ({}) lowers the objective by {:.1} with {} more parameter(s) (likelihood-ratio p = {:.1e}{}), the lowest AIC of the {} relaxations tried{}",
+        r.assumption(),
+        r.adds(),
+        a.test.gain,
+        a.test.dof,
+        a.test.p_value,
+        if a.test.scale > 1.0 {
+            format!(", the gain scaled by the reduced chi-square {:.2}", a.test.scale)
+        } else {
+            String::new()
+        },
+        tried.len(),
+        if fitted < tried.len() {
+            format!(" (the {fitted} that screened best fitted in full)")
+        } else {
+            String::new()
+        },
+    ));
+    for d in &a.swapped_out {
+        why.push(format!(
+            "it replaces \"{}\": with it added, that term's parameters run to where its effect is off",
+            d.name()
+        ));
+    }
+    for (name, value) in a.spec.held.iter().filter(|h| !spec.held.contains(h)) {
+        why.push(format!(
+            "{name} ran onto its bound {value} when fitted: the data do not resolve it, so it is held there"
+        ));
+    }
+    why.extend(refused_better);
+    why
 }

@@ -50,6 +50,7 @@ mod plan;
 pub mod refine;
 pub mod relaxation;
 pub mod results;
+pub mod select;
 pub mod split;
 mod stages;
 pub mod symptoms;
@@ -61,6 +62,7 @@ use groundwork::*;
 use plan::*;
 pub use relaxation::*;
 pub use results::*;
+pub use select::{CandidateOutcome, RatioTest, SELECTION_LEVEL};
 use stages::*;
 
 use crate::adequacy::diagnose::{

@@ -33,6 +33,47 @@ pub(super) fn with_relaxation(spec: &ModelSpec, r: Relaxation) -> ModelSpec {
     }
 }
 
+/// The specification without a relaxation (a swap's dropped term, the
+/// backward check's removed one); values held for its parameters go with it.
+pub(super) fn without_relaxation(spec: &ModelSpec, r: Relaxation) -> ModelSpec {
+    let (model, stretch_latency) = match r {
+        Relaxation::StretchLatency => (spec.model.clone(), false),
+        Relaxation::Switch(f) => {
+            let m: Vec<Feature> = model_of(spec)
+                .features()
+                .iter()
+                .copied()
+                .filter(|g| *g != f)
+                .collect();
+            (SpringPendulum::new(&m).name(), spec.stretch_latency)
+        }
+    };
+    let reduced = SpringPendulum::from_name(&model).expect("a model of the hierarchy");
+    ModelSpec {
+        held: spec
+            .held
+            .iter()
+            .filter(|(n, _)| reduced.param_index(n).is_some())
+            .cloned()
+            .collect(),
+        model,
+        stretch_latency,
+    }
+}
+
+/// The relaxation of `spec` that brings in the model parameter `name`.
+pub(super) fn owner_of(spec: &ModelSpec, name: &str) -> Option<Relaxation> {
+    let model = model_of(spec);
+    model.param_index(name)?;
+    model.features().iter().copied().find_map(|f| {
+        let r = Relaxation::Switch(f);
+        model_of(&without_relaxation(spec, r))
+            .param_index(name)
+            .is_none()
+            .then_some(r)
+    })
+}
+
 /// A candidate's name in the trail: the relaxation, plus what of it is held.
 pub(super) fn candidate_name(r: Relaxation, from: &ModelSpec, next: &ModelSpec) -> String {
     let mut name = r.name().to_string();

@@ -17,8 +17,9 @@ pub struct InvestigateOptions {
     /// out of the residual statistics (never out of the record or the fits,
     /// where the robust loss handles them).
     pub dropout_sigmas: f64,
-    /// Smallest AIC decrease that justifies one more relaxation.
-    pub min_aic_gain: f64,
+    /// Level of the likelihood-ratio test that takes, swaps and drops a
+    /// relaxation (see `investigate::select`).
+    pub selection_level: f64,
     /// Called after each fit with a short description (progress bars).
     pub progress: Option<fn(&str)>,
     /// When no run is left to estimate from, each validation run is split in
@@ -37,7 +38,7 @@ impl Default for InvestigateOptions {
             thresholds: AdequacyThresholds::default(),
             loss: RobustLoss::Huber { scale: 3.0 },
             dropout_sigmas: 8.0,
-            min_aic_gain: 10.0,
+            selection_level: SELECTION_LEVEL,
             progress: None,
             split_fraction: 0.6,
             fit_best_candidates: Some(2),
@@ -98,11 +99,21 @@ pub struct Candidate {
     pub aic: f64,
     /// Whether it was fitted in full; screened only when others ranked higher.
     pub fitted: bool,
-    /// AIC change against the current model (negative is better).
+    /// AIC change against the current model (negative is better), both at
+    /// the candidate's precision and prior (its nested start).
     pub delta_aic: f64,
     /// Why the climb may not take it (empty: it may): objections its fit
     /// raises that the current model's did not.
     pub refused: Vec<Objection>,
+    /// The likelihood-ratio test against the current model (fitted
+    /// candidates that kept their nested start).
+    pub test: Option<RatioTest>,
+    /// What became of it.
+    pub outcome: CandidateOutcome,
+    /// Relaxations of the current model it replaces: their parameters ran
+    /// to where their effect is off once it was added (a swap).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub swapped_out: Vec<String>,
 }
 
 /// One step of the climb.

@@ -374,17 +374,26 @@ pub fn render_with(
             doc.list(&s.diagnoses);
         }
         if !s.candidates.is_empty() {
-            let mut t = Table::new(["relaxation tried", "AIC", "change in AIC", "accepted"]);
+            let mut t = Table::new([
+                "relaxation tried",
+                "AIC",
+                "change in AIC",
+                "likelihood-ratio p",
+                "outcome",
+            ]);
             for c in &s.candidates {
                 t.push_row([
                     c.relaxation.clone(),
                     format!("{:.0}", c.aic),
                     format!("{:+.0}", c.delta_aic),
+                    c.test
+                        .map_or("-".to_string(), |t| format!("{:.1e}", t.p_value)),
                     if c.refused.is_empty() {
-                        "yes".to_string()
+                        c.outcome.words().to_string()
                     } else {
                         format!(
-                            "no: {}",
+                            "{}: {}",
+                            c.outcome.words(),
                             c.refused
                                 .iter()
                                 .map(|o| o.sentence())
