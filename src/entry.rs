@@ -646,7 +646,7 @@ pub fn resonance_of_chosen(
     ds: &Dataset,
     inv: &crate::investigate::Investigation,
 ) -> Result<Option<crate::resonance::Resonance>, String> {
-    let Some(step) = inv.steps.iter().find(|s| s.adequate) else {
+    let Some(step) = inv.chosen_step() else {
         return Ok(None);
     };
     // The reported numbers: after a split in time, the whole recording's fit.

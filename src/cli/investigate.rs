@@ -131,7 +131,7 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
         }
     }
     // Written, but not a result to trust: the exit code says so too.
-    match inv.steps.iter().find(|s| s.adequate) {
+    match inv.chosen_step() {
         None => anyhow::bail!(
             "no model of the hierarchy is adequate (results written; see the conclusion)"
         ),

@@ -69,7 +69,7 @@ pub(super) fn conclude(
             })
             .unwrap_or_default()
     };
-    if let Some(step) = steps.iter().find(|s| s.adequate) {
+    if let Some(step) = chosen_step(steps) {
         let path: Vec<String> = steps.iter().filter_map(|s| s.added.clone()).collect();
         let refit = final_fit.map_or(String::new(), |f| {
             format!(

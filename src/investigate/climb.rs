@@ -151,6 +151,7 @@ pub fn investigate(
     };
     let mut because: Vec<String> = vec![];
     let mut added: Option<String> = None;
+    let mut removed: Option<String> = None;
     let mut current: Option<Solved> = None;
     let mut series: Vec<RunSeries> = vec![];
     let mut work = ClimbWork::default();
@@ -535,6 +536,16 @@ pub fn investigate(
             }
             None => (vec![], None, vec![]),
         };
+        // An adequate model's every term must be needed (`backward`).
+        let (backward, unneeded) = if adequate {
+            let (checks, u) = backward::check(&ctx, opts.selection_level);
+            let refits = checks.iter().filter(|c| c.by == "likelihood-ratio").count();
+            work.fits += refits;
+            work.warm_started += refits;
+            (checks, u)
+        } else {
+            (vec![], None)
+        };
         let mut step_fit = solved.summary.clone();
         if adequate {
             // The chosen model's profile likelihoods, for the report.
@@ -564,8 +575,27 @@ pub fn investigate(
             overreach,
             scoring_aic,
             scoring_bic,
+            removed: removed.take(),
+            backward,
         });
-        if adequate {
+        if let Some(u) = unneeded {
+            because = vec![format!(
+                "the backward check does not need \"{}\" ({}): without it the likelihood-ratio test gives p = {:.2} at the {} level; the model without it is judged",
+                u.relaxation.assumption(),
+                u.relaxation.name(),
+                u.p_value,
+                opts.selection_level
+            )];
+            added = None;
+            removed = Some(u.relaxation.name().to_string());
+            spec = u.spec;
+            current = Some(u.solved);
+            converging = true;
+            continue;
+        }
+        if adequate || steps.last().is_some_and(|s| s.removed.is_some()) {
+            // A model without an unneeded term that is not adequate: the
+            // adequate one before it stays chosen (adequacy before parsimony).
             break;
         }
         match accepted {
@@ -595,7 +625,7 @@ pub fn investigate(
     // After a split in time, the reported numbers use all of the recording.
     let climbed = final_fit::Climbed::new(recorded, &splits, &seed_values, fit_marker);
     let final_fit = final_fit::after_split(&climbed, &mut steps, opts, &mut notes);
-    let chosen = steps.iter().find(|s| s.adequate).map(|s| s.spec.label());
+    let chosen = chosen_step(&steps).map(|s| s.spec.label());
     let (conclusion, best_inadequate) = conclude(&steps, final_fit.as_ref());
     let audit = audit(&steps, pull_test.as_ref(), &decays, chosen.is_some());
     let mut provenance = BTreeMap::new();

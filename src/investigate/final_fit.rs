@@ -109,7 +109,7 @@ pub(super) fn after_split(
     if climbed.splits.is_empty() {
         return None;
     }
-    let step = steps.iter_mut().find(|s| s.adequate)?;
+    let step = steps.iter_mut().rev().find(|s| s.adequate)?;
     match refit(climbed, step, opts) {
         Ok(f) => {
             step.fit.provenance.options.insert(

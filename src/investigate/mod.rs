@@ -39,6 +39,7 @@
 //!   recording (the reported numbers; the verdict stays the held-out one).
 
 mod audit;
+pub mod backward;
 mod candidates;
 mod climb;
 pub mod evidence;

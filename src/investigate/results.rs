@@ -116,6 +116,19 @@ pub struct Candidate {
     pub swapped_out: Vec<String>,
 }
 
+/// The step of the chosen model: the last adequate one (a model without a
+/// term the backward check did not need comes after the one with it).
+pub fn chosen_step(steps: &[ModelStep]) -> Option<&ModelStep> {
+    steps.iter().rev().find(|s| s.adequate)
+}
+
+impl Investigation {
+    /// The step of the chosen model (see [`chosen_step`]).
+    pub fn chosen_step(&self) -> Option<&ModelStep> {
+        chosen_step(&self.steps)
+    }
+}
+
 /// One step of the climb.
 #[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct ModelStep {
@@ -123,6 +136,14 @@ pub struct ModelStep {
     pub spec: ModelSpec,
     /// The relaxation that led here (none for the design model).
     pub added: Option<String>,
+    /// The relaxation the backward check removed to reach this model (the
+    /// step before held it and was adequate).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub removed: Option<String>,
+    /// For an adequate model: each of its relaxations tested by the backward
+    /// check (every one must be needed).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub backward: Vec<super::backward::BackwardCheck>,
     /// Why: the diagnosis of the previous model that this relaxation answers.
     pub because: Vec<String>,
     /// The fit on the estimation runs.

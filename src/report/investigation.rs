@@ -247,7 +247,7 @@ pub fn render_with(
     doc.md
         .heading(1, &format!("springid investigation: {}", inv.dataset));
     doc.paragraph(&inv.description);
-    let chosen_step = inv.steps.iter().find(|s| s.adequate);
+    let chosen_step = inv.chosen_step();
     let final_step = chosen_step.or(inv.steps.last());
     match chosen_step {
         Some(_) => {
@@ -703,7 +703,7 @@ pub fn summary_text(inv: &Investigation) -> String {
             ));
         }
     }
-    if let Some(step) = inv.steps.iter().find(|s| s.adequate) {
+    if let Some(step) = inv.chosen_step() {
         let shown = reported(inv, step);
         s.push_str(&format!("chosen model: {}\n", step.spec.label()));
         if let Some(f) = shown.final_fit {
