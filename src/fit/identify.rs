@@ -216,8 +216,62 @@ pub struct FitSummary {
     /// Profile-likelihood intervals of every free parameter, when computed.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub profiles: Option<super::profile::Profiles>,
+    /// Standard errors of the free physical parameters from the time-block
+    /// sandwich covariance ([`super::sandwich`]): they hold when the
+    /// residuals are coloured (an inadequate model), where `std_err` does not.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub robust_std_err: BTreeMap<String, f64>,
     /// Where the inputs came from.
     pub provenance: Provenance,
+}
+
+/// The sandwich standard errors of the free physical parameters (see
+/// [`super::sandwich`]): each run cut into time blocks across its channels,
+/// each prior row a block of its own.
+fn robust_std_errors(
+    req: &IdentifyRequest,
+    prepared: &Prepared,
+    fit: &DynamicFit,
+) -> BTreeMap<String, f64> {
+    use super::sandwich::{block_sandwich, BLOCKS_PER_RUN};
+    let r = &fit.result;
+    let Some(jacobian) = r.jacobian.as_ref().map(|j| j.to_dense()) else {
+        return BTreeMap::new();
+    };
+    let m = r.residuals.len();
+    let mut cluster = Vec::with_capacity(m);
+    for (ri, run) in prepared.setup.runs.iter().enumerate() {
+        let n = run.time_s.len().max(1);
+        for _ in &run.channels {
+            cluster.extend((0..n).map(|k| ri * BLOCKS_PER_RUN + k * BLOCKS_PER_RUN / n));
+        }
+    }
+    let mut next = prepared.setup.runs.len() * BLOCKS_PER_RUN;
+    while cluster.len() < m {
+        cluster.push(next);
+        next += 1;
+    }
+    if cluster.len() != m || jacobian.nrows() != m {
+        return BTreeMap::new();
+    }
+    let weights: Vec<f64> = r.residuals.iter().map(|v| req.loss.rho(v * v).1).collect();
+    let cols: Vec<usize> = (0..jacobian.ncols())
+        .filter(|&c| r.at_bound.get(c).is_some_and(|b| b.is_none()))
+        .collect();
+    let Some(cov) = block_sandwich(&jacobian, &r.residuals, &weights, &cluster, next, &cols) else {
+        return BTreeMap::new();
+    };
+    let specs = req.model.parameters();
+    fit.layout
+        .free
+        .iter()
+        .enumerate()
+        .filter_map(|(c, &j)| {
+            let i = cols.iter().position(|&cc| cc == c)?;
+            let v = cov[(i, i)];
+            (v.is_finite() && v >= 0.0).then(|| (specs[j].name.to_string(), v.sqrt()))
+        })
+        .collect()
 }
 
 /// The channel of a latency's parameter name ("latency of stretch_m"), the
@@ -612,6 +666,7 @@ pub fn summarise(
         bootstrap: None,
         prefit: None,
         profiles: None,
+        robust_std_err: robust_std_errors(req, prepared, fit),
         provenance: Provenance {
             toolkit_version: crate::io::toolkit_version(),
             input_sha256: ds.input_sha256.clone(),

@@ -18,6 +18,7 @@ pub mod nist;
 pub mod observe;
 pub mod prefit;
 pub mod profile;
+pub mod sandwich;
 
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;

@@ -123,15 +123,18 @@ pub(super) fn conclude(
                 .join("; ")
         )
     };
+    let estimates = misfit_estimates(step, steps);
+    let robust_words = robust_sentence(&estimates);
     let text = format!(
         "No model of the hierarchy is adequate. The closest is {}: its residuals are still {:.1} times the noise \
-         floor ({}). {}{}{}",
+         floor ({}). {}{}{}{}",
         step.spec.label(),
         ratio,
         channel,
         pointing,
         calibration_words(step),
-        questioned(step)
+        questioned(step),
+        robust_words
     );
     (
         text,
@@ -140,8 +143,71 @@ pub(super) fn conclude(
             noise_ratio: ratio,
             worst_channel: channel,
             effects: found,
+            estimates,
         }),
     )
+}
+
+/// The intervals to believe for an inadequate model, in a sentence.
+fn robust_sentence(estimates: &[MisfitEstimate]) -> String {
+    use crate::report::format::fmt_value_unc;
+    let listed: Vec<String> = estimates
+        .iter()
+        .filter_map(|e| {
+            let se = e.robust_std_err?;
+            Some(format!(
+                "{} = {}{}",
+                e.parameter,
+                fmt_value_unc(e.value, se, &e.unit),
+                if e.stable_across_models {
+                    ""
+                } else {
+                    " (moves between the last models: not robust to the misfit)"
+                }
+            ))
+        })
+        .collect();
+    if listed.is_empty() {
+        return String::new();
+    }
+    format!(
+        " Its residuals are coloured, so its usual standard errors are too narrow; the ones to believe come from the time-block sandwich covariance: {}.",
+        listed.join(", ")
+    )
+}
+
+/// The free physical parameters of an inadequate step with their sandwich
+/// intervals, and whether the last three models of the climb agree on each.
+fn misfit_estimates(step: &ModelStep, steps: &[ModelStep]) -> Vec<MisfitEstimate> {
+    let last: Vec<&FitSummary> = steps.iter().rev().take(3).map(|s| &s.fit).collect();
+    let fit = &step.fit;
+    fit.parameter_order
+        .iter()
+        .filter_map(|name| {
+            let p = fit.parameters.get(name).filter(|p| p.is_free())?;
+            let robust = fit.robust_std_err.get(name).copied();
+            let spread_ok = |other: &&FitSummary| {
+                let (Some(q), Some(a), Some(b)) = (
+                    other.parameters.get(name).filter(|q| q.is_free()),
+                    robust,
+                    other.robust_std_err.get(name),
+                ) else {
+                    return true;
+                };
+                (q.value - p.value).abs() <= 2.0 * a.hypot(*b)
+            };
+            let t = crate::dist::t975(fit.n_samples.saturating_sub(fit.n_estimated).max(1));
+            Some(MisfitEstimate {
+                parameter: name.clone(),
+                value: p.value,
+                unit: p.unit.clone(),
+                std_err: p.std_err,
+                robust_std_err: robust,
+                ci95_robust: robust.map(|s| [p.value - t * s, p.value + t * s]),
+                stable_across_models: robust.is_some() && last.iter().all(spread_ok),
+            })
+        })
+        .collect()
 }
 
 pub(super) fn audit(

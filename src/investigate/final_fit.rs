@@ -77,6 +77,8 @@ pub(super) struct Climbed<'a> {
     pub seeds: &'a [(String, f64)],
     /// Whether the camera marker's offset is fitted.
     pub fit_marker: bool,
+    /// The runs the climb estimated on (refitted when nothing was split).
+    pub estimation_runs: &'a [String],
 }
 
 impl<'a> Climbed<'a> {
@@ -86,18 +88,21 @@ impl<'a> Climbed<'a> {
         splits: &'a [TimeSplit],
         seeds: &'a [(String, f64)],
         fit_marker: bool,
+        estimation_runs: &'a [String],
     ) -> Self {
         Self {
             recorded,
             splits,
             seeds,
             fit_marker,
+            estimation_runs,
         }
     }
 }
 
 /// The chosen model of `steps` refitted on the whole recordings, when the
-/// climb split runs in time and chose a model; `None` otherwise (or when the
+/// climb split runs in time and chose a model, or on its estimation runs with
+/// its bound-held parameters free when it holds any; `None` otherwise (or when the
 /// refit fails, which a note then says: the segment's numbers are reported).
 /// The chosen step's fit is marked as the estimation-segment fit.
 pub(super) fn after_split(
@@ -106,20 +111,29 @@ pub(super) fn after_split(
     opts: &InvestigateOptions,
     notes: &mut Vec<String>,
 ) -> Option<FinalFit> {
-    if climbed.splits.is_empty() {
+    let step = steps.iter_mut().rev().find(|s| s.adequate)?;
+    // Without a split, a model that holds a parameter on a bound is refitted
+    // with it free: the reported intervals of the others must not be
+    // conditional on a value the data never chose.
+    if climbed.splits.is_empty() && step.spec.held.is_empty() {
         return None;
     }
-    let step = steps.iter_mut().rev().find(|s| s.adequate)?;
     match refit(climbed, step, opts) {
         Ok(f) => {
-            step.fit.provenance.options.insert(
-                "basis".into(),
+            let basis = if climbed.splits.is_empty() {
+                format!(
+                    "the fit the held-out verdict comes from, with {} held on a bound; the reported parameters come from its refit with them free ({})",
+                    f.freed.join(", "),
+                    f.model
+                )
+            } else {
                 format!(
                     "estimation segment(s) {} only: the fit the held-out verdict comes from; the reported parameters come from the refit on the whole recording ({})",
                     step.fit.runs.join(", "),
                     f.model
-                ),
-            );
+                )
+            };
+            step.fit.provenance.options.insert("basis".into(), basis);
             if !f.on_bound.is_empty() {
                 step.verdict.push_str(&format!(
                     "; refitted on the whole recording, {} returned to its bound and is held on it",
@@ -153,7 +167,11 @@ fn refit(
         ..step.spec.clone()
     };
     let freed: Vec<String> = step.spec.held.iter().map(|(n, _)| n.clone()).collect();
-    let runs: Vec<String> = climbed.splits.iter().map(|s| s.run.clone()).collect();
+    let runs: Vec<String> = if climbed.splits.is_empty() {
+        climbed.estimation_runs.to_vec()
+    } else {
+        climbed.splits.iter().map(|s| s.run.clone()).collect()
+    };
     progress(
         opts,
         &format!("refit {} on the whole recording", spec.label()),
@@ -220,10 +238,14 @@ fn refit(
             )
         })
         .collect();
+    let recordings = if split_words.is_empty() {
+        format!("estimation run(s) {}", runs.join(", "))
+    } else {
+        format!("whole recording {}", split_words.join(", "))
+    };
     let basis = format!(
-        "refit of {} on the whole recording {}, warm-started from the estimation segment's fit{}{}; the adequacy verdict is the held-out one of the estimation segment's fit",
+        "refit of {} on the {recordings}, warm-started from the climb's fit{}{}; the adequacy verdict is the held-out one of the climb's fit",
         spec.label(),
-        split_words.join(", "),
         if freed.is_empty() {
             String::new()
         } else {

@@ -51,6 +51,7 @@ mod plan;
 pub mod refine;
 pub mod relaxation;
 pub mod results;
+pub mod search;
 pub mod select;
 pub mod split;
 mod stages;

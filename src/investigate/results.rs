@@ -188,6 +188,30 @@ pub struct BestInadequate {
     pub worst_channel: String,
     /// Effects its residuals point to.
     pub effects: Vec<PhysicalEffect>,
+    /// Its free physical parameters with the intervals to believe: its
+    /// residuals are coloured, so from the time-block sandwich covariance.
+    pub estimates: Vec<MisfitEstimate>,
+}
+
+/// A parameter of an inadequate model, with the covariance that survives
+/// its misfit.
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
+pub struct MisfitEstimate {
+    /// Parameter.
+    pub parameter: String,
+    /// Estimate.
+    pub value: f64,
+    /// Unit.
+    pub unit: String,
+    /// The usual standard error (conditional on white residuals).
+    pub std_err: Option<f64>,
+    /// The time-block sandwich standard error: the one to believe.
+    pub robust_std_err: Option<f64>,
+    /// 95 % interval from the robust standard error.
+    pub ci95_robust: Option<[f64; 2]>,
+    /// Whether the last models of the climb that have it agree on it within
+    /// twice their robust standard errors (robust to the misfit).
+    pub stable_across_models: bool,
 }
 
 /// One row of the assumption audit.
@@ -308,6 +332,10 @@ pub struct Investigation {
     /// The analysed channel of each decay run, for figures.
     #[serde(skip)]
     pub decay_signals: Vec<DecaySignal>,
+    /// The two directions of the search (forward from the design model,
+    /// backward from the fullest), which one `steps` is, and where they
+    /// disagree (see `investigate::search`).
+    pub directions: Vec<super::search::Direction>,
 }
 
 /// The channel a decay analysis read (for its figure).

@@ -132,6 +132,7 @@ fn summary(
         limits: vec![],
         prefit: None,
         profiles: None,
+        robust_std_err: BTreeMap::new(),
         noise: BTreeMap::new(),
         noise_per_run: BTreeMap::new(),
         cost: 0.0,
