@@ -24,8 +24,21 @@
 //! remove the stale ones. A kill before the journal leaves the previous
 //! outputs; a kill after it is rolled forward by the next command writing to
 //! the same anchor.
+//!
+//! **Only its own files.** Every folder written into keeps its own manifest,
+//! naming its files relative to itself, so a copied project's rerun never
+//! reaches the original. Journals name files relative to their folder and
+//! each folder by its identity, and are sealed for the folder they lie in
+//! ([`names`]): a journal springid did not write there is set aside, never
+//! acted on, and no name that leaves its folder is ever removed or replaced.
+
+mod names;
+mod swap;
+
+pub use swap::commit_dirs;
 
 use crate::io::OutputError;
+use names::FolderId;
 use serde::{Deserialize, Serialize};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -38,20 +51,42 @@ pub const JOURNAL: &str = ".springid-commit.json";
 /// exchanges (as a kill would).
 pub const FAILPOINT_ENV: &str = "SPRINGID_FAILPOINT";
 
+/// A name in a journal: the folder (index into the journal's folders) and
+/// the name relative to it.
+type Named = (usize, PathBuf);
+
 #[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct Journal {
-    /// (staged, target) pairs.
-    moves: Vec<(PathBuf, PathBuf)>,
+    /// The folders written into, by identity; the first is the anchor, where
+    /// the journal lies.
+    folders: Vec<FolderId>,
+    /// (folder, staged name, target name).
+    moves: Vec<(usize, PathBuf, PathBuf)>,
     /// Files of the replaced result that the new one does not have.
-    remove: Vec<PathBuf>,
-    /// Where the new manifest goes, and its files.
-    manifest: PathBuf,
-    files: Vec<PathBuf>,
+    remove: Vec<Named>,
+    /// The manifest's file name (in every folder) and the new result's files.
+    manifest: String,
+    files: Vec<Named>,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
 struct Manifest {
+    /// Names relative to the manifest's folder (absolute paths in manifests
+    /// written before names were relative).
     files: Vec<PathBuf>,
+}
+
+impl Manifest {
+    /// The manifest bytes of folder `folder`: its files among `files`.
+    fn of(files: &[Named], folder: usize) -> Vec<u8> {
+        let files = files
+            .iter()
+            .filter(|(i, _)| *i == folder)
+            .map(|(_, rel)| rel.clone())
+            .collect();
+        serde_json::to_vec_pretty(&Manifest { files }).expect("manifest serialises")
+    }
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> OutputError + '_ {
@@ -74,12 +109,9 @@ fn failpoint(phase: &str, done: usize) {
 
 /// The absolute form of a target (its folder canonicalised, created if needed).
 fn absolute(path: &Path) -> Result<PathBuf, OutputError> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    std::fs::create_dir_all(&dir).map_err(io_err(&dir))?;
-    let dir = dir.canonicalize().map_err(io_err(&dir))?;
+    let dir = crate::io::folder_of(path);
+    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let dir = dir.canonicalize().map_err(io_err(dir))?;
     Ok(dir.join(path.file_name().unwrap_or_default()))
 }
 
@@ -121,25 +153,59 @@ pub fn clean_orphans(dir: &Path) {
     }
 }
 
+fn warn_outside(journal_path: &Path, name: &Path) {
+    eprintln!(
+        "springid: warning: {}: {} leaves its folder; not acted on",
+        journal_path.display(),
+        name.display()
+    );
+}
+
+/// Carry out a trusted journal: in each folder that is still the one it
+/// names, the moves, the removals and the new manifest; then remove it.
 fn apply(journal_path: &Path, j: &Journal) -> Result<(), OutputError> {
-    for (k, (staged, target)) in j.moves.iter().enumerate() {
+    let holds: Vec<bool> = j.folders.iter().map(FolderId::holds).collect();
+    for (f, _) in j.folders.iter().zip(&holds).filter(|(_, h)| !**h) {
+        eprintln!(
+            "springid: warning: {}: {} is not the folder this commit was made in; left as it is",
+            journal_path.display(),
+            f.path.display()
+        );
+    }
+    let at = |i: usize, rel: &Path| -> Option<PathBuf> {
+        let p = names::inside(&j.folders.get(i)?.path, rel);
+        if p.is_none() {
+            warn_outside(journal_path, rel);
+        }
+        p.filter(|_| holds[i])
+    };
+    for (k, (i, staged, target)) in j.moves.iter().enumerate() {
         failpoint("commit", k);
-        if staged.exists() {
-            std::fs::rename(staged, target).map_err(io_err(target))?;
+        if let (Some(staged), Some(target)) = (at(*i, staged), at(*i, target)) {
+            if staged.exists() {
+                std::fs::rename(&staged, &target).map_err(io_err(&target))?;
+            }
         }
     }
-    for stale in &j.remove {
-        match std::fs::remove_file(stale) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io_err(stale)(e)),
+    for (i, stale) in &j.remove {
+        let Some(stale) = at(*i, stale) else {
+            continue;
+        };
+        match std::fs::remove_file(&stale) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io_err(&stale)(e)),
             _ => {}
         }
     }
-    let manifest = serde_json::to_vec_pretty(&Manifest {
-        files: j.files.clone(),
-    })
-    .expect("manifest serialises");
-    crate::io::write_output(&j.manifest, &manifest, true)?;
+    if names::is_component(&j.manifest) {
+        for (i, f) in j.folders.iter().enumerate().filter(|(i, _)| holds[*i]) {
+            let bytes = Manifest::of(&j.files, i);
+            crate::io::write_output(&f.path.join(&j.manifest), &bytes, true)?;
+        }
+    }
     std::fs::remove_file(journal_path).map_err(io_err(journal_path))?;
+    for (f, _) in j.folders.iter().zip(&holds).filter(|(_, h)| **h) {
+        clean_orphans(&f.path);
+    }
     Ok(())
 }
 
@@ -147,35 +213,19 @@ fn apply(journal_path: &Path, j: &Journal) -> Result<(), OutputError> {
 /// `anchor`, whether a folder swap or single files), then remove orphans of
 /// interrupted runs from `anchor`. Every command that reads or writes an
 /// output folder calls this first, so it never sees a half-finished commit.
+/// A journal springid did not write for this folder (copied with a project,
+/// written by hand) is set aside with a warning and not acted on.
 pub fn recover(anchor: &Path) -> Result<(), OutputError> {
-    if let Some(journal_path) = swap_journal_path(anchor) {
-        if let Ok(bytes) = crate::io::read_regular(&journal_path) {
-            let j: SwapJournal = serde_json::from_slice(&bytes).map_err(|e| OutputError::Io {
-                path: journal_path.clone(),
-                source: std::io::Error::new(std::io::ErrorKind::InvalidData, e.to_string()),
-            })?;
-            // A commit still running in another process is its own business.
-            if !process_alive(j.pid) {
-                finish_swaps(&journal_path, j)?;
-            }
-        }
-    }
+    swap::recover_swap(anchor)?;
     let journal_path = anchor.join(JOURNAL);
     if let Ok(bytes) = crate::io::read_regular(&journal_path) {
-        let j: Journal = serde_json::from_slice(&bytes).map_err(|e| OutputError::Io {
-            path: journal_path.clone(),
-            source: std::io::Error::new(std::io::ErrorKind::InvalidData, e.to_string()),
-        })?;
-        apply(&journal_path, &j)?;
-        let mut dirs: Vec<&Path> = j.files.iter().filter_map(|p| p.parent()).collect();
-        dirs.sort();
-        dirs.dedup();
-        for d in dirs {
-            clean_orphans(d);
+        match names::unseal::<Journal>(&bytes, anchor) {
+            Ok(j) => apply(&journal_path, &j)?,
+            Err(why) => names::set_aside(&journal_path, &why),
         }
     }
     clean_orphans(anchor);
-    clean_orphan_trees(anchor);
+    swap::clean_orphan_trees(anchor);
     Ok(())
 }
 
@@ -193,8 +243,9 @@ pub enum CommitError {
     Output(#[from] OutputError),
 }
 
-/// Write `files` all or none. `anchor` holds the journal and `manifest_name`
-/// the list of files this command wrote last time (stale ones are removed).
+/// Write `files` all or none. `anchor` holds the journal; every folder the
+/// files go to holds a manifest `manifest_name` of the files this command
+/// wrote there last time (stale ones are removed).
 pub fn commit_all(
     files: &[(PathBuf, Vec<u8>)],
     force: bool,
@@ -212,283 +263,91 @@ pub fn commit_all(
     std::fs::create_dir_all(anchor).map_err(io_err(anchor))?;
     recover(anchor)?;
     let anchor = anchor.canonicalize().map_err(io_err(anchor))?;
+    // The folders: the anchor (files under it by their path from it), then
+    // the folder of each file elsewhere.
+    let mut folders = vec![anchor.clone()];
+    let mut placed = vec![];
+    for (p, _) in files {
+        let t = absolute(p)?;
+        if let Ok(rel) = t.strip_prefix(&anchor) {
+            placed.push((0, rel.to_path_buf()));
+            continue;
+        }
+        let dir = crate::io::folder_of(&t).to_path_buf();
+        let i = folders.iter().position(|f| *f == dir).unwrap_or_else(|| {
+            folders.push(dir);
+            folders.len() - 1
+        });
+        placed.push((i, PathBuf::from(t.file_name().unwrap_or_default())));
+    }
     let Plan {
-        manifest,
         targets,
         stale,
         changed,
         ..
-    } = plan(files, force, &anchor, manifest_name)?;
+    } = plan(files, placed, force, &folders, manifest_name)?;
 
     // 2. Stage.
     let pid = std::process::id();
     let mut moves = vec![];
-    for (k, &i) in changed.iter().enumerate() {
-        failpoint("stage", k);
-        let target = &targets[i];
-        let name = target.file_name().unwrap_or_default().to_string_lossy();
-        let staged = target.with_file_name(format!(".{name}.stage-{pid}"));
-        if let Err(e) = write_synced(&staged, &files[i].1) {
-            let _ = std::fs::remove_file(&staged);
-            for (s, _) in &moves {
-                let _ = std::fs::remove_file(s);
-            }
-            return Err(io_err(target)(e).into());
+    let unstage = |moves: &[(usize, PathBuf, PathBuf)]| {
+        for (i, s, _) in moves {
+            let _ = std::fs::remove_file(folders[*i].join(s));
         }
-        moves.push((staged, target.clone()));
+    };
+    for (k, &n) in changed.iter().enumerate() {
+        failpoint("stage", k);
+        let (i, rel) = &targets[n];
+        let name = rel.file_name().unwrap_or_default().to_string_lossy();
+        let staged = rel.with_file_name(format!(".{name}.stage-{pid}"));
+        if let Err(e) = write_synced(&folders[*i].join(&staged), &files[n].1) {
+            let _ = std::fs::remove_file(folders[*i].join(&staged));
+            unstage(&moves);
+            return Err(io_err(&files[n].0)(e).into());
+        }
+        moves.push((*i, staged, rel.clone()));
     }
 
     // 3. The journal's rename is the commit point.
-    let journal = Journal {
+    let ids = folders
+        .iter()
+        .map(|f| FolderId::of(f).map_err(io_err(f)))
+        .collect::<Result<Vec<_>, _>>();
+    let journal = ids.map(|folders| Journal {
+        folders,
         moves,
         remove: stale,
-        manifest,
+        manifest: manifest_name.to_string(),
         files: targets,
-    };
-    let journal_path = anchor.join(JOURNAL);
-    let bytes = serde_json::to_vec_pretty(&journal).expect("journal serialises");
-    let tmp = anchor.join(format!(".springid-commit.json.tmp-{pid}"));
-    write_synced(&tmp, &bytes).map_err(io_err(&tmp))?;
-    std::fs::rename(&tmp, &journal_path).map_err(io_err(&journal_path))?;
-
-    // 4. Apply, then remove what interrupted runs left in the target folders.
-    apply(&journal_path, &journal)?;
-    let mut dirs: Vec<&Path> = journal.files.iter().filter_map(|p| p.parent()).collect();
-    dirs.sort();
-    dirs.dedup();
-    for d in dirs {
-        clean_orphans(d);
-    }
-    Ok(())
-}
-
-/// Where a folder swap stands.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-enum SwapPhase {
-    /// The new generations are being staged: a kill rolls back (the staged
-    /// folders are removed, the live ones were never touched).
-    Staging,
-    /// The commit point is passed: a kill rolls forward (the remaining
-    /// exchanges are made).
-    Committed,
-    /// Every live folder holds its new generation: only the replaced
-    /// generations and the markers are left to remove.
-    Complete,
-}
-
-/// Journal of a folder swap: (staged, live) folder pairs in order, the
-/// marker file that names the new generation of each, the phase and the
-/// process that writes it.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct SwapJournal {
-    phase: SwapPhase,
-    /// Files of the result being replaced (its manifest): never carried over.
-    replaced: Vec<PathBuf>,
-    pid: u32,
-    swaps: Vec<(PathBuf, PathBuf)>,
-    marker: String,
-}
-
-fn process_alive(pid: u32) -> bool {
-    if pid == std::process::id() {
-        return true;
-    }
-    let proc = Path::new("/proc");
-    proc.is_dir() && proc.join(pid.to_string()).exists()
-}
-
-/// Write the journal atomically (a temporary file, then a rename).
-fn write_journal(journal_path: &Path, j: &SwapJournal) -> Result<(), OutputError> {
-    let bytes = serde_json::to_vec_pretty(j).expect("journal serialises");
-    let tmp = anchor_tmp(journal_path, std::process::id());
-    write_synced(&tmp, &bytes).map_err(io_err(&tmp))?;
-    std::fs::rename(&tmp, journal_path).map_err(io_err(journal_path))
-}
-
-/// The swap journal of an output folder: `.<name>.springid-commit.json` beside
-/// it (not inside, since the folder itself is exchanged).
-fn swap_journal_path(root: &Path) -> Option<PathBuf> {
-    let name = root.file_name()?.to_string_lossy().into_owned();
-    let parent = match root.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    Some(parent.join(format!(".{name}.springid-commit.json")))
-}
-
-fn sibling(root: &Path, tag: &str, pid: u32) -> PathBuf {
-    let name = root.file_name().unwrap_or_default().to_string_lossy();
-    root.with_file_name(format!(".{name}.{tag}-{pid}"))
-}
-
-/// Remove the staged or replaced copies of `root` that interrupted runs left
-/// beside it (only `root`'s own: other folders' copies may belong to a
-/// journal not yet completed).
-fn clean_orphan_trees(root: &Path) {
-    let (Some(parent), Some(name)) = (root.parent(), root.file_name()) else {
-        return;
-    };
-    let parent = if parent.as_os_str().is_empty() {
-        Path::new(".")
-    } else {
-        parent
-    };
-    let prefix = format!(".{}.", name.to_string_lossy());
-    let Ok(entries) = std::fs::read_dir(parent) else {
-        return;
-    };
-    for e in entries.flatten() {
-        let n = e.file_name().to_string_lossy().into_owned();
-        let Some(rest) = n.strip_prefix(&prefix) else {
-            continue;
-        };
-        if !is_orphan(&n) {
-            continue;
-        }
-        let is_dir = e.file_type().is_ok_and(|t| t.is_dir());
-        if is_dir && (rest.starts_with("stage-") || rest.starts_with("old-")) {
-            let _ = std::fs::remove_dir_all(e.path());
-        } else if !is_dir && rest.starts_with("springid-commit.json.tmp-") {
-            let _ = std::fs::remove_file(e.path());
-        }
-    }
-}
-
-/// Exchange two folders in one system call, where the system has one.
-#[cfg(target_os = "linux")]
-fn exchange(a: &Path, b: &Path) -> std::io::Result<()> {
-    rustix::fs::renameat_with(
-        rustix::fs::CWD,
-        a,
-        rustix::fs::CWD,
-        b,
-        rustix::fs::RenameFlags::EXCHANGE,
-    )
-    .map_err(std::io::Error::from)
-}
-
-#[cfg(not(target_os = "linux"))]
-fn exchange(_a: &Path, _b: &Path) -> std::io::Result<()> {
-    Err(std::io::Error::new(
-        std::io::ErrorKind::Unsupported,
-        "no atomic folder exchange here",
-    ))
-}
-
-/// Put the staged folder in place of the live one (the live one's content
-/// ends under the staged name, or `.old-<pid>` where no exchange exists).
-/// Idempotent: the marker inside says which folder is the new generation.
-fn swap_in(staged: &Path, live: &Path, marker: &str) -> Result<(), OutputError> {
-    if live.join(marker).exists() || !staged.join(marker).exists() {
-        return Ok(());
-    }
-    if !live.exists() {
-        return std::fs::rename(staged, live).map_err(io_err(live));
-    }
-    if exchange(staged, live).is_ok() {
-        return Ok(());
-    }
-    let pid = marker.rsplit('-').next().unwrap_or("0");
-    let name = live.file_name().unwrap_or_default().to_string_lossy();
-    let old = live.with_file_name(format!(".{name}.old-{pid}"));
-    std::fs::rename(live, &old).map_err(io_err(live))?;
-    std::fs::rename(staged, live).map_err(io_err(live))
-}
-
-/// Take a swap from whatever phase it is in to its end, and remove its journal.
-fn finish_swaps(journal_path: &Path, mut j: SwapJournal) -> Result<(), OutputError> {
-    let pid = j.marker.rsplit('-').next().unwrap_or("0").to_string();
-    let old_of = |live: &Path| {
-        let name = live.file_name().unwrap_or_default().to_string_lossy();
-        live.with_file_name(format!(".{name}.old-{pid}"))
-    };
-    if j.phase == SwapPhase::Staging {
-        for (staged, _) in &j.swaps {
-            let _ = std::fs::remove_dir_all(staged);
-        }
-        return std::fs::remove_file(journal_path).map_err(io_err(journal_path));
-    }
-    if j.phase == SwapPhase::Committed {
-        for (k, (staged, live)) in j.swaps.iter().enumerate() {
-            failpoint("commit", k);
-            swap_in(staged, live, &j.marker)?;
-        }
-        failpoint("commit", j.swaps.len());
-        j.phase = SwapPhase::Complete;
-        write_journal(journal_path, &j)?;
-    }
-    for (staged, live) in &j.swaps {
-        // A file another command wrote into the old folder while this one was
-        // staging is moved over, not lost.
-        if staged.is_dir() && live.join(&j.marker).exists() {
-            move_strays(staged, live, &j.replaced);
-        }
-        let _ = std::fs::remove_dir_all(staged);
-        let _ = std::fs::remove_dir_all(old_of(live));
-        let _ = std::fs::remove_file(live.join(&j.marker));
-    }
-    std::fs::remove_file(journal_path).map_err(io_err(journal_path))
-}
-
-/// Files under `old` that `new` lacks (written by another command after the
-/// hard links were made) are moved into `new`; the replaced result's own
-/// files (`replaced`, live paths) are not strays.
-fn move_strays(old: &Path, new: &Path, replaced: &[PathBuf]) {
-    let _ = walk(old, &mut |rel, kind| {
-        let dest = new.join(rel);
-        if kind == EntryKind::File && !dest.exists() && !replaced.contains(&dest) {
-            let name = rel.file_name().unwrap_or_default().to_string_lossy();
-            if !name.starts_with(".springid-") && !is_orphan(&name) {
-                if let Some(d) = dest.parent() {
-                    let _ = std::fs::create_dir_all(d);
-                }
-                let _ = std::fs::rename(old.join(rel), &dest);
-            }
-        }
-        Ok(())
     });
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum EntryKind {
-    File,
-    Dir,
-    Link,
-}
-
-/// Every entry under `root` (folders before their content), by path relative to it.
-fn walk(
-    root: &Path,
-    visit: &mut dyn FnMut(&Path, EntryKind) -> std::io::Result<()>,
-) -> std::io::Result<()> {
-    let mut stack = vec![PathBuf::new()];
-    while let Some(rel) = stack.pop() {
-        let mut entries: Vec<_> = std::fs::read_dir(root.join(&rel))?.collect::<Result<_, _>>()?;
-        entries.sort_by_key(|e| e.file_name());
-        for e in entries {
-            let t = e.file_type()?;
-            let r = rel.join(e.file_name());
-            if t.is_symlink() {
-                visit(&r, EntryKind::Link)?;
-            } else if t.is_dir() {
-                visit(&r, EntryKind::Dir)?;
-                stack.push(r);
-            } else if t.is_file() {
-                visit(&r, EntryKind::File)?;
-            }
+    let journal_path = anchor.join(JOURNAL);
+    let tmp = anchor.join(format!(".springid-commit.json.tmp-{pid}"));
+    let written = journal.and_then(|j| {
+        let bytes = names::seal(&j, &anchor).map_err(io_err(&anchor))?;
+        write_synced(&tmp, &bytes).map_err(io_err(&tmp))?;
+        std::fs::rename(&tmp, &journal_path).map_err(io_err(&journal_path))?;
+        Ok(j)
+    });
+    let journal = match written {
+        Ok(j) => j,
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(e.into());
         }
-    }
+    };
+
+    // 4. Apply (then remove what interrupted runs left in the folders).
+    apply(&journal_path, &journal)?;
     Ok(())
 }
 
 /// Checks, stale files and what changed, shared by both ways of committing.
+/// Names are (folder index, name relative to that folder).
 struct Plan {
-    manifest: PathBuf,
-    /// The files of the result being replaced (its manifest).
-    previous: Vec<PathBuf>,
-    targets: Vec<PathBuf>,
-    stale: Vec<PathBuf>,
+    /// The files of the result being replaced (its manifests).
+    previous: Vec<Named>,
+    targets: Vec<Named>,
+    stale: Vec<Named>,
     changed: Vec<usize>,
 }
 
@@ -508,178 +367,81 @@ fn check_targets(files: &[(PathBuf, Vec<u8>)]) -> Result<(), CommitError> {
     Ok(())
 }
 
+/// The files this command wrote last time, from each folder's manifest:
+/// relative names that stay in their folder, and (older manifests) absolute
+/// paths that lie in one of `folders`. Any other entry is not this result's
+/// and is left alone, with a warning.
+fn previous_files(folders: &[PathBuf], manifest_name: &str) -> Vec<Named> {
+    let mut out: Vec<Named> = vec![];
+    for (i, f) in folders.iter().enumerate() {
+        let path = f.join(manifest_name);
+        let Some(m) = crate::io::read_regular(&path)
+            .ok()
+            .and_then(|b| serde_json::from_slice::<Manifest>(&b).ok())
+        else {
+            continue;
+        };
+        let mut foreign = 0;
+        for entry in &m.files {
+            let at = if entry.is_absolute() {
+                folders
+                    .iter()
+                    .enumerate()
+                    .find_map(|(j, g)| names::manifest_entry(g, entry).map(|rel| (j, rel)))
+            } else {
+                names::manifest_entry(f, entry).map(|rel| (i, rel))
+            };
+            match at {
+                Some(n) if !out.contains(&n) => out.push(n),
+                Some(_) => {}
+                None => foreign += 1,
+            }
+        }
+        if foreign > 0 {
+            eprintln!(
+                "springid: warning: {}: {foreign} name(s) outside this folder (a copied \
+                 project, or not written by springid) left alone",
+                path.display()
+            );
+        }
+    }
+    out
+}
+
 fn plan(
     files: &[(PathBuf, Vec<u8>)],
+    targets: Vec<Named>,
     force: bool,
-    anchor: &Path,
+    folders: &[PathBuf],
     manifest_name: &str,
 ) -> Result<Plan, CommitError> {
-    let manifest = anchor.join(manifest_name);
-    let mut targets = vec![];
-    for (p, _) in files {
-        targets.push(absolute(p)?);
-    }
-    let previous: Vec<PathBuf> = crate::io::read_regular(&manifest)
-        .ok()
-        .and_then(|b| serde_json::from_slice::<Manifest>(&b).ok())
-        .map(|m| m.files)
-        .unwrap_or_default();
-    let stale: Vec<PathBuf> = previous
+    let full = |(i, rel): &Named| folders[*i].join(rel);
+    let previous = previous_files(folders, manifest_name);
+    let stale: Vec<Named> = previous
         .iter()
-        .filter(|p| !targets.contains(p) && p.is_file())
+        .filter(|n| !targets.contains(n) && full(n).is_file())
         .cloned()
         .collect();
     let changed: Vec<usize> = (0..files.len())
-        .filter(|&i| std::fs::read(&targets[i]).map_or(true, |old| old != files[i].1))
+        .filter(|&i| std::fs::read(full(&targets[i])).map_or(true, |old| old != files[i].1))
         .collect();
     if !force {
         let mut refused: Vec<PathBuf> = changed
             .iter()
-            .filter(|&&i| targets[i].exists())
+            .filter(|&&i| full(&targets[i]).exists())
             .map(|&i| files[i].0.clone())
             .collect();
-        refused.extend(stale.iter().cloned());
+        refused.extend(stale.iter().map(full));
         if !refused.is_empty() {
             return Err(CommitError::WouldReplace(refused));
         }
     }
     Ok(Plan {
-        manifest,
         previous,
         targets,
         stale,
         changed,
     })
-}
-
-/// Write `files` all or none by whole folders: every file lies under one of
-/// `roots` (folders this command's results own a part of, such as
-/// `fits/<dataset>` and `reports/<dataset>`); `roots[0]` holds the manifest
-/// `manifest_name` of what this command wrote last time. Files of other
-/// commands in those folders are kept (hard links into the new generation).
-pub fn commit_dirs(
-    files: &[(PathBuf, Vec<u8>)],
-    force: bool,
-    roots: &[PathBuf],
-    manifest_name: &str,
-) -> Result<(), CommitError> {
-    if roots.is_empty() {
-        return Ok(());
-    }
-    check_targets(files)?;
-    for r in roots {
-        std::fs::create_dir_all(r).map_err(io_err(r))?;
-        recover(r)?;
-    }
-    let roots: Vec<PathBuf> = roots
-        .iter()
-        .map(|r| r.canonicalize().map_err(io_err(r)))
-        .collect::<Result<_, _>>()?;
-    let plan = plan(files, force, &roots[0], manifest_name)?;
-    let root_of = |t: &Path| -> Result<(usize, PathBuf), CommitError> {
-        roots
-            .iter()
-            .enumerate()
-            .find_map(|(i, r)| t.strip_prefix(r).ok().map(|rel| (i, rel.to_path_buf())))
-            .ok_or_else(|| CommitError::InTheWay(t.to_path_buf()))
-    };
-    let mut placed: Vec<(usize, PathBuf)> = vec![];
-    for t in &plan.targets {
-        placed.push(root_of(t)?);
-    }
-    let (_, manifest_rel) = root_of(&plan.manifest)?;
-
-    // Stage: each root's new generation, complete, beside it, under a
-    // journal that says so (a kill now rolls back).
-    let pid = std::process::id();
-    let marker = format!(".springid-generation.tmp-{pid}");
-    let staged: Vec<PathBuf> = roots.iter().map(|r| sibling(r, "stage", pid)).collect();
-    let mut journal = SwapJournal {
-        phase: SwapPhase::Staging,
-        replaced: plan.previous.clone(),
-        pid,
-        swaps: staged.iter().cloned().zip(roots.iter().cloned()).collect(),
-        marker: marker.clone(),
-    };
-    let journal_path = swap_journal_path(&roots[0]).expect("a root has a name");
-    write_journal(&journal_path, &journal)?;
-    let result = (|| -> Result<(), OutputError> {
-        for (r, s) in roots.iter().zip(&staged) {
-            let _ = std::fs::remove_dir_all(s);
-            std::fs::create_dir(s).map_err(io_err(s))?;
-            let ours: Vec<&PathBuf> = placed
-                .iter()
-                .filter(|(i, _)| &roots[*i] == r)
-                .map(|(_, rel)| rel)
-                .collect();
-            let stale: Vec<PathBuf> = plan
-                .stale
-                .iter()
-                .filter_map(|p| p.strip_prefix(r).ok().map(Path::to_path_buf))
-                .collect();
-            // Keep what other commands wrote here: hard links (copies where
-            // the filesystem has none), never this command's old files.
-            walk(r, &mut |rel, kind| {
-                let name = rel.file_name().unwrap_or_default().to_string_lossy();
-                if is_orphan(&name) || name == JOURNAL {
-                    return Ok(());
-                }
-                let (from, to) = (r.join(rel), s.join(rel));
-                match kind {
-                    EntryKind::Dir => std::fs::create_dir_all(&to),
-                    EntryKind::Link => {
-                        #[cfg(unix)]
-                        {
-                            std::os::unix::fs::symlink(std::fs::read_link(&from)?, &to)
-                        }
-                        #[cfg(not(unix))]
-                        {
-                            std::fs::copy(&from, &to).map(|_| ())
-                        }
-                    }
-                    EntryKind::File
-                        if ours.iter().any(|p| p.as_path() == rel)
-                            || stale.iter().any(|p| p == rel) =>
-                    {
-                        Ok(())
-                    }
-                    EntryKind::File if rel == manifest_rel.as_path() && *r == roots[0] => Ok(()),
-                    EntryKind::File => std::fs::hard_link(&from, &to)
-                        .or_else(|_| std::fs::copy(&from, &to).map(|_| ())),
-                }
-            })
-            .map_err(io_err(r))?;
-            write_synced(&s.join(&marker), b"").map_err(io_err(s))?;
-        }
-        for (k, ((i, rel), (_, bytes))) in placed.iter().zip(files).enumerate() {
-            failpoint("stage", k);
-            let to = staged[*i].join(rel);
-            if let Some(d) = to.parent() {
-                std::fs::create_dir_all(d).map_err(io_err(d))?;
-            }
-            write_synced(&to, bytes).map_err(io_err(&to))?;
-        }
-        let manifest = serde_json::to_vec_pretty(&Manifest {
-            files: plan.targets.clone(),
-        })
-        .expect("manifest serialises");
-        let to = staged[0].join(&manifest_rel);
-        write_synced(&to, &manifest).map_err(io_err(&to))?;
-        Ok(())
-    })();
-    if let Err(e) = result {
-        finish_swaps(&journal_path, journal)?;
-        return Err(e.into());
-    }
-
-    // The journal's rename to the committed phase is the commit point.
-    journal.phase = SwapPhase::Committed;
-    write_journal(&journal_path, &journal)?;
-    finish_swaps(&journal_path, journal)?;
-    for r in &roots {
-        clean_orphan_trees(r);
-    }
-    Ok(())
 }
 
 fn anchor_tmp(journal_path: &Path, pid: u32) -> PathBuf {
@@ -741,5 +503,74 @@ mod tests {
         );
         assert!(matches!(err, Err(CommitError::InTheWay(_))));
         assert_eq!(std::fs::read(&a).unwrap(), b"3");
+    }
+
+    /// Even a journal springid sealed for its folder acts only on names
+    /// inside it: not `..`, not an absolute path, not through a symlink out.
+    #[test]
+    fn a_sealed_journal_never_reaches_outside_its_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let root = dir.path().canonicalize().unwrap();
+        let anchor = root.join("fits/ds");
+        std::fs::create_dir_all(&anchor).unwrap();
+        std::fs::create_dir_all(root.join("outside")).unwrap();
+        std::fs::write(root.join("victim.txt"), b"v").unwrap();
+        std::fs::write(root.join("outside/victim2.txt"), b"w").unwrap();
+        std::os::unix::fs::symlink(root.join("outside"), anchor.join("link")).unwrap();
+        std::fs::write(anchor.join("old.json"), b"stale").unwrap();
+        std::fs::write(anchor.join(".new.json.stage-1"), b"new").unwrap();
+        let j = Journal {
+            folders: vec![FolderId::of(&anchor).unwrap()],
+            moves: vec![
+                (0, ".new.json.stage-1".into(), "../../victim.txt".into()),
+                (0, ".new.json.stage-1".into(), "link/victim2.txt".into()),
+                (0, ".new.json.stage-1".into(), "new.json".into()),
+            ],
+            remove: vec![
+                (0, "../../victim.txt".into()),
+                (0, root.join("victim.txt")),
+                (0, "link/victim2.txt".into()),
+                (0, "old.json".into()),
+            ],
+            manifest: ".m.json".into(),
+            files: vec![(0, "new.json".into())],
+        };
+        std::fs::write(anchor.join(JOURNAL), names::seal(&j, &anchor).unwrap()).unwrap();
+        recover(&anchor).unwrap();
+        assert_eq!(std::fs::read(root.join("victim.txt")).unwrap(), b"v");
+        assert_eq!(
+            std::fs::read(root.join("outside/victim2.txt")).unwrap(),
+            b"w"
+        );
+        // What lies inside is carried out.
+        assert_eq!(std::fs::read(anchor.join("new.json")).unwrap(), b"new");
+        assert!(!anchor.join("old.json").exists());
+        assert!(!anchor.join(JOURNAL).exists());
+        let m: Manifest =
+            serde_json::from_slice(&std::fs::read(anchor.join(".m.json")).unwrap()).unwrap();
+        assert_eq!(m.files, vec![PathBuf::from("new.json")]);
+    }
+
+    /// A genuine journal copied with its folder is set aside in the copy.
+    #[test]
+    fn a_journal_copied_to_another_folder_is_set_aside() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+        std::fs::create_dir_all(&a).unwrap();
+        std::fs::create_dir_all(&b).unwrap();
+        std::fs::write(b.join("keep.json"), b"k").unwrap();
+        let j = Journal {
+            folders: vec![FolderId::of(&a).unwrap()],
+            moves: vec![],
+            remove: vec![(0, "keep.json".into())],
+            manifest: ".m.json".into(),
+            files: vec![],
+        };
+        std::fs::write(b.join(JOURNAL), names::seal(&j, &a).unwrap()).unwrap();
+        recover(&b).unwrap();
+        assert_eq!(std::fs::read(b.join("keep.json")).unwrap(), b"k");
+        assert!(!b.join(JOURNAL).exists());
+        assert!(b.join(format!("{JOURNAL}.untrusted")).is_file());
+        assert!(!b.join(".m.json").exists());
     }
 }

@@ -38,6 +38,7 @@ mod investigate_guards;
 mod nist_linear;
 mod nist_nonlinear;
 mod not_identifiable;
+mod own_files;
 mod plan_craig;
 mod profile_ends;
 mod profile_intervals;
