@@ -13,8 +13,9 @@ use std::collections::BTreeMap;
 /// The measured channels a noise level or a latency can be given for.
 pub const CHANNELS: [Channel; 2] = [Channel::Stretch, Channel::Angle];
 
-/// Most bootstrap replicates a request may ask for (each is a whole fit).
-pub const MAX_BOOTSTRAP: usize = 10_000;
+/// Most bootstrap replicates a request may ask for (each is a whole fit,
+/// started at the solution: together about this many times the fit's own time).
+pub const MAX_BOOTSTRAP: usize = 1000;
 
 /// Robust loss scale used when none is given [sigma units]: the command
 /// line's `--robust huber` default.

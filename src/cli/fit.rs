@@ -196,6 +196,8 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
     if let Some(free) = &a.free {
         options::check_parameter_names("--free", &model, free.iter().map(String::as_str))?;
     }
+    options::check_free_fix(a.free.as_deref(), &fixed)?;
+    options::check_runs(&a.runs)?;
     let priors = parse_priors(&a.prior)?;
     options::check_parameter_names("--prior", &model, priors.iter().map(|p| p.0.as_str()))?;
     let noise = options::parse_noise(&a.noise)?;

@@ -6,6 +6,7 @@ mod decay;
 mod fit;
 mod import;
 mod investigate;
+mod limits;
 mod nist;
 mod options;
 mod outputs;
@@ -30,39 +31,57 @@ pub struct Cli {
     quiet: bool,
 }
 
+// Every subcommand takes a negative number as a value (`--rate -100` is
+// then refused by its range check, not read as a flag).
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Load and validate every file of a dataset and summarise it.
+    #[command(allow_negative_numbers = true)]
     Check(check::CheckArgs),
     /// Simulate a model of the rig and write a run CSV.
+    #[command(allow_negative_numbers = true)]
     Simulate(simulate::SimulateArgs),
     /// Print the linearised frequencies about the static equilibrium.
+    #[command(allow_negative_numbers = true)]
     Linearize(simulate::LinearizeArgs),
     /// Time the simulator (and fitter) on this machine; prints JSON.
+    #[command(allow_negative_numbers = true)]
     Bench(simulate::BenchArgs),
     /// Fit k and Ft to a dataset's pull test (constrained, with tests of linearity and hysteresis).
+    #[command(allow_negative_numbers = true)]
     Calibrate(calibrate::CalibrateArgs),
     /// Fit a sensor calibration line to a volts table; prints the [sensors] TOML.
+    #[command(allow_negative_numbers = true)]
     CalibrateSensor(calibrate::CalibrateSensorArgs),
     /// The whole loop: calibrations, decay runs, fits up the hierarchy, adequacy, report.
+    #[command(allow_negative_numbers = true)]
     Investigate(investigate::InvestigateArgs),
     /// Damping and friction from a free-decay run (decrement, peak map, law choice, ODE refinement).
+    #[command(allow_negative_numbers = true)]
     Decay(decay::DecayArgs),
     /// Fit a model of the hierarchy to recorded runs (parameters, initial states, intervals).
+    #[command(allow_negative_numbers = true)]
     Fit(fit::FitArgs),
     /// Certified accuracy of the linear least-squares engine (NIST StRD, LRE table).
+    #[command(allow_negative_numbers = true)]
     NistLinear(nist::NistArgs),
     /// Certified accuracy of the nonlinear least-squares engine (NIST StRD, LRE table).
+    #[command(allow_negative_numbers = true)]
     NistNonlinear(nist::NistArgs),
     /// Design the next experiment: the run that most shrinks the intervals you care about.
+    #[command(allow_negative_numbers = true)]
     Plan(plan::PlanArgs),
     /// Rebuild a synthetic dataset from its recipe (deterministic: same recipe, same bytes).
+    #[command(allow_negative_numbers = true)]
     Synth(synth::SynthArgs),
     /// Why energy moves between bounce and swing: the 2:1 mass with its interval, the unstable mass band per bounce amplitude (exact Floquet), predicted vs measured exchange per run.
+    #[command(allow_negative_numbers = true)]
     Resonance(resonance::ResonanceArgs),
     /// Size and power of the adequacy verdict over noise realisations of a synthetic recipe.
+    #[command(allow_negative_numbers = true)]
     VerdictCheck(verdict_check::VerdictCheckArgs),
     /// Convert a lab file (Tracker, phyphox, Vernier, PASCO, Arduino log, any CSV) into a dataset run.
+    #[command(allow_negative_numbers = true)]
     Import(import::ImportArgs),
 }
 

@@ -9,8 +9,8 @@ use springid::model::params::{check_value, parse_assignments};
 use springid::model::Model;
 use std::collections::BTreeMap;
 
-/// Most bootstrap replicates a fit takes (each is a whole fit).
-pub const MAX_BOOTSTRAP: usize = 10_000;
+/// Most bootstrap replicates a fit takes (the library's bound).
+use springid::api::MAX_BOOTSTRAP;
 
 fn check_channel(option: &str, name: &str) -> anyhow::Result<Channel> {
     match name.parse::<Channel>() {
@@ -103,9 +103,39 @@ pub fn check_parameter_names<'a>(
 pub fn check_bootstrap(n: usize) -> anyhow::Result<()> {
     if n > MAX_BOOTSTRAP {
         return Err(BadInput(format!(
-            "--bootstrap {n}: at most {MAX_BOOTSTRAP} replicates (each is a whole fit)"
+            "--bootstrap {n}: out of range; allowed 0 to {MAX_BOOTSTRAP} replicates (each is a whole fit)"
         ))
         .into());
+    }
+    Ok(())
+}
+
+/// `--runs a,b`: each run once (a run named twice would be counted twice,
+/// and every standard error shrink by sqrt 2).
+pub fn check_runs(runs: &[String]) -> anyhow::Result<()> {
+    for (i, r) in runs.iter().enumerate() {
+        if runs[..i].contains(r) {
+            return Err(
+                BadInput(format!("--runs {}: run '{r}' given twice", runs.join(","))).into(),
+            );
+        }
+    }
+    Ok(())
+}
+
+/// `--free` and `--fix` name different parameters: a parameter is either
+/// fitted or held.
+pub fn check_free_fix(free: Option<&[String]>, fixed: &[(String, f64)]) -> anyhow::Result<()> {
+    for (name, value) in fixed {
+        if free.is_some_and(|f| f.contains(name)) {
+            return Err(BadInput(format!(
+                "--free {name} and --fix {name}={value}: a parameter is either fitted or held (to fit it from a value, give --start {name}={value})"
+            ))
+            .into());
+        }
+        if fixed.iter().filter(|(n, _)| n == name).count() > 1 {
+            return Err(BadInput(format!("--fix {name}: given twice")).into());
+        }
     }
     Ok(())
 }

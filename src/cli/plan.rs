@@ -137,9 +137,14 @@ fn parse_candidate(
             "theta" => d.theta0 = v,
             "r_dot" => d.r_dot0 = v,
             "theta_dot" => d.theta_dot0 = v,
-            "duration" if v > 0.0 => d.duration_s = v,
-            "rate" if v > 0.0 => d.rate_hz = v,
-            "duration" | "rate" => return Err(bad(&format!("{k} must be positive")).into()),
+            "duration" => {
+                super::limits::within(&format!("--candidate {k}"), v, PLAN_DURATION_S, " s", "")?;
+                d.duration_s = v;
+            }
+            "rate" => {
+                super::limits::within(&format!("--candidate {k}"), v, PLAN_RATE_HZ, " Hz", "")?;
+                d.rate_hz = v;
+            }
             _ => {
                 return Err(bad(&format!(
                     "unknown key '{k}' (r, theta, r_dot, theta_dot, duration, rate, channels)"
@@ -154,10 +159,183 @@ fn parse_candidate(
     Ok(d)
 }
 
+/// Ranges of plan's options (README "Ranges"), checked before anything is read.
+fn check_ranges(a: &PlanArgs) -> anyhow::Result<()> {
+    use super::limits::{count, within};
+    for d in &a.durations {
+        within(
+            "--durations",
+            *d,
+            PLAN_DURATION_S,
+            " s",
+            "split a longer record into runs",
+        )?;
+    }
+    for r in &a.rates {
+        within("--rates", *r, PLAN_RATE_HZ, " Hz", "")?;
+    }
+    count("--grid", a.grid as u64, (1, PLAN_MAX_GRID), "")?;
+    let further = "run plan again with another --seed for more";
+    count("--verify", a.verify as u64, (0, PLAN_MAX_VERIFY), further)?;
+    count("--top", a.top as u64, (1, 100), "")?;
+    count("--refine", a.refine as u64, (0, 100), "")?;
+    count("--refine-budget", a.refine_budget as u64, (1, 10_000), "")
+}
+
+/// Record lengths plan considers [s].
+const PLAN_DURATION_S: (f64, f64) = (0.1, 3600.0);
+/// Sample rates plan considers [Hz].
+const PLAN_RATE_HZ: (f64, f64) = (1.0, 10_000.0);
+/// Most grid levels per release axis.
+const PLAN_MAX_GRID: u64 = 50;
+/// Most Monte-Carlo refits of `--verify` (each is a whole fit).
+const PLAN_MAX_VERIFY: u64 = 1000;
+/// Most samples the search may simulate (each design is simulated at 1 kHz
+/// or its rate for its feasibility, then once with sensitivities): about
+/// half a minute on one core.
+const PLAN_MAX_SAMPLES: f64 = 1e8;
+
+/// The samples a search simulates, estimated before it starts; refused above
+/// [`PLAN_MAX_SAMPLES`].
+fn check_work(o: &SearchOptions) -> anyhow::Result<()> {
+    let per_axis = if o.velocity { 3.0 } else { 1.0 };
+    let releases = (o.grid as f64).powi(2) * per_axis * per_axis;
+    let record: f64 = o
+        .durations
+        .iter()
+        .flat_map(|d| o.rates.iter().map(move |r| d * (r.max(1000.0) + r)))
+        .sum();
+    let grid = releases * o.channel_sets.len() as f64 * record;
+    let longest = o.durations.iter().cloned().fold(0.0, f64::max);
+    let fastest = o.rates.iter().cloned().fold(0.0, f64::max);
+    let refine = (o.refine_starts * o.refine_budget + o.candidates.len()) as f64
+        * longest
+        * (fastest.max(1000.0) + fastest);
+    let samples = grid + refine;
+    if samples > PLAN_MAX_SAMPLES {
+        return Err(BadInput(format!(
+            "this search would simulate about {samples:.2e} samples (at most {PLAN_MAX_SAMPLES:.0e}): \
+             {} channel set(s) x {} release(s) x {} duration(s) x {} rate(s), plus {} refinement design(s); \
+             use fewer --grid levels, --durations, --rates or --sensors sets, or a smaller --refine-budget",
+            o.channel_sets.len(),
+            releases,
+            o.durations.len(),
+            o.rates.len(),
+            o.refine_starts * o.refine_budget
+        ))
+        .into());
+    }
+    Ok(())
+}
+
+/// The search's criterion, record lengths, sample rates and channel sets:
+/// from the options, else from the runs so far.
+type Axes = (Criterion, Vec<f64>, Vec<f64>, Vec<Vec<Channel>>);
+
+/// The search's [`Axes`], each checked (names, ranges, noise levels known).
+fn search_axes(a: &PlanArgs, ctx: &PlanContext<'_>) -> anyhow::Result<Axes> {
+    let criterion = if a.target.is_empty() {
+        match a.criterion.to_ascii_lowercase().as_str() {
+            "d" => Criterion::D,
+            "a" => Criterion::A,
+            "e" => Criterion::E,
+            other => {
+                return Err(BadInput(format!("--criterion '{other}': expected d, a or e")).into())
+            }
+        }
+    } else {
+        let ix = a
+            .target
+            .iter()
+            .map(|n| {
+                ctx.free_index(n).ok_or_else(|| {
+                    BadInput(format!(
+                        "--target {n}: not a free parameter (free: {})",
+                        ctx.names.join(", ")
+                    ))
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Criterion::Target(ix)
+    };
+    let durations = if a.durations.is_empty() {
+        let d: Vec<f64> = ctx
+            .base
+            .runs
+            .iter()
+            .map(|r| r.time_s[r.time_s.len() - 1] - r.time_s[0])
+            .collect();
+        vec![(median(&d) * 10.0).round() / 10.0]
+    } else {
+        a.durations.clone()
+    };
+    let rates = if a.rates.is_empty() {
+        let r: Vec<f64> = ctx
+            .base
+            .runs
+            .iter()
+            .map(|r| (r.time_s.len() - 1) as f64 / (r.time_s[r.time_s.len() - 1] - r.time_s[0]))
+            .collect();
+        vec![median(&r).round().max(1.0)]
+    } else {
+        a.rates.clone()
+    };
+    // The defaults come from the runs so far: within the same ranges.
+    for d in &durations {
+        super::limits::within("--durations", *d, PLAN_DURATION_S, " s", "")?;
+    }
+    for r in &rates {
+        super::limits::within("--rates", *r, PLAN_RATE_HZ, " Hz", "")?;
+    }
+    let recorded = ctx.channels();
+    let channel_sets: Vec<Vec<Channel>> = if a.sensors.is_empty() {
+        let n = recorded.len();
+        let mut sets: Vec<Vec<Channel>> = (1..(1usize << n))
+            .rev()
+            .map(|mask| {
+                (0..n)
+                    .filter(|i| mask & (1 << i) != 0)
+                    .map(|i| recorded[i])
+                    .collect()
+            })
+            .collect();
+        sets.sort_by_key(|s| std::cmp::Reverse(s.len()));
+        sets
+    } else {
+        a.sensors
+            .iter()
+            .map(|s| {
+                s.split('+')
+                    .map(|c| {
+                        c.trim()
+                            .parse::<Channel>()
+                            .map_err(|e| BadInput(format!("--sensors: {e}")))
+                    })
+                    .collect::<Result<Vec<_>, _>>()
+            })
+            .collect::<Result<_, _>>()?
+    };
+    for set in &channel_sets {
+        for c in set {
+            if !ctx.noise.contains_key(c) {
+                return Err(BadInput(format!(
+                    "--sensors {c}: no run so far records it and --noise gives no level (known: {})",
+                    recorded.iter().map(|c| c.as_str()).collect::<Vec<_>>().join(", ")
+                ))
+                .into());
+            }
+        }
+    }
+    Ok((criterion, durations, rates, channel_sets))
+}
+
 pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
+    check_ranges(a)?;
     let ds = load_dataset(&a.dataset)?;
     let model = SpringPendulum::from_name(&a.model)?;
     let fixed = parse_assignments(&a.fix)?;
+    super::options::check_free_fix(a.free.as_deref(), &fixed)?;
+    super::options::check_runs(&a.runs)?;
     let free = match &a.free {
         Some(f) => Some(f.clone()),
         None if !fixed.is_empty() => Some(
@@ -248,101 +426,7 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
         ));
     }
 
-    let criterion = if a.target.is_empty() {
-        match a.criterion.to_ascii_lowercase().as_str() {
-            "d" => Criterion::D,
-            "a" => Criterion::A,
-            "e" => Criterion::E,
-            other => {
-                return Err(BadInput(format!("--criterion '{other}': expected d, a or e")).into())
-            }
-        }
-    } else {
-        let ix = a
-            .target
-            .iter()
-            .map(|n| {
-                ctx.free_index(n).ok_or_else(|| {
-                    BadInput(format!(
-                        "--target {n}: not a free parameter (free: {})",
-                        ctx.names.join(", ")
-                    ))
-                })
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        Criterion::Target(ix)
-    };
-    let durations = if a.durations.is_empty() {
-        let d: Vec<f64> = ctx
-            .base
-            .runs
-            .iter()
-            .map(|r| r.time_s[r.time_s.len() - 1] - r.time_s[0])
-            .collect();
-        vec![(median(&d) * 10.0).round() / 10.0]
-    } else {
-        a.durations.clone()
-    };
-    let rates = if a.rates.is_empty() {
-        let r: Vec<f64> = ctx
-            .base
-            .runs
-            .iter()
-            .map(|r| (r.time_s.len() - 1) as f64 / (r.time_s[r.time_s.len() - 1] - r.time_s[0]))
-            .collect();
-        vec![median(&r).round().max(1.0)]
-    } else {
-        a.rates.clone()
-    };
-    if durations
-        .iter()
-        .chain(&rates)
-        .any(|v| !(v.is_finite() && *v > 0.0))
-    {
-        return Err(BadInput("--durations and --rates must be positive".into()).into());
-    }
-    if a.grid == 0 {
-        return Err(BadInput("--grid must be at least 1".into()).into());
-    }
-    let recorded = ctx.channels();
-    let channel_sets: Vec<Vec<Channel>> = if a.sensors.is_empty() {
-        let n = recorded.len();
-        let mut sets: Vec<Vec<Channel>> = (1..(1usize << n))
-            .rev()
-            .map(|mask| {
-                (0..n)
-                    .filter(|i| mask & (1 << i) != 0)
-                    .map(|i| recorded[i])
-                    .collect()
-            })
-            .collect();
-        sets.sort_by_key(|s| std::cmp::Reverse(s.len()));
-        sets
-    } else {
-        a.sensors
-            .iter()
-            .map(|s| {
-                s.split('+')
-                    .map(|c| {
-                        c.trim()
-                            .parse::<Channel>()
-                            .map_err(|e| BadInput(format!("--sensors: {e}")))
-                    })
-                    .collect::<Result<Vec<_>, _>>()
-            })
-            .collect::<Result<_, _>>()?
-    };
-    for set in &channel_sets {
-        for c in set {
-            if !ctx.noise.contains_key(c) {
-                return Err(BadInput(format!(
-                    "--sensors {c}: no run so far records it and --noise gives no level (known: {})",
-                    recorded.iter().map(|c| c.as_str()).collect::<Vec<_>>().join(", ")
-                ))
-                .into());
-            }
-        }
-    }
+    let (criterion, durations, rates, channel_sets) = search_axes(a, &ctx)?;
     let candidates = a
         .candidate
         .iter()
@@ -360,6 +444,7 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
         top: a.top.max(1),
         candidates,
     };
+    check_work(&search_options)?;
     super::progress::step("search of candidate runs");
     let outcome = plan::search(&ctx, &search_options);
     let remedies = plan::remedies(&ctx, &search_options, &outcome);

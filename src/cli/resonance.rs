@@ -98,7 +98,25 @@ fn apply_overrides(
 /// The list of files `resonance` wrote last time, beside its JSON.
 const MANIFEST: &str = ".springid-manifest-resonance.json";
 
+/// Ranges of resonance's options (README "Ranges"), checked before anything is read.
+fn check_ranges(a: &ResonanceArgs) -> anyhow::Result<()> {
+    use super::limits::{count, within};
+    if a.amplitudes.len() > 50 {
+        return Err(BadInput(format!(
+            "--amplitudes: {} given; at most 50",
+            a.amplitudes.len()
+        ))
+        .into());
+    }
+    for amp in &a.amplitudes {
+        within("--amplitudes", *amp, (1e-4, 1.0), " m", "")?;
+    }
+    within("--duration", a.duration, (0.1, 3600.0), " s", "")?;
+    count("--tongue-points", a.tongue_points as u64, (2, 200), "")
+}
+
 pub fn run(a: &ResonanceArgs) -> anyhow::Result<()> {
+    check_ranges(a)?;
     let mut options = BTreeMap::new();
     options.insert(
         "amplitudes_m".to_string(),

@@ -3,6 +3,9 @@ use springid::investigate::InvestigateOptions;
 use springid::study::verdict_check::verdict_check;
 use std::path::PathBuf;
 
+/// Most noise realisations one `verdict-check` runs.
+const MAX_REALISATIONS: u64 = 1000;
+
 #[derive(Debug, clap::Args)]
 pub struct VerdictCheckArgs {
     /// Synthetic recipe, e.g. datasets/craig-2017/recipe.toml.
@@ -29,9 +32,13 @@ pub struct VerdictCheckArgs {
 }
 
 pub fn run(a: &VerdictCheckArgs) -> anyhow::Result<()> {
-    if a.n == 0 {
-        return Err(BadInput("--n must be at least 1".into()).into());
-    }
+    // Each realisation fits every model of the hierarchy (about a minute).
+    super::limits::count(
+        "--n",
+        a.n as u64,
+        (1, MAX_REALISATIONS),
+        "run again with --seed <seed + n> and add up the counts",
+    )?;
     let text = std::fs::read_to_string(&a.recipe)
         .map_err(|e| BadInput(format!("{}: cannot read: {e}", a.recipe.display())))?;
     let recipe =

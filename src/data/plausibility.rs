@@ -233,12 +233,69 @@ pub fn check_dataset(ds: &Dataset) -> Findings {
             ));
         }
     }
+    check_weight(ds, &ctx, &mut f);
     for run in &ds.runs {
         let found = check_run(run, &ctx);
         f.errors.extend(found.errors);
         f.warnings.extend(found.warnings);
     }
     f
+}
+
+/// The bob must open the spring's coils: its weight m g above the
+/// pre-tension Ft, so the static stretch (m g - Ft)/k is positive, for the
+/// rig's `[nominal]` values and for the line through the pull test each. A
+/// pull test in grams (forces ~100 times the newtons) puts its Ft far above
+/// the weight, or its k far from the nominal one.
+fn check_weight(ds: &Dataset, ctx: &RigContext, f: &mut Findings) {
+    let (Some(m), Some(g)) = (ctx.mass_kg, ctx.gravity_m_s2) else {
+        return;
+    };
+    let weight = m * g;
+    let rig_path = ds.root.join("rig.toml");
+    if let (Some(k), Some(ft)) = (ds.nominal.k_n_per_m, ds.nominal.pretension_n) {
+        if k > 0.0 && ft >= weight {
+            f.errors.push(DataError {
+                line: toml_line(&rig_path, "nominal", "pretension_N"),
+                file: rig_path.clone(),
+                column: Some("nominal.pretension_N".into()),
+                message: format!(
+                    "pre-tension Ft = {ft} N is not below the bob's weight m g = {weight:.4} N, so the static stretch (m g - Ft)/k = {:.4} m is not positive: the bob could not open the coils (Ft in the wrong unit, or the mass?)",
+                    (weight - ft) / k
+                ),
+            });
+        }
+    }
+    let Some(points) = &ds.pull_test else {
+        return;
+    };
+    let Some((ft, k)) = line_fit(
+        &points.iter().map(|q| q.extension_m).collect::<Vec<_>>(),
+        &points.iter().map(|q| q.force_n).collect::<Vec<_>>(),
+    ) else {
+        return;
+    };
+    let path = ds.root.join("pull-test.csv");
+    let largest = points.iter().map(|q| q.force_n.abs()).fold(0.0, f64::max);
+    if k > 0.0 && ft >= weight {
+        f.errors.push(DataError::at(
+            &path,
+            points.first().map_or(1, |q| q.line),
+            Some("force_N"),
+            format!(
+                "the line through the pull test has pre-tension Ft = {ft:.4} N, not below the bob's weight m g = {weight:.4} N (its largest force is {largest:.4} N, {:.0} times the weight): forces in grams or another unit? force_N must be in newtons",
+                largest / weight
+            ),
+        ));
+    } else if let Some(nominal) = ds.nominal.k_n_per_m.filter(|n| *n > 0.0) {
+        if k > 0.0 && !(0.1..=10.0).contains(&(k / nominal)) {
+            f.warnings.push(format!(
+                "{}: the line through the pull test has k = {k:.4} N/m, {:.3} times the nominal k_N_per_m = {nominal} N/m of rig.toml: forces or extensions in another unit (grams, mm)?",
+                path.display(),
+                k / nominal
+            ));
+        }
+    }
 }
 
 /// The TOML beside a run's CSV (for messages about its `[initial]` table).

@@ -205,7 +205,14 @@ pub fn fit_observed(
             summary.attach_profiles(p);
         }
     }
-    if let Some(boot) = bootstrap_options.filter(|b| b.replicates > 0) {
+    let boot = bootstrap_options.filter(|b| b.replicates > 0);
+    if boot.is_some() && !summary.converged {
+        // Resampling around a point that is not the optimum measures nothing.
+        summary
+            .warnings
+            .push("no bootstrap: the fit did not converge".into());
+    }
+    if let Some(boot) = boot.filter(|_| summary.converged) {
         observe(FitEvent::Bootstrapping {
             replicates: boot.replicates,
         });

@@ -404,8 +404,35 @@ fn line_of_key(text: &str, key: &str) -> Option<usize> {
         .map(|(i, _)| i + 1)
 }
 
+/// Longest run a recipe may ask for [s].
+pub const MAX_RUN_DURATION_S: f64 = 86_400.0;
+/// Fastest sampling a recipe may ask for [Hz].
+pub const MAX_RUN_RATE_HZ: f64 = 1e5;
+/// Most samples of one run (`duration_s * rate_hz`), checked before any is made.
+pub const MAX_RUN_SAMPLES: f64 = 1e6;
+
+/// Each run's size, bounded before any sample is made.
+fn run_sizes(r: &Recipe, out: &mut Vec<(String, String)>) {
+    for (i, run) in r.runs.iter().enumerate() {
+        let key = |k: &str| format!("runs[{i}].{k}");
+        if run.duration_s > MAX_RUN_DURATION_S {
+            out.push((key("duration_s"), "at most 86400 s (a day)".into()));
+        }
+        if run.rate_hz > MAX_RUN_RATE_HZ {
+            out.push((key("rate_hz"), "at most 100000 Hz".into()));
+        }
+        if run.duration_s * run.rate_hz > MAX_RUN_SAMPLES {
+            out.push((
+                key("duration_s"),
+                "duration_s x rate_hz must be at most 1e6 samples per run (split a longer record into runs)".into(),
+            ));
+        }
+    }
+}
+
 fn validate(r: &Recipe) -> Vec<(String, String)> {
     let mut out: Vec<(String, String)> = vec![];
+    run_sizes(r, &mut out);
     let mut need = |ok: bool, key: &str, msg: &str| {
         if !ok {
             out.push((key.to_string(), msg.to_string()));

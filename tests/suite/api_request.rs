@@ -141,7 +141,7 @@ fn every_option_is_checked_when_the_request_is_built() {
             "robust",
             "positive and finite",
         ),
-        (new().bootstrap(20_000, 1), "bootstrap", "at most 10000"),
+        (new().bootstrap(1001, 1), "bootstrap", "at most 1000 "),
         (new().runs(["a", "a"]), "runs", "twice"),
         (new().rtol(1.0), "rtol", "between 1e-14 and 1e-3"),
     ];

@@ -4,7 +4,8 @@
 //! closed stdout (`springid check ... | head`) ends a command quietly.
 //!
 //! The table's `{ds}` is datasets/craig-2017, `{tmp}` a fresh folder for the
-//! outputs, `{silent}` a dataset whose one run shows no motion above the noise.
+//! outputs, `{silent}` a dataset whose one run shows no motion above the noise,
+//! `{huge}` the shipped recipe with a first run of 1e9 s.
 //! `investigate` and `verdict-check` exiting 0 on the shipped dataset are in
 //! tests/suite/cli_json.rs (they take tens of seconds); here they are refused.
 
@@ -34,6 +35,7 @@ const TABLE: &[(&[&str], i32, &str)] = &[
     // 1: finished, but without a result to trust.
     (&["fit", "{ds}", "--model", "design", "--runs", "free-1", "--max-iter", "1", "--no-profile", "--fits-dir", "{tmp}/f"], 1, "converge"),
     (&["fit", "{silent}", "--model", "design", "--fits-dir", "{tmp}/f"], 1, "not identifiable"),
+    (&["fit", "{ds}", "--runs", "free-1", "--max-iter", "1", "--bootstrap", "50", "--fits-dir", "{tmp}/f"], 1, "no bootstrap: the fit did not converge"),
     // 2: bad input.
     (&["check", "/no/such/dataset"], 2, "/no/such"),
     (&["calibrate", "/no/such/dataset"], 2, "/no/such"),
@@ -62,6 +64,21 @@ const TABLE: &[(&[&str], i32, &str)] = &[
     (&["import", "csv", "/no/such/export.csv", "--into", "{tmp}/imported", "--run", "r1"], 2, "/no/such"),
     (&["import", "spreadsheet", "{ds}/runs/free-1.csv", "--into", "{tmp}/imported", "--run", "r1"], 2, "spreadsheet"),
     (&["verdict-check", "{ds}/recipe.toml", "--n", "0"], 2, "--n"),
+    // 2: every size bounded before work starts (issue 25): the message names
+    // the option and its range.
+    (&["plan", "{ds}", "--durations", "1e9"], 2, "--durations 1000000000: out of range; allowed 0.1 to 3600 s"),
+    (&["plan", "{ds}", "--grid", "1000000"], 2, "--grid 1000000: out of range; allowed 1 to 50"),
+    (&["plan", "{ds}", "--verify", "1000000000"], 2, "--verify 1000000000: out of range; allowed 0 to 1000"),
+    (&["plan", "{ds}", "--rates=-100"], 2, "--rates -100: out of range"),
+    (&["plan", "{ds}", "--grid", "50", "--velocity", "--out", "{tmp}/p"], 2, "use fewer --grid levels"),
+    (&["verdict-check", "{ds}/recipe.toml", "--n", "1000000000000"], 2, "--n 1000000000000: out of range; allowed 1 to 1000"),
+    (&["fit", "{ds}", "--bootstrap", "10000"], 2, "--bootstrap 10000: out of range; allowed 0 to 1000"),
+    (&["synth", "{huge}", "--out", "{tmp}/s"], 2, "duration_s"),
+    (&["resonance", "--rig", "{ds}/rig.toml", "--amplitudes", "1e6"], 2, "--amplitudes 1000000: out of range"),
+    (&["simulate", "--rig", "{ds}/rig.toml", "--rate", "-100"], 2, "--rate -100"),
+    (&["fit", "{ds}", "--runs", "free-1,free-1"], 2, "run 'free-1' given twice"),
+    (&["fit", "{ds}", "--free", "k", "--fix", "k=170"], 2, "either fitted or held"),
+    (&["plan", "{ds}", "--free", "k,Ft", "--fix", "k=170"], 2, "either fitted or held"),
     // 2: usage.
     (&[], 2, "Usage"),
     (&["nosuch"], 2, "nosuch"),
@@ -98,11 +115,13 @@ fn expand(args: &[&str], tmp: &Path) -> Vec<String> {
     let ds = root().join("datasets/craig-2017").display().to_string();
     let t = tmp.display().to_string();
     let silent = tmp.join("silent").display().to_string();
+    let huge = tmp.join("huge.toml").display().to_string();
     args.iter()
         .map(|a| {
             a.replace("{ds}", &ds)
                 .replace("{tmp}", &t)
                 .replace("{silent}", &silent)
+                .replace("{huge}", &huge)
         })
         .collect()
 }
@@ -111,6 +130,13 @@ fn run_row(args: &[&str]) -> (i32, String) {
     let tmp = tempfile::tempdir().unwrap();
     if args.iter().any(|a| a.contains("{silent}")) {
         silent_dataset(&tmp.path().join("silent"));
+    }
+    if args.iter().any(|a| a.contains("{huge}")) {
+        let recipe =
+            std::fs::read_to_string(root().join("datasets/craig-2017/recipe.toml")).unwrap();
+        let huge = recipe.replacen("duration_s = 60.0", "duration_s = 1e9", 1);
+        assert_ne!(huge, recipe);
+        std::fs::write(tmp.path().join("huge.toml"), huge).unwrap();
     }
     let argv = expand(args, tmp.path());
     let refs: Vec<&str> = argv.iter().map(String::as_str).collect();

@@ -90,7 +90,10 @@ fn malformed_options_are_refused_with_what_is_allowed() {
             &["--robust", "positive and finite"],
         ),
         (&["--robust", "huber:x"], &["--robust", "not a number"]),
-        (&["--bootstrap", "20000"], &["--bootstrap", "at most 10000"]),
+        (
+            &["--bootstrap", "1001"],
+            &["--bootstrap", "allowed 0 to 1000"],
+        ),
         (
             &["--model", "design+no-such-switch"],
             &["no-such-switch", "spring-mass", "air-drag"],

@@ -1,6 +1,7 @@
 //! One run: its CSV, its metadata, and the reach check of a tracked marker.
 
 use super::*;
+use crate::data::plausibility::MAX_STRETCH_PER_LENGTH;
 
 /// Load one run CSV (with its TOML beside it, if any) outside a dataset; raw
 /// volt channels need `sensors`.
@@ -198,22 +199,8 @@ pub(super) fn load_run_into(
         ));
     }
     if let (Some(x), Some(y), Some(reach)) = (&x_m, &y_m, reach) {
-        let (px, py) = reach.pivot;
-        if let Some(k) = (0..x.len()).find(|&k| (x[k] - px).hypot(y[k] - py) < reach.shortest_m) {
-            ld.errors.push(DataError::at(
-                path,
-                lines[k],
-                Some(Channel::X.as_str()),
-                format!(
-                    "the marker is {:.4} m from the pivot, closer than the spring can be: it is at \
-                     least l = {} m long and the marker sits {} m beyond its end (tolerance {} m); \
-                     wrong origin, units or [camera] values?",
-                    (x[k] - px).hypot(y[k] - py),
-                    reach.l,
-                    reach.marker_m,
-                    MARKER_REACH_TOLERANCE_M
-                ),
-            ));
+        if let Some(e) = reach.check(path, &lines, x, y) {
+            ld.errors.push(e);
         }
     }
     Some(Run {
@@ -237,17 +224,82 @@ pub(super) fn load_run_into(
 /// not on the bob) trips it.
 pub const MARKER_REACH_TOLERANCE_M: f64 = 0.02;
 
-/// How close to the pivot a camera track's marker may come: the spring is
-/// at least its unstretched length l long, and the marker sits `marker_m`
-/// beyond its end (without a measured offset, no higher than the bob's top,
-/// its size above the spring's end; with neither, nothing is checked).
+/// How near to and far from the pivot a camera track's marker may be: the
+/// spring is at least its unstretched length l long and at most
+/// [`MAX_STRETCH_PER_LENGTH`] times stretched, and the marker sits
+/// `marker_m` beyond its end (without a measured offset, no higher than the
+/// bob's top, its size above the spring's end). Without either, a marker
+/// nearer than l/10 is not on the bob; a track whose typical distance is
+/// beyond the spring's reach is in another unit (cm or mm read as m).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct MarkerReach {
     /// Least possible distance of the marker from the pivot, tolerance off [m].
     pub(super) shortest_m: f64,
+    /// Largest possible distance [m].
+    pub(super) longest_m: f64,
     pub(super) l: f64,
-    pub(super) marker_m: f64,
+    pub(super) marker_m: Option<f64>,
     pub(super) pivot: (f64, f64),
+}
+
+impl MarkerReach {
+    /// The first impossible distance of a track, as an error.
+    fn check(&self, path: &Path, lines: &[usize], x: &[f64], y: &[f64]) -> Option<DataError> {
+        let (px, py) = self.pivot;
+        let dist: Vec<f64> = x
+            .iter()
+            .zip(y)
+            .map(|(x, y)| (x - px).hypot(y - py))
+            .collect();
+        let mut sorted: Vec<f64> = dist.iter().copied().filter(|d| d.is_finite()).collect();
+        sorted.sort_by(f64::total_cmp);
+        let typical = *sorted.get(sorted.len() / 2)?;
+        let units = |typical: f64| {
+            let scale = typical / (self.l + self.marker_m.unwrap_or(0.0)).max(1e-3);
+            match scale {
+                s if s > 30.0 && s < 300.0 => " (positions in cm? import with --units cm)",
+                s if s > 300.0 => " (positions in mm? import with --units mm)",
+                s if s < 0.03 && s > 0.003 => " (positions in m imported with --units cm?)",
+                s if s < 0.003 => " (positions in m imported with --units mm?)",
+                _ => "",
+            }
+        };
+        if typical > self.longest_m {
+            return Some(DataError::file(
+                path,
+                format!(
+                    "the marker is typically {typical:.4} m from the pivot, farther than the spring can reach \
+                     (l = {} m stretched at most {MAX_STRETCH_PER_LENGTH} times its length, plus the marker: {:.4} m): \
+                     the track's scale disagrees with the rig's lengths{}",
+                    self.l,
+                    self.longest_m,
+                    units(typical)
+                ),
+            ));
+        }
+        let k = (0..dist.len()).find(|&k| dist[k] < self.shortest_m)?;
+        let beyond = match self.marker_m {
+            Some(m) => format!(
+                "it is at least l = {} m long and the marker sits {m} m beyond its end (tolerance {} m)",
+                self.l, MARKER_REACH_TOLERANCE_M
+            ),
+            None => format!(
+                "it is at least l = {} m long, and a marker on the bob is not within l/10 of the pivot",
+                self.l
+            ),
+        };
+        Some(DataError::at(
+            path,
+            lines[k],
+            Some(Channel::X.as_str()),
+            format!(
+                "the marker is {:.4} m from the pivot, closer than the spring can be: {beyond}; \
+                 wrong origin, units or [camera] values?{}",
+                dist[k],
+                units(typical)
+            ),
+        ))
+    }
 }
 
 pub(super) fn marker_reach(
@@ -255,10 +307,12 @@ pub(super) fn marker_reach(
     camera: &Camera,
     bob: &BobGeometry,
 ) -> Option<MarkerReach> {
-    let l = rig.unstretched_length_m?;
-    let marker_m = camera.marker_m.or(bob.size_m.map(|s| -s))?;
+    let l = rig.unstretched_length_m.filter(|l| *l > 0.0)?;
+    let marker_m = camera.marker_m.or(bob.size_m.map(|s| -s));
+    let offset = marker_m.map_or(bob.size_m.unwrap_or(l), f64::abs);
     Some(MarkerReach {
-        shortest_m: l + marker_m - MARKER_REACH_TOLERANCE_M,
+        shortest_m: marker_m.map_or(0.1 * l, |m| l + m - MARKER_REACH_TOLERANCE_M),
+        longest_m: l * (1.0 + MAX_STRETCH_PER_LENGTH) + offset + MARKER_REACH_TOLERANCE_M,
         l,
         marker_m,
         pivot: (
