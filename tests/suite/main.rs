@@ -32,6 +32,7 @@ mod fuzz_loaders;
 mod garbage_cases;
 mod import_readers;
 mod import_real;
+mod independent_climb;
 mod independent_recovery;
 mod investigate_craig;
 mod investigate_guards;
