@@ -33,6 +33,7 @@ mod garbage_cases;
 mod implausible_rigs;
 mod import_readers;
 mod import_real;
+mod independent_climb;
 mod independent_recovery;
 mod investigate_craig;
 mod investigate_guards;
