@@ -20,7 +20,9 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 mod fitting;
+mod verdict;
 pub use fitting::*;
+pub use verdict::*;
 
 /// A run given as arrays: the columns of a run CSV, in SI units.
 #[derive(Debug, Clone, Default)]

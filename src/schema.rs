@@ -118,10 +118,7 @@ pub fn schemas() -> Vec<(DocumentKind, schemars::Schema)> {
     }
     vec![
         (K::Check, schema_for!(Document<crate::data::DatasetSummary>)),
-        (
-            K::Fit,
-            schema_for!(Document<crate::fit::identify::FitSummary>),
-        ),
+        (K::Fit, schema_for!(Document<crate::entry::FitDocument>)),
         (K::Calibration, schema_for!(Document<CalibrationBody>)),
         (
             K::SensorCalibration,

@@ -124,6 +124,22 @@ class FitResult:
         """Measured minus predicted values of "stretch_m" or "angle_rad"."""
     def to_dict(self) -> Dict[str, Any]: ...
     def to_json(self) -> str: ...
+    @property
+    def adequate(self) -> Optional[bool]:
+        """Whether the model explains the runs it was fitted to (None: not judged)."""
+    @property
+    def verdict(self) -> str:
+        """The fit's verdict on its runs in a sentence."""
+    @property
+    def adequacy(self) -> Optional[Dict[str, Any]]:
+        """The verdict in full: per run and channel, the rules, the reasons."""
+    def fit_report(self) -> str:
+        """The fit report as text (as lmfit's), ending with the verdict."""
+    def _repr_html_(self) -> str: ...
+    def to_dataframe(self, what: str = "parameters") -> Any:
+        """A pandas DataFrame of the parameters or of the residuals (needs pandas)."""
+    def plot(self, run: Optional[str] = None) -> Any:
+        """Measured vs predicted and residuals per channel (needs matplotlib); the figure."""
 
 class DecayResult:
     """A free-decay analysis (the document `springid decay --json` prints)."""

@@ -6,6 +6,7 @@
 mod convert;
 mod dataset;
 mod errors;
+mod notebook;
 mod results;
 
 use convert::{

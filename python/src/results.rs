@@ -93,6 +93,7 @@ impl PyParameter {
 pub struct PyFitResult {
     pub summary: FitSummary,
     pub predictions: Option<Vec<RunPrediction>>,
+    pub adequacy: Option<springid::entry::FitAdequacy>,
 }
 
 impl PyFitResult {
@@ -100,12 +101,21 @@ impl PyFitResult {
         PyFitResult {
             summary: outcome.summary,
             predictions: outcome.predictions,
+            adequacy: outcome.adequacy,
         }
     }
     pub fn from_summary(summary: FitSummary) -> Self {
         PyFitResult {
             summary,
             predictions: None,
+            adequacy: None,
+        }
+    }
+    /// The document `springid fit` writes: the summary and the verdict.
+    fn document(&self) -> springid::entry::FitDocument {
+        springid::entry::FitDocument {
+            summary: self.summary.clone(),
+            adequacy: self.adequacy.clone(),
         }
     }
     fn prediction(&self, py: Python<'_>, run: Option<&str>) -> PyResult<&RunPrediction> {
@@ -298,16 +308,63 @@ impl PyFitResult {
     }
     /// The document `springid fit --json` prints (fits/<dataset>/<model>.json).
     fn to_dict<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        to_py(py, &self.summary)
+        to_py(py, &self.document())
     }
     /// The same document as JSON text, formatted as the CLI writes it.
     fn to_json(&self) -> PyResult<String> {
-        serde_json::to_string_pretty(&self.summary)
+        serde_json::to_string_pretty(&self.document())
             .map(|s| s + "\n")
             .map_err(|e| pyo3::exceptions::PyRuntimeError::new_err(e.to_string()))
     }
+    /// Whether the model explains the runs it was fitted to (residuals at the
+    /// noise floor and white on every channel); `None` when not judged.
+    #[getter]
+    fn adequate(&self) -> Option<bool> {
+        self.adequacy
+            .as_ref()
+            .filter(|a| a.verdict != springid::entry::Adequacy::NotJudged)
+            .map(|a| a.adequate())
+    }
+    /// The fit's verdict on its runs in a sentence ("" when not judged).
+    #[getter]
+    fn verdict(&self) -> String {
+        self.adequacy
+            .as_ref()
+            .map(|a| a.sentence.clone())
+            .unwrap_or_default()
+    }
+    /// The verdict in full (`adequacy` of the fit JSON: per run and channel,
+    /// reasons), or `None`.
+    #[getter]
+    fn adequacy<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        to_py(py, &self.adequacy)
+    }
+    /// The fit report as text (lmfit's `fit_report()`): what `springid fit`
+    /// prints, ending with the verdict.
+    fn fit_report(&self) -> String {
+        crate::notebook::report_text(&self.summary, self.adequacy.as_ref())
+    }
+    /// Rich display in Jupyter: the parameter table and the verdict.
+    fn _repr_html_(&self) -> String {
+        crate::notebook::report_html(&self.summary, self.adequacy.as_ref())
+    }
+    /// A pandas DataFrame: `"parameters"` (one row per parameter) or
+    /// `"residuals"` (one row per sample: run, time, channel, measured,
+    /// predicted, residual, residual in noise sigmas). Needs pandas.
+    #[pyo3(signature = (what="parameters"))]
+    fn to_dataframe<'py>(slf: &Bound<'py, Self>, what: &str) -> PyResult<Bound<'py, PyAny>> {
+        let helpers = slf.py().import("springid._notebook")?;
+        helpers.call_method1("to_dataframe", (slf, what))
+    }
+    /// Measured against predicted, and the residuals in noise sigmas, per
+    /// channel of `run` (matplotlib). Returns the figure.
+    #[pyo3(signature = (run=None))]
+    fn plot<'py>(slf: &Bound<'py, Self>, run: Option<&str>) -> PyResult<Bound<'py, PyAny>> {
+        let helpers = slf.py().import("springid._notebook")?;
+        helpers.call_method1("plot", (slf, run))
+    }
     fn __repr__(&self) -> String {
-        springid::report::fit_text::fit_table(&self.summary)
+        self.fit_report()
     }
 }
 

@@ -26,10 +26,13 @@ def cli_json(cli, repo, tmp_path, *args):
         [cli, *args, "--json", "--fits-dir", str(tmp_path / "fits")]
         + (["--reports-dir", str(tmp_path / "reports")] if args[0] in ("decay", "calibrate") else []),
         cwd=repo,
-        check=True,
         capture_output=True,
         text=True,
     )
+    # A fit of a model that does not explain the data exits 1 with its
+    # document printed; anything else must succeed.
+    allowed = (0, 1) if args[0] == "fit" else (0,)
+    assert out.returncode in allowed, out.stderr
     return without_envelope(json.loads(out.stdout))
 
 

@@ -15,7 +15,9 @@ def python_section(repo):
 
 def test_readme_example_runs(repo, tmp_path):
     section = python_section(repo)
-    assert "pip install ./python" in section
+    install = 'pip install "./python[plot]"'
+    assert install in section
+    assert install in (repo / ".ci" / "run").read_text()  # the line CI installs with
     code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     (tmp_path / "datasets").symlink_to(repo / "datasets")
     env = {**os.environ, "MPLBACKEND": "Agg"}
@@ -23,6 +25,11 @@ def test_readme_example_runs(repo, tmp_path):
     assert out.returncode == 0, out.stderr
     assert "[[Parameters]]" in out.stdout
     assert re.search(r"k = \d+\.\d{3} ± \d+\.\d{3} N/m, converged: True", out.stdout), out.stdout
-    png = tmp_path / "residuals.png"
+    # Converged, and said not to be adequate (a linear spring on a stiffening one).
+    assert "adequate: False: this model does not explain the data" in out.stdout, out.stdout
+    assert "[[Adequacy]] NOT ADEQUATE" in out.stdout
+    # Written into the folder it names, not the working folder's root.
+    assert not (tmp_path / "residuals.png").exists()
+    png = tmp_path / "springid-example" / "residuals.png"
     assert png.stat().st_size > 10_000
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

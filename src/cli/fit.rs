@@ -5,12 +5,21 @@ use springid::entry::{fit_observed, CallError, FitEvent, FitExtras};
 use springid::estimate::{Document, DocumentKind};
 use springid::fit::bootstrap::BootstrapOptions;
 use springid::fit::dynamic::DynamicOptions;
-use springid::fit::identify::{IdentifyRequest, MARKER};
+use springid::fit::identify::{IdentifyError, IdentifyRequest, MARKER};
 use springid::fit::RobustLoss;
 use springid::model::SpringPendulum;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
+#[command(after_help = "\
+The pull test: unlike `investigate`, which enters the pull test into every fit as a prior, \
+`fit` ignores pull-test.csv unless --prior is given (e.g. --prior k=172.8+-0.3 with the values \
+`springid calibrate` prints).
+
+Adequacy: the output ends with the fit's own verdict on the runs it fitted (reduced chi-square \
+against the noise, whiteness of the residuals, per run and channel; `adequacy` in the JSON). \
+Exit codes: 0 converged and adequate; 1 written but not to be trusted (did not converge, not \
+identifiable, or the model does not explain the data; the file says which); 2 bad input.")]
 pub struct FitArgs {
     /// Dataset folder.
     dataset: PathBuf,
@@ -23,7 +32,8 @@ pub struct FitArgs {
     /// Parameters to fit (comma-separated); default: every non-rig parameter of the model.
     #[arg(long, value_delimiter = ',')]
     free: Option<Vec<String>>,
-    /// Hold parameters at values, e.g. tau_c=0.003 (also frees nothing else).
+    /// Hold these parameters at the values given, e.g. tau_c=0.003; the others are fitted as
+    /// without --fix (rig constants stay held at rig.toml's values).
     #[arg(long, default_value = "")]
     fix: String,
     /// Starting values, e.g. k=150,Ft=4 (fitted from there).
@@ -32,7 +42,8 @@ pub struct FitArgs {
     /// Fit a constant sensor offset per run and channel.
     #[arg(long)]
     offsets: bool,
-    /// Priors as name=mean+-sd, e.g. k=172.8+-0.3 (e.g. from `springid calibrate`).
+    /// Priors as name=mean+-sd, e.g. k=172.8+-0.3 (e.g. from `springid calibrate`); the only
+    /// way the pull test enters `fit` (investigate uses it as a prior by itself).
     #[arg(long, value_delimiter = ',')]
     prior: Vec<String>,
     /// Noise per channel, e.g. stretch_m=3e-4,angle_rad=2e-3 (default: estimated from the data).
@@ -153,6 +164,49 @@ fn result_options(a: &FitArgs) -> Vec<(&'static str, String)> {
     .collect()
 }
 
+/// The `[rig]` keys a dynamic fit needs (`fit`, `investigate`, `plan`).
+pub const FIT_RIG_KEYS: [&str; 3] = ["mass_kg", "unstretched_length_m", "gravity_m_s2"];
+
+/// What a `[rig]` key holds, for the message that names a missing one.
+fn rig_key_meaning(key: &str) -> &'static str {
+    match key {
+        "mass_kg" => "the bob's mass in kg",
+        "spring_mass_kg" => "the spring's own mass in kg",
+        "unstretched_length_m" => "the spring's unstretched length in m",
+        "gravity_m_s2" => "the local gravity in m/s^2, e.g. 9.81",
+        _ => "a rig constant",
+    }
+}
+
+/// Missing `[rig]` keys that `command` needs stop it (exit 2), naming rig.toml
+/// and each key.
+pub fn require_rig_keys(
+    ds: &springid::data::Dataset,
+    keys: &[&str],
+    command: &str,
+) -> anyhow::Result<()> {
+    let missing: Vec<String> = keys
+        .iter()
+        .filter(|k| ds.rig.require(&[k]).is_err())
+        .map(|k| format!("[rig] {k} ({})", rig_key_meaning(k)))
+        .collect();
+    if missing.is_empty() {
+        return Ok(());
+    }
+    Err(BadInput(format!(
+        "{}: {} {}; `springid {command}` needs {}",
+        ds.root.join("rig.toml").display(),
+        missing.join(", "),
+        if missing.len() == 1 {
+            "is missing"
+        } else {
+            "are missing"
+        },
+        if missing.len() == 1 { "it" } else { "them" }
+    ))
+    .into())
+}
+
 /// Unit slips stop `fit` and `investigate` (exit 2) unless accepted.
 pub fn stop_on_unit_slips(ds: &springid::data::Dataset, accept: bool) -> anyhow::Result<()> {
     let slips = springid::data::unit_slips(ds);
@@ -211,12 +265,15 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
     // a refusal to replace it is decided here, before the work.
     let options = result_options(a);
     let made_from = super::outputs::fingerprint("fit", &options, &ds.input_sha256);
-    let path = a.fits_dir.join(dataset_dir_name(&a.dataset)).join(format!(
-        "fit-{}-{}.json",
-        a.model.replace('+', "_"),
-        super::outputs::options_tag(&options)
-    ));
+    // `resonance --model` finds it by this name.
+    let path = a.fits_dir.join(dataset_dir_name(&a.dataset)).join(
+        springid::resonance::fitfile::fit_file_name(
+            &a.model,
+            &super::outputs::options_tag(&options),
+        ),
+    );
     super::outputs::refuse_before_work(&path, &made_from, a.force)?;
+    require_rig_keys(&ds, &FIT_RIG_KEYS, "fit")?;
     stop_on_unit_slips(&ds, a.accept_units)?;
     values.extend(fixed.iter().cloned());
     // --start values are fitted from there (prepare holds every value it is
@@ -281,8 +338,8 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
     extras.profiles = !a.no_profile;
     // The command line exits 1 on a fit without information, with the
     // pre-fit report on stdout under --json (emitted as it arrives below).
+    // The predictions (on by default) make the fit's verdict on its runs.
     extras.refuse_unidentifiable = true;
-    extras.predictions = false;
     // What the library reports while it runs, shown on stderr; a stdout
     // failure while emitting the refused pre-fit report is kept for after.
     let mut emitted: anyhow::Result<()> = Ok(());
@@ -324,8 +381,12 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
     };
     let outcome = fit_observed(&ds, &req, boot.as_ref(), &extras, &mut observe);
     emitted?;
-    let summary = match outcome {
-        Ok(o) => o.summary,
+    let (summary, outcome_adequacy) = match outcome {
+        Ok(o) => (o.summary, o.adequacy),
+        // An unknown run is bad input (exit 2), listed with the runs there are.
+        Err(CallError::Identify(e @ IdentifyError::NoSuchRun(..))) => {
+            return Err(BadInput(e.to_string()).into())
+        }
         // Unwrapped so the error chain (and with it the exit code) is the
         // library error's own, as before.
         Err(CallError::Identify(e)) => return Err(e.into()),
@@ -333,27 +394,42 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
         Err(e) => return Err(e.into()),
     };
     let converged = summary.converged;
-    let doc = Document::new(DocumentKind::Fit, &summary).made_from(&made_from);
+    let document = springid::entry::FitDocument {
+        summary,
+        adequacy: outcome_adequacy,
+    };
+    let doc = Document::new(DocumentKind::Fit, &document).made_from(&made_from);
     let json = doc.to_json()?;
     springid::io::write_output(&path, json.as_bytes(), a.force)?;
     if a.json {
         super::emit(&json)?;
     } else {
-        super::emit(&springid::report::fit_text::fit_table(&summary))?;
+        let mut text = springid::report::fit_text::fit_table(&document.summary);
+        if let Some(v) = &document.adequacy {
+            text.push_str(&springid::entry::adequacy_text(v));
+        }
+        super::emit(&text)?;
     }
     super::outputs::print_written(&[&path]);
     if !converged {
         return Err(super::NoTrustworthyResult(format!(
             "the fit did not converge ({}); the result written is not trustworthy",
-            summary.termination
+            document.summary.termination
         ))
         .into());
     }
-    if !summary.converged {
-        anyhow::bail!(
-            "the fit did not converge ({}): its values are not estimates and no intervals are given",
-            summary.termination
-        );
+    // A fit of a model that does not explain the data finished without a
+    // result to trust (exit 1), as `investigate` without an adequate model.
+    if let Some(v) = document.adequacy.as_ref().filter(|v| !v.adequate()) {
+        return Err(super::NoTrustworthyResult(format!(
+            "{} ({})",
+            springid::entry::NOT_ADEQUATE,
+            v.reasons
+                .first()
+                .map(String::as_str)
+                .unwrap_or("see [[Adequacy]]")
+        ))
+        .into());
     }
     Ok(())
 }

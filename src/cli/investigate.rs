@@ -56,6 +56,7 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
     }
     super::progress::step("loading the dataset");
     let ds = load_dataset(&a.dataset)?;
+    super::fit::require_rig_keys(&ds, &super::fit::FIT_RIG_KEYS, "investigate")?;
     stop_on_unit_slips(&ds, a.accept_units)?;
     super::fit::refuse_uninformative(
         &ds,

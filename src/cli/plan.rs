@@ -210,7 +210,14 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
             .collect(),
         options: options.clone(),
     };
-    let prepared = prepare(&ds, &req)?;
+    super::fit::require_rig_keys(&ds, &super::fit::FIT_RIG_KEYS, "plan")?;
+    // An unknown run is bad input (exit 2), listed with the runs there are.
+    let prepared = prepare(&ds, &req).map_err(|e| match e {
+        springid::fit::identify::IdentifyError::NoSuchRun(..) => {
+            anyhow::Error::new(BadInput(e.to_string()))
+        }
+        other => other.into(),
+    })?;
     super::progress::step(&format!("fit of {} to the runs so far", model.name()));
     let fit = solve(&req.model, &prepared, &req)?;
     let started = Instant::now();

@@ -3,7 +3,7 @@ use super::BadInput;
 use springid::data::{load_dataset, load_rig};
 use springid::model::params::{parameter_vector, parse_assignments};
 use springid::model::{Model, SpringPendulum};
-use springid::resonance::fitfile::{chosen_model, read_fit};
+use springid::resonance::fitfile::{chosen_model, find_fits, read_fit};
 use springid::resonance::uncertainty::Covariance;
 use springid::resonance::{analyse, InitialSource, ResonanceInput, RunInput};
 use std::collections::BTreeMap;
@@ -16,10 +16,16 @@ pub struct ResonanceArgs {
     /// A rig.toml instead of a dataset: the model from --model and --set, no fit, no records.
     #[arg(long, conflicts_with = "dataset")]
     rig: Option<PathBuf>,
-    /// Model: with a dataset, which fit to read (default: the investigation's choice);
-    /// with --rig, the model to build (default design+spring-mass).
+    /// Model: with a dataset, which fit to read from <fits-dir>/<dataset>/ (default: the
+    /// investigation's choice): investigate's <model>.json, else the newest
+    /// fit-<model>-<options>.json that `springid fit --model <model>` wrote; with --rig, the
+    /// model to build (default design+spring-mass).
     #[arg(long)]
     model: Option<String>,
+    /// With a dataset: read this fit file (any `springid fit` or `investigate` result) instead
+    /// of looking one up by --model.
+    #[arg(long, conflicts_with_all = ["rig", "model"])]
+    fit: Option<PathBuf>,
     /// Parameter values, e.g. m=1.6,k=172.8 (override the fit or rig.toml; an
     /// overridden parameter loses its interval).
     #[arg(long, default_value = "")]
@@ -95,6 +101,55 @@ fn apply_overrides(
     Ok(names)
 }
 
+/// The fit file `resonance <dataset>` reads: the one `--model` names (or the
+/// investigation's choice) in `fits` (see [`springid::resonance::fitfile::find_fits`]).
+/// None there is bad input whose message is the exact command that makes one.
+fn find_fit(a: &ResonanceArgs, ds_path: &Path, fits: &Path) -> anyhow::Result<PathBuf> {
+    let model_name = match &a.model {
+        Some(m) => m.clone(),
+        None => chosen_model(fits).ok_or_else(|| {
+            BadInput(format!(
+                "{}: no investigation.json naming a chosen model; run `springid investigate {}`, or `springid fit {} --model <model>` and pass the same --model",
+                fits.display(),
+                ds_path.display(),
+                ds_path.display()
+            ))
+        })?,
+    };
+    let found = find_fits(fits, &model_name);
+    let Some(first) = found.first() else {
+        let fits_dir = if a.fits_dir == Path::new("fits") {
+            String::new()
+        } else {
+            format!(" --fits-dir {}", a.fits_dir.display())
+        };
+        return Err(BadInput(format!(
+            "{}: no fit of model '{model_name}' ({model_name}.json from investigate, or fit-{}-<options>.json from fit); run `springid fit {} --model {model_name}{fits_dir}` first",
+            fits.display(),
+            model_name.replace('+', "_"),
+            ds_path.display()
+        ))
+        .into());
+    };
+    if found.len() > 1 {
+        eprintln!(
+            "reading {} (the {}); also there: {} (choose one with --fit)",
+            first.display(),
+            if first.ends_with(format!("{model_name}.json")) {
+                "investigation's fit"
+            } else {
+                "newest fit"
+            },
+            found[1..]
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    Ok(first.clone())
+}
+
 /// The list of files `resonance` wrote last time, beside its JSON.
 const MANIFEST: &str = ".springid-manifest-resonance.json";
 
@@ -114,25 +169,14 @@ pub fn run(a: &ResonanceArgs) -> anyhow::Result<()> {
         let ds = load_dataset(ds_path)?;
         let dir_name = dataset_dir_name(ds_path);
         let fits = a.fits_dir.join(&dir_name);
-        let model_name = match &a.model {
-            Some(m) => m.clone(),
-            None => chosen_model(&fits).ok_or_else(|| {
-                BadInput(format!(
-                    "{}: no investigation.json naming a chosen model; run `springid investigate {}` or `springid fit`, or pass --model",
-                    fits.display(),
-                    ds_path.display()
-                ))
-            })?,
+        let fit_path = match &a.fit {
+            Some(path) => path.clone(),
+            None => find_fit(a, ds_path, &fits)?,
         };
-        let fit_path = fits.join(format!("{model_name}.json"));
-        if !fit_path.exists() {
-            return Err(BadInput(format!(
-                "{}: no fit of model '{model_name}'; run `springid fit {} --model {model_name}` first",
-                fit_path.display(),
-                ds_path.display()
-            ))
-            .into());
-        }
+        let model_name = fit_path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
         let fitted = read_fit(&fit_path).map_err(|e| BadInput(e.to_string()))?;
         let mut params = fitted.params.clone();
         let mut cov = fitted.covariance.clone();

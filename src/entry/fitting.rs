@@ -44,6 +44,32 @@ pub struct FitOutcome {
     /// the solution could not be re-simulated, or when the caller asked for
     /// none ([`FitExtras::predictions`]).
     pub predictions: Option<Vec<RunPrediction>>,
+    /// The fit's own verdict on the runs it fitted (made from the
+    /// predictions; `None` without them).
+    pub adequacy: Option<super::FitAdequacy>,
+}
+
+impl FitOutcome {
+    /// The document `springid fit` writes: the summary and the verdict.
+    pub fn document(&self) -> FitDocument {
+        FitDocument {
+            summary: self.summary.clone(),
+            adequacy: self.adequacy.clone(),
+        }
+    }
+}
+
+/// The body of `springid fit`'s JSON (`kind: "fit"`): the summary's fields,
+/// then `adequacy`, the fit's verdict on the runs it fitted (absent from the
+/// per-model fits `investigate` writes, which its own verdicts judge).
+#[derive(Debug, Clone, serde::Serialize, schemars::JsonSchema)]
+pub struct FitDocument {
+    /// What was fitted and what came out.
+    #[serde(flatten)]
+    pub summary: FitSummary,
+    /// The fit's verdict on the runs it fitted.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub adequacy: Option<super::FitAdequacy>,
 }
 
 /// A reduced chi-square below this with the noise given means the given noise
@@ -64,8 +90,8 @@ pub struct FitExtras {
     /// information, as the command line does (exit 1), instead of fitting it
     /// and saying so in the warnings.
     pub refuse_unidentifiable: bool,
-    /// Re-simulate the solution for [`FitOutcome::predictions`] (the command
-    /// line, which writes only the summary, skips it).
+    /// Re-simulate the solution for [`FitOutcome::predictions`] and the
+    /// verdict [`FitOutcome::adequacy`] made from them.
     pub predictions: bool,
 }
 
@@ -223,6 +249,7 @@ pub fn fit_observed(
         return Ok(FitOutcome {
             summary,
             predictions: None,
+            adequacy: None,
         });
     }
     let predictions = match predictions(&req.model, &fitted.solved, &req.options.tol) {
@@ -256,8 +283,12 @@ pub fn fit_observed(
             None
         }
     };
+    let adequacy = predictions
+        .as_deref()
+        .map(|p| super::judge_fit(&summary, p, req.loss));
     Ok(FitOutcome {
         summary,
         predictions,
+        adequacy,
     })
 }

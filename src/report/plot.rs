@@ -372,6 +372,7 @@ impl FigureSet {
 }
 
 mod draw;
+mod pixels;
 use draw::{draw_err, draw_set, extent, validate};
 
 /// Render to an SVG document (a string starting with `<svg`, with a

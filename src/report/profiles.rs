@@ -48,6 +48,77 @@ fn display(fit: &FitSummary, name: &str) -> (f64, String) {
     (1.0, unit)
 }
 
+/// Points drawn per interval between two refits.
+const CURVE_SAMPLES: usize = 24;
+
+/// The monotone piecewise cubic through `(xs, ys)` (Fritsch-Carlson, the
+/// slopes of SciPy's `PchipInterpolator`), sampled `per` times per interval
+/// (the points themselves included). Between two points the curve stays
+/// within their values where the data are monotone, and it is flat at a
+/// point where the data turn (the estimate, a profile's minimum). Points
+/// are sorted by x; non-finite ones and repeated x are left out.
+pub fn monotone_cubic(xs: &[f64], ys: &[f64], per: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut pts: Vec<(f64, f64)> = xs
+        .iter()
+        .zip(ys)
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .map(|(x, y)| (*x, *y))
+        .collect();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+    pts.dedup_by(|a, b| a.0 == b.0);
+    let n = pts.len();
+    if n < 3 {
+        return pts.into_iter().unzip();
+    }
+    let h: Vec<f64> = pts.windows(2).map(|w| w[1].0 - w[0].0).collect();
+    let d: Vec<f64> = pts
+        .windows(2)
+        .zip(&h)
+        .map(|(w, h)| (w[1].1 - w[0].1) / h)
+        .collect();
+    let mut m = vec![0.0; n];
+    for i in 1..n - 1 {
+        if d[i - 1] * d[i] > 0.0 {
+            let (w1, w2) = (2.0 * h[i] + h[i - 1], h[i] + 2.0 * h[i - 1]);
+            m[i] = (w1 + w2) / (w1 / d[i - 1] + w2 / d[i]);
+        }
+    }
+    // The ends: a three-point estimate, kept to the sign of the end's own
+    // secant and to at most three times it where the data turn.
+    let end = |h0: f64, h1: f64, d0: f64, d1: f64| {
+        let e = ((2.0 * h0 + h1) * d0 - h0 * d1) / (h0 + h1);
+        if e.signum() != d0.signum() {
+            0.0
+        } else if d0.signum() != d1.signum() && e.abs() > 3.0 * d0.abs() {
+            3.0 * d0
+        } else {
+            e
+        }
+    };
+    m[0] = end(h[0], h[1], d[0], d[1]);
+    m[n - 1] = end(h[n - 2], h[n - 3], d[n - 2], d[n - 3]);
+    let per = per.max(1);
+    let (mut cx, mut cy) = (vec![pts[0].0], vec![pts[0].1]);
+    for i in 0..n - 1 {
+        let ((x0, y0), (_, y1)) = (pts[i], pts[i + 1]);
+        for j in 1..=per {
+            let t = j as f64 / per as f64;
+            let (t2, t3) = (t * t, t * t * t);
+            let y = (2.0 * t3 - 3.0 * t2 + 1.0) * y0
+                + (t3 - 2.0 * t2 + t) * h[i] * m[i]
+                + (-2.0 * t3 + 3.0 * t2) * y1
+                + (t3 - t2) * h[i] * m[i + 1];
+            cx.push(if j == per {
+                pts[i + 1].0
+            } else {
+                x0 + t * h[i]
+            });
+            cy.push(if j == per { y1 } else { y });
+        }
+    }
+    (cx, cy)
+}
+
 /// One panel: delta against the value.
 fn panel(p: &ParameterProfile, scale: f64, unit: &str, first: bool) -> Panel {
     let xs: Vec<f64> = p.points.iter().map(|q| q.value * scale).collect();
@@ -66,12 +137,13 @@ fn panel(p: &ParameterProfile, scale: f64, unit: &str, first: bool) -> Panel {
             thresholds,
             Rgb::GREY,
         ))
-        .with(Series::line(
-            "profile",
-            xs.clone(),
-            deltas.clone(),
-            Rgb::FIT,
-        ))
+        .with({
+            // The curve through the refits, not straight segments between
+            // them: a monotone cubic, so it neither overshoots a refit nor
+            // dips below the minimum between two.
+            let (cx, cy) = monotone_cubic(&xs, &deltas, CURVE_SAMPLES);
+            Series::line("profile", cx, cy, Rgb::FIT)
+        })
         .with(Series::points("refits", xs, deltas, Rgb::FIT).with_width(3))
         .with_vline(RefLine {
             value: p.estimate * scale,
@@ -209,4 +281,52 @@ pub fn compensating_pairs(profiles: &Profiles) -> Vec<String> {
         ));
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::monotone_cubic;
+
+    #[test]
+    fn the_curve_passes_through_every_point() {
+        let xs = [0.3, 0.1, 0.2, 0.5, 0.4];
+        let ys = [0.9, 3.2, 1.1, 3.9, 0.0];
+        let (cx, cy) = monotone_cubic(&xs, &ys, 10);
+        assert_eq!(cx.len(), 4 * 10 + 1);
+        for (x, y) in xs.iter().zip(&ys) {
+            let k = cx.iter().position(|c| c == x).expect("point drawn");
+            assert_eq!(cy[k], *y);
+        }
+    }
+
+    #[test]
+    fn straight_data_give_the_straight_line() {
+        let xs: Vec<f64> = (0..5).map(|i| 1.0 + 0.7 * i as f64 * i as f64).collect();
+        let ys: Vec<f64> = xs.iter().map(|x| 2.0 - 3.0 * x).collect();
+        let (cx, cy) = monotone_cubic(&xs, &ys, 16);
+        for (x, y) in cx.iter().zip(&cy) {
+            assert!((y - (2.0 - 3.0 * x)).abs() < 1e-12, "{x}: {y}");
+        }
+    }
+
+    #[test]
+    fn no_overshoot_and_flat_at_the_minimum() {
+        // A profile's shape: five refits about a minimum at the estimate.
+        let xs = [-2.0, -1.0, 0.0, 1.0, 2.0];
+        let ys = [4.1, 1.0, 0.0, 0.9, 3.8];
+        let (cx, cy) = monotone_cubic(&xs, &ys, 50);
+        for (x, y) in cx.iter().zip(&cy) {
+            // Each interval's values lie between its two points' values.
+            let i = xs.iter().rposition(|v| v <= x).unwrap().min(3);
+            let (lo, hi) = (ys[i].min(ys[i + 1]), ys[i].max(ys[i + 1]));
+            assert!(*y >= lo - 1e-12 && *y <= hi + 1e-12, "{x}: {y}");
+        }
+        // The slope at the minimum is zero: the samples beside it rise on
+        // both sides by second order only.
+        let k = cx.iter().position(|x| *x == 0.0).unwrap();
+        let (left, right) = (cy[k - 1], cy[k + 1]);
+        let step = cx[k + 1] - cx[k];
+        assert!(left > 0.0 && right > 0.0);
+        assert!(left < 10.0 * step * step && right < 10.0 * step * step);
+    }
 }

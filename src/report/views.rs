@@ -13,7 +13,9 @@ pub fn pull_test_figure(fit: &PullFit, dataset: &str) -> FigureSet {
         "spring force F [N]",
     );
     let x_max = fit.points.iter().map(|p| p.extension_m).fold(0.0, f64::max);
-    let xs: Vec<f64> = (0..=50).map(|i| x_max * i as f64 / 50.0).collect();
+    // A straight line is its two ends: one segment, drawn straight (points
+    // along it would each be rounded to a pixel and drawn wavy).
+    let xs = vec![0.0, x_max];
     let ys: Vec<f64> = xs.iter().map(|x| fit.ft.value + fit.k.value * x).collect();
     top = top.with(Series::line("fitted line", xs, ys, Rgb::FIT));
     let mut bottom = Panel::new(

@@ -159,3 +159,101 @@ pub fn chosen_model(fits_dir: &Path) -> Option<String> {
     let v: serde_json::Value = serde_json::from_str(&text).ok()?;
     v.get("chosen")?.as_str().map(str::to_string)
 }
+
+/// The file `springid fit --model <model>` writes in `fits/<dataset>/`, for
+/// the 8-hex-digit tag of its options: `fit-<model, '+' as '_'>-<tag>.json`.
+pub fn fit_file_name(model: &str, tag: &str) -> String {
+    format!("fit-{}-{tag}.json", model.replace('+', "_"))
+}
+
+/// Whether `name` is a file [`fit_file_name`] makes for `model` (any tag).
+fn is_fit_file_of(name: &str, model: &str) -> bool {
+    let prefix = fit_file_name(model, "");
+    let Some(tag) = name
+        .strip_suffix(".json")
+        .and_then(|n| n.strip_prefix(prefix.trim_end_matches(".json")))
+    else {
+        return false;
+    };
+    tag.len() == 8 && tag.bytes().all(|b| b.is_ascii_hexdigit())
+}
+
+/// The fits of `model` in `fits_dir`, the one to read first: the
+/// investigation's `<model>.json`, then the files `springid fit --model
+/// <model>` wrote (one per set of options), the newest first.
+pub fn find_fits(fits_dir: &Path, model: &str) -> Vec<PathBuf> {
+    let mut out = vec![];
+    let investigated = fits_dir.join(format!("{model}.json"));
+    if investigated.is_file() {
+        out.push(investigated);
+    }
+    let mut fitted: Vec<(std::time::SystemTime, PathBuf)> = std::fs::read_dir(fits_dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter(|e| is_fit_file_of(&e.file_name().to_string_lossy(), model))
+        .map(|e| {
+            let modified = e
+                .metadata()
+                .and_then(|m| m.modified())
+                .unwrap_or(std::time::UNIX_EPOCH);
+            (modified, e.path())
+        })
+        .collect();
+    // Newest first; equal times by name, so the order is deterministic.
+    fitted.sort_by(|a, b| b.0.cmp(&a.0).then_with(|| a.1.cmp(&b.1)));
+    out.extend(fitted.into_iter().map(|(_, p)| p));
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fit_files_are_matched_by_model_and_tag() {
+        let name = fit_file_name("truth+spring-cubic", "0a1b2c3d");
+        assert_eq!(name, "fit-truth_spring-cubic-0a1b2c3d.json");
+        assert!(is_fit_file_of(&name, "truth+spring-cubic"));
+        // Another model whose name starts the same is not this model's fit.
+        assert!(!is_fit_file_of(&name, "truth"));
+        assert!(!is_fit_file_of("fit-truth-0a1b2c3.json", "truth"));
+        assert!(!is_fit_file_of("fit-truth-0a1b2c3x.json", "truth"));
+        assert!(is_fit_file_of("fit-truth-0a1b2c3d.json", "truth"));
+    }
+
+    #[test]
+    fn the_investigation_comes_first_then_the_newest_fit() {
+        let dir = tempfile::tempdir().unwrap();
+        let old = dir.path().join(fit_file_name("truth", "00000001"));
+        let new = dir.path().join(fit_file_name("truth", "00000002"));
+        std::fs::write(&old, "{}").unwrap();
+        std::fs::write(&new, "{}").unwrap();
+        let t = std::time::SystemTime::now();
+        std::fs::File::options()
+            .write(true)
+            .open(&old)
+            .unwrap()
+            .set_modified(t - std::time::Duration::from_secs(60))
+            .unwrap();
+        std::fs::File::options()
+            .write(true)
+            .open(&new)
+            .unwrap()
+            .set_modified(t)
+            .unwrap();
+        std::fs::write(
+            dir.path().join("fit-truth_spring-cubic-00000003.json"),
+            "{}",
+        )
+        .unwrap();
+        assert_eq!(
+            find_fits(dir.path(), "truth"),
+            vec![new.clone(), old.clone()]
+        );
+        let inv = dir.path().join("truth.json");
+        std::fs::write(&inv, "{}").unwrap();
+        assert_eq!(find_fits(dir.path(), "truth"), vec![inv, new, old]);
+        assert!(find_fits(&dir.path().join("none"), "truth").is_empty());
+    }
+}

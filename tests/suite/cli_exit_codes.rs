@@ -1,10 +1,12 @@
 //! Exit codes through the binary, for every command, in one table: 0 done,
-//! 1 no trustworthy result (did not converge, not identifiable), 2 bad input
+//! 1 no trustworthy result (did not converge, not identifiable, a fit whose
+//! model does not explain the data), 2 bad input
 //! or usage; a refusal to replace results is decided before any work; and a
 //! closed stdout (`springid check ... | head`) ends a command quietly.
 //!
 //! The table's `{ds}` is datasets/craig-2017, `{tmp}` a fresh folder for the
-//! outputs, `{silent}` a dataset whose one run shows no motion above the noise.
+//! outputs, `{silent}` a dataset whose one run shows no motion above the noise,
+//! `{nomass}` one whose rig.toml lacks `[rig] mass_kg`.
 //! `investigate` and `verdict-check` exiting 0 on the shipped dataset are in
 //! tests/suite/cli_json.rs (they take tens of seconds); here they are refused.
 
@@ -21,7 +23,9 @@ const TABLE: &[(&[&str], i32, &str)] = &[
     (&["calibrate", "{ds}", "--fits-dir", "{tmp}/f", "--reports-dir", "{tmp}/r"], 0, ""),
     (&["calibrate-sensor", "{ds}/sensor-stretch.csv"], 0, ""),
     (&["decay", "{ds}/runs/bounce-decay", "--out", "{tmp}/d", "--no-refine"], 0, ""),
-    (&["fit", "{ds}", "--model", "design", "--runs", "free-1", "--no-profile", "--fits-dir", "{tmp}/f"], 0, ""),
+    (&["fit", "{ds}", "--model", "truth+spring-cubic", "--latency", "stretch_m", "--robust", "huber", "--runs", "free-1", "--no-profile", "--fits-dir", "{tmp}/f"], 0, "ADEQUATE"),
+    // A missing rig constant is a note in `check`: calibrate and decay do without it.
+    (&["check", "{nomass}"], 0, "[rig] mass_kg"),
     (&["linearize", "--rig", "{ds}/rig.toml"], 0, ""),
     (&["simulate", "--rig", "{ds}/rig.toml", "--model", "design", "--duration", "2", "--out", "{tmp}/sim.csv"], 0, ""),
     (&["synth", "{ds}/recipe.toml", "--out", "{tmp}/s"], 0, ""),
@@ -34,6 +38,7 @@ const TABLE: &[(&[&str], i32, &str)] = &[
     // 1: finished, but without a result to trust.
     (&["fit", "{ds}", "--model", "design", "--runs", "free-1", "--max-iter", "1", "--no-profile", "--fits-dir", "{tmp}/f"], 1, "converge"),
     (&["fit", "{silent}", "--model", "design", "--fits-dir", "{tmp}/f"], 1, "not identifiable"),
+    (&["fit", "{ds}", "--model", "design", "--runs", "free-1", "--no-profile", "--fits-dir", "{tmp}/f"], 1, "does not explain the data"),
     // 2: bad input.
     (&["check", "/no/such/dataset"], 2, "/no/such"),
     (&["calibrate", "/no/such/dataset"], 2, "/no/such"),
@@ -42,6 +47,12 @@ const TABLE: &[(&[&str], i32, &str)] = &[
     (&["fit", "/no/such/dataset"], 2, "/no/such"),
     (&["fit", "{ds}", "--model", "design+wings"], 2, "wings"),
     (&["fit", "{ds}", "--max-iter", "0"], 2, "--max-iter"),
+    (&["fit", "{ds}", "--runs", "free1", "--fits-dir", "{tmp}/f"], 2, "it has bounce-decay, free-1, free-2, free-3, swing-decay"),
+    (&["fit", "{nomass}", "--fits-dir", "{tmp}/f"], 2, "nomass/rig.toml: [rig] mass_kg"),
+    (&["investigate", "{nomass}", "--fits-dir", "{tmp}/f", "--reports-dir", "{tmp}/r"], 2, "nomass/rig.toml: [rig] mass_kg"),
+    (&["plan", "{nomass}", "--out", "{tmp}/p"], 2, "nomass/rig.toml: [rig] mass_kg"),
+    (&["plan", "{ds}", "--runs", "free3", "--out", "{tmp}/p"], 2, "it has bounce-decay, free-1, free-2, free-3, swing-decay"),
+    (&["resonance", "{ds}", "--model", "truth", "--fits-dir", "{tmp}/f"], 2, "run `springid fit"),
     (&["investigate", "/no/such/dataset"], 2, "/no/such"),
     (&["investigate", "{ds}", "--thresholds", "/no/such/t.toml"], 2, "/no/such"),
     (&["linearize", "--rig", "/no/such/rig.toml"], 2, "/no/such"),
@@ -69,6 +80,22 @@ const TABLE: &[(&[&str], i32, &str)] = &[
     (&["check"], 2, "Usage"),
     (&["decay", "--channel", "sideways", "x.csv"], 2, "sideways"),
 ];
+
+/// A dataset whose rig.toml lacks `[rig] mass_kg`, with one free run.
+fn no_mass_dataset(dir: &Path) {
+    std::fs::create_dir_all(dir.join("runs")).unwrap();
+    let craig = root().join("datasets/craig-2017");
+    let rig = std::fs::read_to_string(craig.join("rig.toml")).unwrap();
+    let rig: String = rig
+        .lines()
+        .filter(|l| !l.starts_with("mass_kg"))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    std::fs::write(dir.join("rig.toml"), rig).unwrap();
+    for f in ["runs/free-1.csv", "runs/free-1.toml"] {
+        std::fs::copy(craig.join(f), dir.join(f)).unwrap();
+    }
+}
 
 /// A dataset whose one run is noise about the equilibrium: no parameter can
 /// be identified from it.
@@ -98,11 +125,13 @@ fn expand(args: &[&str], tmp: &Path) -> Vec<String> {
     let ds = root().join("datasets/craig-2017").display().to_string();
     let t = tmp.display().to_string();
     let silent = tmp.join("silent").display().to_string();
+    let nomass = tmp.join("nomass").display().to_string();
     args.iter()
         .map(|a| {
             a.replace("{ds}", &ds)
                 .replace("{tmp}", &t)
                 .replace("{silent}", &silent)
+                .replace("{nomass}", &nomass)
         })
         .collect()
 }
@@ -111,6 +140,9 @@ fn run_row(args: &[&str]) -> (i32, String) {
     let tmp = tempfile::tempdir().unwrap();
     if args.iter().any(|a| a.contains("{silent}")) {
         silent_dataset(&tmp.path().join("silent"));
+    }
+    if args.iter().any(|a| a.contains("{nomass}")) {
+        no_mass_dataset(&tmp.path().join("nomass"));
     }
     let argv = expand(args, tmp.path());
     let refs: Vec<&str> = argv.iter().map(String::as_str).collect();
@@ -345,9 +377,11 @@ fn refusal_to_replace_is_decided_before_any_work() {
         "--fits-dir",
         &f,
     ];
+    // The design model does not explain craig-2017: written, exit 1.
     let out = springid(tmp.path(), &args);
-    assert!(
-        out.status.success(),
+    assert_eq!(
+        out.status.code(),
+        Some(1),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
@@ -360,10 +394,10 @@ fn refusal_to_replace_is_decided_before_any_work() {
     let name = path.file_name().unwrap().to_string_lossy().into_owned();
     assert!(name.starts_with("fit-design-"), "{name}");
 
-    // Same inputs and options: runs and leaves the same bytes (exit 0).
+    // Same inputs and options: runs and leaves the same bytes (the same exit 1).
     let before = std::fs::read(path).unwrap();
     let out = springid(tmp.path(), &args);
-    assert!(out.status.success());
+    assert_eq!(out.status.code(), Some(1));
     assert_eq!(std::fs::read(path).unwrap(), before);
 
     // Made from something else: refused at once, nothing computed, file kept.

@@ -63,7 +63,9 @@ const CASES: &[Case] = &[
             "{tmp}/f",
         ],
         kind: "fit",
-        exits: &[0],
+        // The design model does not explain craig-2017 (a stiffening
+        // spring, damping, friction): written, verdict in it, exit 1.
+        exits: &[1],
     },
     Case {
         command: "decay",

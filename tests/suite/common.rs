@@ -27,6 +27,29 @@ pub fn stdout_ok(out: &Output) -> String {
     String::from_utf8_lossy(&out.stdout).into_owned()
 }
 
+/// The JSON a `springid fit --json` printed: a fit that converged, exit 0
+/// when it is adequate, exit 1 when its own verdict says the model does not
+/// explain the data (the document is printed and written either way).
+pub fn fit_stdout_json(out: &Output) -> Value {
+    let text = String::from_utf8_lossy(&out.stdout);
+    let doc: Value = serde_json::from_str(&text).unwrap_or_else(|e| {
+        panic!(
+            "exit {:?}, no fit JSON ({e})\nstderr: {}",
+            out.status.code(),
+            String::from_utf8_lossy(&out.stderr)
+        )
+    });
+    let verdict = doc["adequacy"]["verdict"].as_str().unwrap_or("absent");
+    let expected = if verdict == "not-adequate" { 1 } else { 0 };
+    assert_eq!(
+        out.status.code(),
+        Some(expected),
+        "verdict {verdict}\nstderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    doc
+}
+
 /// The stderr of a run that must be refused as bad input (exit 2).
 pub fn stderr_bad_input(out: &Output) -> String {
     assert_eq!(

@@ -7,7 +7,9 @@
 //! the run it came from, every dropped line is listed, and bad input is an
 //! error naming file and line (exit 2), decided before anything is written.
 
-use crate::common::{root, springid, stderr_bad_input, stdout_ok, validate_document};
+use crate::common::{
+    fit_stdout_json, root, springid, stderr_bad_input, stdout_ok, validate_document,
+};
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -67,8 +69,8 @@ fn fit(cwd: &Path, ds: &Path, model: &str, extra: &[&str]) -> Value {
         fits.to_str().unwrap(),
     ];
     args.extend_from_slice(extra);
-    let out = springid(cwd, &args);
-    serde_json::from_str(&stdout_ok(&out)).unwrap()
+    // A model that does not explain the run exits 1 with its document.
+    fit_stdout_json(&springid(cwd, &args))
 }
 
 fn param(fit: &Value, name: &str) -> (f64, f64) {

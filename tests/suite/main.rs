@@ -21,6 +21,7 @@ mod decay_craig;
 mod decay_real;
 mod decay_synthetic;
 mod energy_balance;
+mod fit_adequacy;
 mod fit_bootstrap;
 mod fit_camera;
 mod fit_coverage;

@@ -39,12 +39,7 @@ fn fit(dataset: &Path) -> Value {
         "--fits-dir",
         out.path().to_str().unwrap(),
     ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    serde_json::from_slice(&run.stdout).unwrap()
+    crate::common::fit_stdout_json(&run)
 }
 
 fn assert_covers(fit: &Value, name: &str, truth: f64) {

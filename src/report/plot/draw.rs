@@ -502,7 +502,13 @@ fn draw_panel<DB: DrawingBackend>(
         .x_label_area_size(X_LABEL_AREA)
         .y_label_area_size(Y_LABEL_AREA);
     let plot_w = w.saturating_sub(MARGIN + MARGIN_RIGHT + Y_LABEL_AREA);
-    let x_ticks = p.x_ticks.unwrap_or((plot_w / 70).clamp(4, 12) as usize);
+    let labels = |n: usize| {
+        let keys = RangedCoordf64::from(xlo..xhi).key_points(n);
+        let f = tick_formatter(&keys);
+        keys.iter().map(|k| (*k, f(k))).collect::<Vec<_>>()
+    };
+    let wanted = p.x_ticks.unwrap_or((plot_w / 70).clamp(4, 12) as usize);
+    let x_ticks = super::pixels::fitting_ticks(wanted, plot_w, (xlo, xhi), &labels);
     let x_keys = RangedCoordf64::from(xlo..xhi).key_points(x_ticks);
     let x_fmt = tick_formatter(&x_keys);
     let bx = (xlo, xhi, ylo, yhi);
@@ -617,7 +623,8 @@ where
             SeriesKind::Line | SeriesKind::Dashed => {
                 let style = color.stroke_width(s.width);
                 for piece in clip_polyline(&pts, bx) {
-                    let piece = back(decimate_columns(piece, x0, x1, dim.0));
+                    let piece = decimate_columns(piece, x0, x1, dim.0);
+                    let piece = back(super::pixels::simplify(piece, bx, dim, 0.25));
                     if s.kind == SeriesKind::Line {
                         chart
                             .draw_series(LineSeries::new(piece, style))
