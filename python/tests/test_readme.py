@@ -17,7 +17,10 @@ def test_readme_example_runs(repo, tmp_path):
     section = python_section(repo)
     install = 'pip install "./python[plot]"'
     assert install in section
-    assert install in (repo / ".ci" / "run").read_text()  # the line CI installs with
+    # The line CI installs with: the same requirement, whatever pip's output
+    # options (.ci/run passes --quiet between "install" and the path).
+    ci = (repo / ".ci" / "run").read_text()
+    assert re.search(r'pip install (?:--?[\w-]+ )*"\./python\[plot\]"', ci), ci
     code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
     (tmp_path / "datasets").symlink_to(repo / "datasets")
     env = {**os.environ, "MPLBACKEND": "Agg"}
