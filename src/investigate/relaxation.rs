@@ -92,6 +92,8 @@ impl Relaxation {
                 )
             }
             Relaxation::StretchLatency => effect == E::SensorLatency,
+            // Not a relaxation of the climb yet (the model exists; see issue 27).
+            Relaxation::Switch(Feature::HingedBob) => false,
         }
     }
 
@@ -110,6 +112,9 @@ impl Relaxation {
             }
             Relaxation::Switch(Feature::AirDrag) => "quadratic air drag -c_d |v| v on the bob",
             Relaxation::StretchLatency => "a delay d of the ultrasonic stretch reading",
+            Relaxation::Switch(Feature::HingedBob) => {
+                "a bob swinging on its hook: its angle phi, centre d_h below the hinge, inertia I_h, hook friction c_h"
+            }
         }
     }
 }

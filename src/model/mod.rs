@@ -48,6 +48,14 @@ pub enum ModelError {
         /// The switches that exist.
         known: String,
     },
+    /// Two switches that exclude each other.
+    #[error("model '{name}': {why}")]
+    Conflict {
+        /// What the user typed.
+        name: String,
+        /// Why the switches cannot go together.
+        why: String,
+    },
 }
 
 /// A lumped-parameter ODE model x' = f(x, p) with directly observed states.

@@ -55,6 +55,12 @@ pub enum Feature {
     ExtendedBob,
     /// Quadratic air drag -c_d |v| v on the bob's centre of mass (MODEL.md "Real rigs").
     AirDrag,
+    /// Hinged bob (MODEL.md "Real rigs"): the bob hangs on a hook at the spring's
+    /// end and swings about it, its own angle phi a third coordinate; its centre
+    /// is `d_h` from the hinge, `I_h` its inertia about it, `c_h` the hook's
+    /// viscous friction on the relative rotation. Generalises [`Feature::ExtendedBob`]
+    /// (its locked limit), which it replaces when both are asked for.
+    HingedBob,
 }
 
 impl Feature {
@@ -66,7 +72,7 @@ impl Feature {
         Feature::PivotCoulomb,
     ];
     /// Every switch, MODEL.md's first.
-    pub const ALL: [Feature; 7] = [
+    pub const ALL: [Feature; 8] = [
         Feature::SpringMass,
         Feature::RadialDamping,
         Feature::PivotViscous,
@@ -74,6 +80,7 @@ impl Feature {
         Feature::SpringCubic,
         Feature::ExtendedBob,
         Feature::AirDrag,
+        Feature::HingedBob,
     ];
     /// The switches of MODEL.md's "Real rigs" section: what a bob of real size
     /// moving through air adds to the point mass.
@@ -88,6 +95,7 @@ impl Feature {
             Feature::SpringCubic => "spring-cubic",
             Feature::ExtendedBob => "extended-bob",
             Feature::AirDrag => "air-drag",
+            Feature::HingedBob => "hinged-bob",
         }
     }
     /// The assumption of the source documents this switch relaxes.
@@ -100,6 +108,9 @@ impl Feature {
             Feature::SpringCubic => "ideal (linear) spring",
             Feature::ExtendedBob => "point-mass bob (the bob is a rigid body of finite size)",
             Feature::AirDrag => "no air resistance (quadratic drag on the bob)",
+            Feature::HingedBob => {
+                "point-mass bob (the bob is a rigid body swinging on its hook: one more degree of freedom)"
+            }
         }
     }
 }
@@ -114,11 +125,14 @@ const K3: usize = 5;
 const CD: usize = 6;
 const DCM: usize = 7;
 const ICM: usize = 8;
-const M: usize = 9;
-const MS: usize = 10;
-const L: usize = 11;
-const G: usize = 12;
-const N_SLOTS: usize = 13;
+const CH: usize = 9;
+const DH: usize = 10;
+const IH: usize = 11;
+const M: usize = 12;
+const MS: usize = 13;
+const L: usize = 14;
+const G: usize = 15;
+const N_SLOTS: usize = 16;
 
 const SPECS: [ParamSpec; N_SLOTS] = [
     spec("k", "N/m", 0.0, false),
@@ -133,6 +147,11 @@ const SPECS: [ParamSpec; N_SLOTS] = [
     // the upper bound comes from the bob's size when rig.toml gives it.
     spec("d_cm", "m", 0.0, false),
     spec("I_cm", "kg m^2", 0.0, false),
+    // The hinged bob: the hook's friction, the centre's distance below the
+    // hook and the inertia about the centre (bounded by the bob's size as d_cm, I_cm).
+    spec("c_h", "N m s/rad", 0.0, false),
+    spec("d_h", "m", 0.0, false),
+    spec("I_h", "kg m^2", 0.0, false),
     spec("m", "kg", 0.0, true),
     spec("m_s", "kg", 0.0, true),
     spec("l", "m", 0.0, true),
@@ -151,9 +170,11 @@ const fn spec(name: &'static str, unit: &'static str, lower: f64, rig: bool) -> 
 
 /// The spring pendulum with a chosen set of switches on top of the design model.
 ///
-/// State `x = [r, theta, r', theta']` (m, rad, m/s, rad/s). Parameters, in order,
-/// are those of MODEL.md the switches use: `k, Ft, [c_r], [c_theta], [tau_c], [k3],
-/// [c_d], [d_cm, I_cm], m, [m_s], l, g`.
+/// State `x = [r, theta, r', theta']` (m, rad, m/s, rad/s); with the hinged bob
+/// `[r, theta, r', theta', phi, phi']` (the bob's angle and rate appended, so the
+/// spring's four keep their places). Parameters, in order, are those of MODEL.md
+/// the switches use: `k, Ft, [c_r], [c_theta], [tau_c], [k3], [c_d], [d_cm, I_cm],
+/// [c_h, d_h, I_h], m, [m_s], l, g`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SpringPendulum {
     features: Vec<Feature>,
@@ -172,6 +193,9 @@ struct Full {
     cd: f64,
     dcm: f64,
     icm: f64,
+    ch: f64,
+    dh: f64,
+    ih: f64,
     m: f64,
     ms: f64,
     l: f64,
@@ -184,6 +208,10 @@ impl SpringPendulum {
         let mut features: Vec<Feature> = features.to_vec();
         features.sort();
         features.dedup();
+        // The hinged bob generalises the extended bob (its locked limit).
+        if features.contains(&Feature::HingedBob) {
+            features.retain(|f| *f != Feature::ExtendedBob);
+        }
         let on = |f| features.contains(&f);
         let mut slots = vec![K, FT];
         if on(Feature::RadialDamping) {
@@ -204,6 +232,9 @@ impl SpringPendulum {
         if on(Feature::ExtendedBob) {
             slots.push(DCM);
             slots.push(ICM);
+        }
+        if on(Feature::HingedBob) {
+            slots.extend([CH, DH, IH]);
         }
         slots.push(M);
         if on(Feature::SpringMass) {
@@ -244,6 +275,14 @@ impl SpringPendulum {
                 .ok_or_else(unknown)?;
             features.push(f);
         }
+        if features.contains(&Feature::ExtendedBob) && features.contains(&Feature::HingedBob) {
+            return Err(ModelError::Conflict {
+                name: name.to_string(),
+                why: "hinged-bob replaces extended-bob (the bob either swings on its hook \
+                      or is fixed to the spring; the fixed bob is the hinge's locked limit)"
+                    .into(),
+            });
+        }
         Ok(Self::new(&features))
     }
 
@@ -272,6 +311,9 @@ impl SpringPendulum {
             cd: v[CD],
             dcm: v[DCM],
             icm: v[ICM],
+            ch: v[CH],
+            dh: v[DH],
+            ih: v[IH],
             m: v[M],
             ms: v[MS],
             l: v[L],
@@ -313,18 +355,35 @@ impl SpringPendulum {
         let mu = f.m + f.ms / 2.0;
         let rs = self.static_stretch(p);
         let k_t = f.k + 3.0 * f.k3 * rs * rs;
-        if self.has(Feature::ExtendedBob) {
-            // Small swings about theta = 0: J theta'' + g G theta = 0.
+        if self.has(Feature::ExtendedBob) || self.has(Feature::HingedBob) {
+            // Small swings about theta = 0: J theta'' + g G theta = 0 (the
+            // hinged bob locked to the spring: its own mode is `hinge_modes`).
+            let (d, inertia) = if self.has(Feature::HingedBob) {
+                (f.dh, f.ih)
+            } else {
+                (f.dcm, f.icm)
+            };
             let len = f.l + rs;
-            let rho = len + f.dcm;
+            let rho = len + d;
             let g_arm = f.m * rho + f.ms / 2.0 * len;
-            let j = f.m * rho * rho + f.icm + f.ms / 3.0 * len * len;
+            let j = f.m * rho * rho + inertia + f.ms / 3.0 * len * len;
             return ((k_t / big_m).sqrt(), (f.g * g_arm / j).sqrt());
         }
         (
             (k_t / big_m).sqrt(),
             (mu * f.g / (big_m * (f.l + rs))).sqrt(),
         )
+    }
+
+    /// The hinged bob's two linearised pendulum modes about the hanging
+    /// equilibrium, lower first [rad/s] (the swing and the bob on its hook;
+    /// docs/MODEL.md "the hinged bob"); `None` without the hinge or with the
+    /// bob's centre on the hinge (`d_h = 0`).
+    pub fn hinge_modes(&self, p: &[f64]) -> Option<(f64, f64)> {
+        if !self.has(Feature::HingedBob) {
+            return None;
+        }
+        hinge::modes(&self.full(p), self.static_stretch(p))
     }
 
     /// Whether the right-hand side takes the general (rigid-bob, drag) form.
@@ -427,6 +486,9 @@ impl SpringPendulum {
 
     /// The right-hand side with the Coulomb sign taken as `dry` says.
     fn rhs_with(&self, x: &[f64], p: &[f64], dry: DrySign, dx: &mut [f64]) {
+        if self.has(Feature::HingedBob) {
+            return hinge::rhs(&self.full(p), x, dry, dx);
+        }
         if self.general_form() {
             return self.rhs_general(x, p, dry, dx);
         }
@@ -454,6 +516,9 @@ impl SpringPendulum {
         dfdx: &mut [f64],
         dfdp: &mut [f64],
     ) {
+        if self.has(Feature::HingedBob) {
+            return hinge::jacobians(&self.full(p), &self.slots, x, dry, dfdx, dfdp);
+        }
         if self.general_form() {
             return self.jacobians_general(x, p, dry, dfdx, dfdp);
         }
@@ -592,6 +657,9 @@ impl Model for SpringPendulum {
     }
 
     fn state_names(&self) -> &'static [&'static str] {
+        if self.has(Feature::HingedBob) {
+            return &hinge::STATE_NAMES;
+        }
         &["r", "theta", "r_dot", "theta_dot"]
     }
 
@@ -638,6 +706,9 @@ impl Model for SpringPendulum {
 
     fn energy(&self, x: &[f64], p: &[f64]) -> Option<f64> {
         let f = self.full(p);
+        if self.has(Feature::HingedBob) {
+            return Some(hinge::energy(&f, x));
+        }
         let (r, th, rd, thd) = (x[0], x[1], x[2], x[3]);
         if self.general_form() {
             // T = 1/2 M_r r'^2 + 1/2 J theta'^2, V = 1/2 k r^2 + k3 r^4/4 + Ft r - g G cos(theta).
@@ -666,6 +737,16 @@ impl Model for SpringPendulum {
     ) -> Option<MarkerPosition> {
         // x = (l + r + a) sin(theta), y = -(l + r + a) cos(theta).
         let f = self.full(p);
+        if self.has(Feature::HingedBob) {
+            return Some(hinge::marker(
+                &f,
+                &self.slots,
+                x,
+                marker_m,
+                d_state,
+                d_params,
+            ));
+        }
         let (sin, cos) = x[1].sin_cos();
         let reach = f.l + x[0] + marker_m;
         let n = 4;
@@ -690,11 +771,15 @@ impl Model for SpringPendulum {
     fn dissipated_power(&self, x: &[f64], p: &[f64]) -> Option<f64> {
         // c_r r'^2 + c_theta theta'^2 + tau_c theta' tanh(theta'/eps) + c_d |v|^3.
         let f = self.full(p);
+        if self.has(Feature::HingedBob) {
+            return Some(hinge::dissipated_power(&f, x));
+        }
         let q = General::new(&f, x, DrySign::Smooth);
         let (rd, thd) = (x[2], x[3]);
         Some(f.cr * rd * rd + f.ct * thd * thd + f.tc * thd * q.s + f.cd * q.v * q.v * q.v)
     }
 }
 
+mod hinge;
 #[cfg(test)]
 mod tests;

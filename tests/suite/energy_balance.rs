@@ -65,9 +65,15 @@ fn power(v: &BTreeMap<&str, f64>, x: &[f64]) -> f64 {
         + v["c_d"] * speed.powi(3)
 }
 
-/// Every combination of the switches (2^7 models).
+/// Every combination of the switches but the hinged bob (2^7 models; the
+/// hinge's six states have their own test, `hinged_bob.rs`).
 fn every_model() -> Vec<SpringPendulum> {
+    let hinge = Feature::ALL
+        .iter()
+        .position(|f| *f == Feature::HingedBob)
+        .expect("a switch");
     (0..1u32 << Feature::ALL.len())
+        .filter(|mask| mask & (1 << hinge) == 0)
         .map(|mask| {
             let on: Vec<Feature> = Feature::ALL
                 .iter()

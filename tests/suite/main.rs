@@ -30,6 +30,7 @@ mod fit_recovery;
 mod fit_wild_start;
 mod fuzz_loaders;
 mod garbage_cases;
+mod hinged_bob;
 mod import_readers;
 mod import_real;
 mod independent_recovery;

@@ -199,9 +199,11 @@ fn energy_balance_holds_for_every_switch() {
     // dE/dt = -(power dissipated): catches wrong physics (a sign, a wrong
     // inertia term) that fitting the model's own data cannot.
     let mut names: Vec<String> = vec!["design".into(), "truth".into()];
+    // The hinged bob's six states have their own test (hinge/tests.rs).
     names.extend(
         Feature::ALL
             .iter()
+            .filter(|f| **f != Feature::HingedBob)
             .map(|f| format!("design+{}", f.as_str())),
     );
     names.push("truth+spring-cubic+extended-bob+air-drag".into());
