@@ -24,6 +24,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 use std::time::Instant;
 
+pub mod hinge;
 pub mod investigate;
 mod render;
 mod simulation;
@@ -629,7 +630,7 @@ pub fn run_benchmarks(options: &BenchOptions) -> Result<BenchReport, Integration
         median(&a.iter().zip(b).map(|(x, y)| x / y).collect::<Vec<_>>())
     };
     let single_s = median(&single_t);
-    let fit = vec![
+    let mut fit = vec![
         fit_row(
             (
             "truth, 1 run 60 s @ 100 Hz, both channels, k Ft c_r c_theta tau_c + 4 initial states free, physics-based start, rtol 1e-9".into(),
@@ -657,6 +658,8 @@ pub fn run_benchmarks(options: &BenchOptions) -> Result<BenchReport, Integration
             &joint_fit,
         ),
     ];
+    progress("fit: the hinged bob on a 25 s camera track");
+    fit.push(hinge::hinged_fit_bench(options.fit_repeats, options.seed, &dyn_options)?.0);
     let joint_scaling = JointScaling {
         joint_one_thread_ms: median(&joint_one_t) * 1e3,
         work_ratio: paired(&joint_one_t, &single_t),

@@ -60,8 +60,9 @@ pub struct SimulationBody {
     pub model: String,
     /// Parameter values used, by MODEL.md name.
     pub parameters: BTreeMap<String, f64>,
-    /// Initial state (r, theta, r_dot, theta_dot) [m, rad, m/s, rad/s].
-    pub initial_state: [f64; 4],
+    /// Initial state in the model's order: (r, theta, r_dot, theta_dot)
+    /// [m, rad, m/s, rad/s], then (phi, phi_dot) [rad, rad/s] with the hinged bob.
+    pub initial_state: Vec<f64>,
     /// Samples written.
     pub samples: usize,
     /// Integrator steps taken.

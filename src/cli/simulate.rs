@@ -11,7 +11,7 @@ pub struct SimulateArgs {
     /// rig.toml with the rig constants (and [nominal] values).
     #[arg(long)]
     rig: PathBuf,
-    /// Model: design, truth, or design+<switch>+... (spring-mass, radial-damping, pivot-viscous, pivot-coulomb, spring-cubic, extended-bob, air-drag).
+    /// Model: design, truth, or design+<switch>+... (spring-mass, radial-damping, pivot-viscous, pivot-coulomb, spring-cubic, extended-bob, air-drag, hinged-bob).
     #[arg(long, default_value = "truth")]
     model: String,
     /// Parameter values, e.g. k=172.8,Ft=5.71 (override rig.toml).
@@ -147,7 +147,9 @@ pub fn run(a: &SimulateArgs) -> anyhow::Result<()> {
     }
     let initial = parse_assignments(&a.initial).map_err(|e| BadInput(format!("--initial: {e}")))?;
     let (model, p) = model_and_params(&a.rig, &a.model, &a.set)?;
-    let mut x0 = [model.static_stretch(&p), 0.0, 0.0, 0.0];
+    let mut x0 = vec![0.0; model.n_states()];
+    x0[0] = model.static_stretch(&p);
+    let names: Vec<String> = initial.iter().map(|(n, _)| n.clone()).collect();
     for (name, value) in initial {
         let i = model
             .state_names()
@@ -160,6 +162,21 @@ pub fn run(a: &SimulateArgs) -> anyhow::Result<()> {
                 ))
             })?;
         x0[i] = value;
+    }
+    if x0.len() == 6 {
+        // A hinged bob starts along the spring unless its own angle is given.
+        for (bob, spring) in [(4, 1), (5, 3)] {
+            if !names.iter().any(|n| n == model.state_names()[bob]) {
+                x0[bob] = x0[spring];
+            }
+        }
+        if x0[4].abs() > std::f64::consts::PI {
+            return Err(BadInput(format!(
+                "--initial phi={}: the bob's angle must lie within +-pi rad",
+                x0[4]
+            ))
+            .into());
+        }
     }
     if x0[0] < 0.0 {
         return Err(BadInput(format!(
@@ -197,10 +214,10 @@ pub fn run(a: &SimulateArgs) -> anyhow::Result<()> {
         None
     };
     let traj = simulate(&model, &p, &x0, 0.0, &times, &tol, None)?;
-    let (csv, series) = match &camera {
+    let (mut csv, mut series) = match &camera {
         None => (
             run_csv(&times, Some(&traj.series(0)), Some(&traj.series(1))),
-            [
+            vec![
                 (Channel::Stretch.to_string(), traj.series(0)),
                 (Channel::Angle.to_string(), traj.series(1)),
             ],
@@ -209,10 +226,17 @@ pub fn run(a: &SimulateArgs) -> anyhow::Result<()> {
             let (xs, ys) = marker_track(&model, &p, &traj, frame)?;
             (
                 springid::data::camera_csv(&times, &xs, &ys),
-                [(Channel::X.to_string(), xs), (Channel::Y.to_string(), ys)],
+                vec![(Channel::X.to_string(), xs), (Channel::Y.to_string(), ys)],
             )
         }
     };
+    if model.n_states() == 6 {
+        // The hinged bob's own angle, as simulated (not a recorded channel:
+        // drop the column to use the file as a run).
+        let phi = traj.series(4);
+        csv = with_column(&csv, PHI_COLUMN, &phi);
+        series.push((PHI_COLUMN.to_string(), phi));
+    }
     if let Some(path) = &a.out {
         springid::io::write_output(path, csv.as_bytes(), a.force)?;
         eprintln!(
@@ -248,6 +272,22 @@ pub fn run(a: &SimulateArgs) -> anyhow::Result<()> {
 
 /// Where a camera sees the bob: the marker offset along the spring axis and
 /// the pivot's position in the tracker's frame.
+/// The column of a hinged bob's simulated angle phi [rad].
+const PHI_COLUMN: &str = "phi_rad";
+
+/// `csv` with one more column appended (same rows, 10 decimals).
+fn with_column(csv: &str, name: &str, values: &[f64]) -> String {
+    let mut out = String::with_capacity(csv.len() + 14 * values.len());
+    let mut lines = csv.lines();
+    if let Some(header) = lines.next() {
+        out.push_str(&format!("{header},{name}\n"));
+    }
+    for (line, v) in lines.zip(values) {
+        out.push_str(&format!("{line},{v:.10}\n"));
+    }
+    out
+}
+
 struct CameraFrame {
     marker_m: f64,
     pivot_x_m: f64,

@@ -244,6 +244,10 @@ pub struct InitialState {
     pub r_dot: Option<f64>,
     /// theta'(0) [rad/s]
     pub theta_dot: Option<f64>,
+    /// phi(0) [rad]: a hinged bob's angle (used by models with `hinged-bob`).
+    pub phi: Option<f64>,
+    /// phi'(0) [rad/s] (used by models with `hinged-bob`).
+    pub phi_dot: Option<f64>,
 }
 
 /// Run metadata from `runs/<run>.toml`.

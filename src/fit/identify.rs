@@ -115,6 +115,12 @@ pub struct InitialOut {
     pub r_dot: f64,
     /// theta'(0) [rad/s]
     pub theta_dot: f64,
+    /// phi(0) [rad]: the hinged bob's angle (models with `hinged-bob`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi: Option<f64>,
+    /// phi'(0) [rad/s] (models with `hinged-bob`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phi_dot: Option<f64>,
     /// Which were estimated.
     pub estimated: Vec<String>,
 }
@@ -311,21 +317,22 @@ pub fn geometry_limits(model: &SpringPendulum, ds: &Dataset) -> Vec<ParamLimit> 
     };
     let source = format!("the bob's size {size} m ([bob] size_m)");
     let mut out = vec![];
-    if let Some(param) = model.param_index("d_cm") {
-        out.push(ParamLimit {
-            param,
-            lower: 0.0,
-            upper: size,
-            source: source.clone(),
-        });
-    }
-    if let Some(param) = model.param_index("I_cm") {
-        out.push(ParamLimit {
-            param,
-            lower: 0.0,
-            upper: m * size * size,
-            source,
-        });
+    // The centre within the bob's size of the spring's end (or of the hook),
+    // the radius of gyration at most that size.
+    for (name, upper) in [
+        ("d_cm", size),
+        ("I_cm", m * size * size),
+        ("d_h", size),
+        ("I_h", m * size * size),
+    ] {
+        if let Some(param) = model.param_index(name) {
+            out.push(ParamLimit {
+                param,
+                lower: 0.0,
+                upper,
+                source: source.clone(),
+            });
+        }
     }
     out
 }
@@ -385,7 +392,7 @@ pub fn summarise(
     let mut noise_lists: BTreeMap<Channel, Vec<f64>> = BTreeMap::new();
     for (ri, run) in prepared.setup.runs.iter().enumerate() {
         let x = &fit.initial_states[ri];
-        let names = ["r", "theta", "r_dot", "theta_dot"];
+        let names = model.state_names();
         initial_states.insert(
             run.name.clone(),
             InitialOut {
@@ -393,6 +400,8 @@ pub fn summarise(
                 theta: x[1],
                 r_dot: x[2],
                 theta_dot: x[3],
+                phi: x.get(4).copied(),
+                phi_dot: x.get(5).copied(),
                 estimated: run
                     .initial_free
                     .iter()
@@ -490,7 +499,7 @@ pub fn summarise(
         for (ri, block) in fit.layout.runs.iter().enumerate() {
             let run = &prepared.setup.runs[ri];
             if let Some((i, _)) = block.initial.iter().find(|(_, cc)| *cc == c) {
-                return format!("{}.{}", run.name, ["r", "theta", "r_dot", "theta_dot"][*i]);
+                return format!("{}.{}", run.name, crate::model::STATE_NAMES[*i]);
             }
             if let Some(ci) = block.offsets.iter().position(|o| *o == Some(c)) {
                 return format!("{}.offset_{}", run.name, run.channels[ci].name);

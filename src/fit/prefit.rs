@@ -98,11 +98,7 @@ pub fn column_names(model: &dyn Model, setup: &FitSetup) -> Vec<String> {
     for run in &setup.runs {
         for (i, f) in run.initial_free.iter().enumerate() {
             if *f {
-                names.push(format!(
-                    "{}.{}",
-                    run.name,
-                    ["r", "theta", "r_dot", "theta_dot"][i]
-                ));
+                names.push(format!("{}.{}", run.name, crate::model::STATE_NAMES[i]));
             }
         }
         if setup.offsets {

@@ -9,6 +9,10 @@ mod spring_pendulum;
 use crate::data::Channel;
 pub use spring_pendulum::{Feature, SpringPendulum, COULOMB_SMOOTHING_RAD_S};
 
+/// The spring pendulum's state components in order: the spring's four, then
+/// the hinged bob's two (models with `hinged-bob`); a model has a prefix.
+pub const STATE_NAMES: [&str; 6] = ["r", "theta", "r_dot", "theta_dot", "phi", "phi_dot"];
+
 /// One parameter a model uses: name, unit and the physically admissible range.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ParamSpec {

@@ -22,16 +22,23 @@ use rand_distr::Distribution;
 /// Decimals of the written marker positions (10 um, far below the tracking noise).
 pub const POSITION_DECIMALS: usize = 5;
 
-/// The model behind camera datasets: every switch of the hierarchy on.
-pub fn camera_truth_model() -> SpringPendulum {
-    SpringPendulum::from_name("truth+spring-cubic+extended-bob+air-drag").expect("a known model")
+/// The model behind camera datasets: every switch of the hierarchy on (the
+/// bob fixed to the spring, or on its hook with the recipe's `[hinged_bob]`).
+pub fn camera_truth_model(r: &Recipe) -> SpringPendulum {
+    let name = if r.hinged_bob.is_some() {
+        "truth+spring-cubic+hinged-bob+air-drag"
+    } else {
+        "truth+spring-cubic+extended-bob+air-drag"
+    };
+    SpringPendulum::from_name(name).expect("a known model")
 }
 
 /// The truth parameter vector in [`camera_truth_model`]'s order:
-/// `k, Ft, c_r, c_theta, tau_c, k3, c_d, d_cm, I_cm, m, m_s, l, g`.
+/// `k, Ft, c_r, c_theta, tau_c, k3, c_d, d_cm, I_cm, m, m_s, l, g`, or with
+/// the hinge `c_h, d_h, I_h` in place of `d_cm, I_cm`.
 pub fn camera_truth_parameters(r: &Recipe) -> Vec<f64> {
     let t = &r.truth;
-    vec![
+    let mut p = vec![
         t.k_N_per_m,
         t.pretension_N,
         t.c_r_N_s_per_m,
@@ -39,13 +46,28 @@ pub fn camera_truth_parameters(r: &Recipe) -> Vec<f64> {
         t.tau_c_N_m,
         t.k3_N_per_m3,
         t.c_d_N_s2_per_m2,
-        t.d_cm_m,
-        t.I_cm_kg_m2,
+    ];
+    match &r.hinged_bob {
+        Some(h) => p.extend([h.c_h_N_m_s_per_rad, h.d_h_m, h.I_h_kg_m2]),
+        None => p.extend([t.d_cm_m, t.I_cm_kg_m2]),
+    }
+    p.extend([
         r.rig.mass_kg,
         r.rig.spring_mass_kg,
         r.rig.unstretched_length_m,
         r.rig.gravity_m_s2,
-    ]
+    ]);
+    p
+}
+
+/// runs/<name>.toml: with a hinged bob, its release rate is known too.
+fn camera_run_toml(r: &Recipe, run: &RunRecipe) -> String {
+    let mut s = run_toml(run);
+    if r.hinged_bob.is_some() {
+        let rate = run.phi_dot0_rad_s.unwrap_or(run.theta_dot0_rad_s);
+        s.push_str(&format!("phi_dot = {}\n", toml_f64(rate)));
+    }
+    s
 }
 
 /// Build every file of a camera dataset (rig.toml, pull test, runs, TRUTH.toml, recipe).
@@ -78,7 +100,7 @@ pub fn generate(recipe: &Recipe, recipe_text: &str) -> Result<Generated, SynthEr
         });
         files.push(GeneratedFile {
             path: format!("runs/{}.toml", run.name),
-            contents: run_toml(run),
+            contents: camera_run_toml(recipe, run),
         });
         runs.push(truth);
         jumps.push(jump);
@@ -152,7 +174,7 @@ fn camera_run(
     run: &RunRecipe,
     rng: &mut ChaCha8Rng,
 ) -> Result<(String, RunTruth, Vec<usize>), SynthError> {
-    let model = camera_truth_model();
+    let model = camera_truth_model(r);
     let p = camera_truth_parameters(r);
     let n = (run.duration_s * run.rate_hz).round() as usize + 1;
     let times: Vec<f64> = (0..n)
@@ -167,12 +189,17 @@ fn camera_run(
         atol: r.truth.atol,
         ..Tolerances::default()
     };
-    let x0 = [
+    let mut x0 = vec![
         run.r0_m,
         run.theta0_rad,
         run.r_dot0_m_s,
         run.theta_dot0_rad_s,
     ];
+    if r.hinged_bob.is_some() {
+        x0.push(run.phi0_rad.unwrap_or(run.theta0_rad));
+        x0.push(run.phi_dot0_rad_s.unwrap_or(run.theta_dot0_rad_s));
+    }
+    let n_states = x0.len();
     let traj = simulate(&model, &p, &x0, 0.0, &times, &tol, None).map_err(|source| {
         SynthError::Simulation {
             run: run.name.clone(),
@@ -182,9 +209,9 @@ fn camera_run(
     let noise = normal(c.noise_sd_m);
     let jumps = jump_frames(n, run.jumps, rng);
     let mut s = format!("{SYNTHETIC_NOTE}\ntime_s,x_m,y_m\n");
-    let (mut dx, mut dp) = (vec![0.0; 8], vec![0.0; 2 * p.len()]);
+    let (mut dx, mut dp) = (vec![0.0; 2 * n_states], vec![0.0; 2 * p.len()]);
     for (k, t) in times.iter().enumerate() {
-        let x: Vec<f64> = (0..4).map(|i| traj.state(k, i)).collect();
+        let x: Vec<f64> = (0..n_states).map(|i| traj.state(k, i)).collect();
         let pos = model
             .marker_position(&x, &p, c.marker_m, &mut dx, &mut dp)
             .expect("the spring pendulum has a marker");
@@ -210,7 +237,7 @@ fn camera_run(
 }
 
 fn truth_toml(r: &Recipe, c: &CameraRecipe, runs: &[RunTruth], jumps: &[Vec<usize>]) -> String {
-    let model = camera_truth_model();
+    let model = camera_truth_model(r);
     let p = camera_truth_parameters(r);
     let t = &r.truth;
     let rs = model.static_stretch(&p);
@@ -225,7 +252,11 @@ fn truth_toml(r: &Recipe, c: &CameraRecipe, runs: &[RunTruth], jumps: &[Vec<usiz
     s.push_str(&format!("seed = {}\n\n", r.seed));
     s.push_str("[model]\n");
     s.push_str(&format!("name = {}\n", toml_str(&model.name())));
-    s.push_str("equations = \"MODEL.md 'Real rigs': extended bob (d_cm, I_cm) with spring mass, quadratic air drag c_d |v| v, spring force Ft + k r + k3 r^3, viscous and Coulomb friction; see docs/MODEL.md\"\n");
+    if r.hinged_bob.is_some() {
+        s.push_str("equations = \"MODEL.md 'Real rigs': hinged bob (phi, d_h, I_h, hook friction c_h) with spring mass, quadratic air drag c_d |v| v on the bob's centre, spring force Ft + k r + k3 r^3, viscous and Coulomb pivot friction; see docs/MODEL.md\"\n");
+    } else {
+        s.push_str("equations = \"MODEL.md 'Real rigs': extended bob (d_cm, I_cm) with spring mass, quadratic air drag c_d |v| v, spring force Ft + k r + k3 r^3, viscous and Coulomb friction; see docs/MODEL.md\"\n");
+    }
     s.push_str(&format!(
         "coulomb_smoothing_rad_s = {}\n",
         toml_f64(COULOMB_SMOOTHING_RAD_S)
@@ -245,6 +276,15 @@ fn truth_toml(r: &Recipe, c: &CameraRecipe, runs: &[RunTruth], jumps: &[Vec<usiz
         ("I_cm_kg_m2", t.I_cm_kg_m2),
     ] {
         s.push_str(&format!("{key} = {}\n", toml_f64(v)));
+    }
+    if let Some(h) = &r.hinged_bob {
+        for (key, v) in [
+            ("c_h_N_m_s_per_rad", h.c_h_N_m_s_per_rad),
+            ("d_h_m", h.d_h_m),
+            ("I_h_kg_m2", h.I_h_kg_m2),
+        ] {
+            s.push_str(&format!("{key} = {}\n", toml_f64(v)));
+        }
     }
     s.push_str("\n[rig]\n");
     for (key, v) in [
@@ -280,6 +320,12 @@ fn truth_toml(r: &Recipe, c: &CameraRecipe, runs: &[RunTruth], jumps: &[Vec<usiz
         "frequency_ratio = {}\n",
         toml_f64(omega_r / omega_theta)
     ));
+    if let Some((swing, bob)) = model.hinge_modes(&p) {
+        s.push_str("# With the hinge: omega_theta is the bob locked to the spring; the two\n");
+        s.push_str("# pendulum modes of spring and bob on its hook, lower first:\n");
+        s.push_str(&format!("omega_swing_mode_rad_s = {}\n", toml_f64(swing)));
+        s.push_str(&format!("omega_bob_mode_rad_s = {}\n", toml_f64(bob)));
+    }
     if let Some(pt) = &r.pull_test {
         s.push_str("\n[pull_test]\n");
         s.push_str(&format!(
@@ -301,6 +347,16 @@ fn truth_toml(r: &Recipe, c: &CameraRecipe, runs: &[RunTruth], jumps: &[Vec<usiz
             "theta_dot0_rad_s = {}\n",
             toml_f64(run.theta_dot0_rad_s)
         ));
+        if r.hinged_bob.is_some() {
+            s.push_str(&format!(
+                "phi0_rad = {}\n",
+                toml_f64(run.phi0_rad.unwrap_or(run.theta0_rad))
+            ));
+            s.push_str(&format!(
+                "phi_dot0_rad_s = {}\n",
+                toml_f64(run.phi_dot0_rad_s.unwrap_or(run.theta_dot0_rad_s))
+            ));
+        }
         s.push_str(&format!("duration_s = {}\n", toml_f64(run.duration_s)));
         s.push_str(&format!("frame_rate_hz = {}\n", toml_f64(run.rate_hz)));
         s.push_str(&format!("frames = {}\n", rt.samples));

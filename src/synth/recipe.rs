@@ -30,6 +30,10 @@ pub struct Recipe {
     pub camera: Option<CameraRecipe>,
     /// The bob's geometry, written to rig.toml `[bob]`.
     pub bob: Option<BobRecipe>,
+    /// A bob hung on a hook that swings about it (MODEL.md "Real rigs",
+    /// `hinged-bob`; camera recipes): the truth model carries the hinge
+    /// instead of the fixed extended bob.
+    pub hinged_bob: Option<HingedBobRecipe>,
     /// The sensors' measuring ranges, written to rig.toml `[limits]` (a
     /// planner keeps proposed runs inside them; the synthetic sensors do not clip).
     pub limits: Option<LimitsRecipe>,
@@ -154,6 +158,19 @@ pub struct TruthRecipe {
     pub atol: f64,
 }
 
+/// `[hinged_bob]`: the bob's hook and its swing about it.
+#[allow(non_snake_case)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HingedBobRecipe {
+    /// The bob's centre below the hook d_h [m].
+    pub d_h_m: f64,
+    /// The bob's moment of inertia about its centre I_h [kg m^2].
+    pub I_h_kg_m2: f64,
+    /// The hook's viscous friction on the bob's swing relative to the spring c_h [N m s/rad].
+    pub c_h_N_m_s_per_rad: f64,
+}
+
 /// A video tracker following a marker on the bob (MODEL.md "Camera tracking").
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -251,6 +268,12 @@ pub struct RunRecipe {
     /// Initial theta'(0) [rad/s].
     #[serde(default)]
     pub theta_dot0_rad_s: f64,
+    /// A hinged bob's initial angle phi(0) [rad]; default: along the spring (theta0).
+    #[serde(default)]
+    pub phi0_rad: Option<f64>,
+    /// A hinged bob's initial phi'(0) [rad/s]; default: the spring's theta'(0).
+    #[serde(default)]
+    pub phi_dot0_rad_s: Option<f64>,
     /// Length of the record [s].
     pub duration_s: f64,
     /// Nominal sample rate [Hz].
@@ -488,6 +511,54 @@ fn validate(r: &Recipe) -> Vec<(String, String)> {
         ("truth.I_cm_kg_m2", r.truth.I_cm_kg_m2),
     ] {
         need(nonneg(v), key, "must be zero or positive");
+    }
+    if let Some(h) = &r.hinged_bob {
+        need(
+            r.camera.is_some(),
+            "hinged_bob",
+            "the hinged bob is made for camera recipes (a [camera] table)",
+        );
+        need(
+            r.truth.d_cm_m == 0.0 && r.truth.I_cm_kg_m2 == 0.0,
+            "truth.d_cm_m",
+            "the hinged bob replaces the fixed one: give its centre and inertia in [hinged_bob] (d_h_m, I_h_kg_m2), not truth.d_cm_m, truth.I_cm_kg_m2",
+        );
+        for (key, v) in [
+            ("hinged_bob.d_h_m", h.d_h_m),
+            ("hinged_bob.I_h_kg_m2", h.I_h_kg_m2),
+            ("hinged_bob.c_h_N_m_s_per_rad", h.c_h_N_m_s_per_rad),
+        ] {
+            need(nonneg(v), key, "must be zero or positive");
+        }
+        need(
+            h.d_h_m > 0.0 || h.I_h_kg_m2 > 0.0,
+            "hinged_bob.d_h_m",
+            "a bob without size or inertia does not swing on its hook",
+        );
+        if let Some(b) = &r.bob {
+            need(
+                h.d_h_m <= b.size_m && h.I_h_kg_m2 <= r.rig.mass_kg * b.size_m * b.size_m,
+                "hinged_bob.d_h_m",
+                "the bob's centre and radius of gyration lie within its size",
+            );
+        }
+    }
+    for run in &r.runs {
+        for (key, v) in [
+            ("phi0_rad", run.phi0_rad),
+            ("phi_dot0_rad_s", run.phi_dot0_rad_s),
+        ] {
+            need(
+                v.is_none() || r.hinged_bob.is_some(),
+                &format!("runs.{}.{key}", run.name),
+                "the bob's own angle needs a [hinged_bob] table",
+            );
+            need(
+                v.is_none_or(f64::is_finite),
+                &format!("runs.{}.{key}", run.name),
+                "must be finite",
+            );
+        }
     }
     if let Some(limits) = &r.limits {
         for (name, range, units) in [

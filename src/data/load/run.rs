@@ -306,6 +306,8 @@ pub(super) fn load_run_meta(ld: &mut Loader, path: &Path) -> RunMeta {
             ("theta", i.theta),
             ("r_dot", i.r_dot),
             ("theta_dot", i.theta_dot),
+            ("phi", i.phi),
+            ("phi_dot", i.phi_dot),
         ] {
             if v.is_some_and(|x| !x.is_finite()) {
                 ld.errors.push(DataError {
@@ -322,6 +324,8 @@ pub(super) fn load_run_meta(ld: &mut Loader, path: &Path) -> RunMeta {
         theta: i.theta,
         r_dot: i.r_dot,
         theta_dot: i.theta_dot,
+        phi: i.phi,
+        phi_dot: i.phi_dot,
     });
     RunMeta {
         kind,

@@ -96,4 +96,6 @@ pub(super) struct InitialTable {
     pub(super) theta: Option<f64>,
     pub(super) r_dot: Option<f64>,
     pub(super) theta_dot: Option<f64>,
+    pub(super) phi: Option<f64>,
+    pub(super) phi_dot: Option<f64>,
 }

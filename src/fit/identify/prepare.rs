@@ -260,8 +260,10 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             // (c_d |v| plays the part of a viscous 2 M / tau).
             ("c_d", None) => big_m / 150.0,
             // A bob a few centimetres across, off the bounds (see bob_bounds).
-            ("d_cm", None) => bob_start.0,
-            ("I_cm", None) => bob_start.1,
+            ("d_cm" | "d_h", None) => bob_start.0,
+            ("I_cm" | "I_h", None) => bob_start.1,
+            // A hook's friction: the bob's swing on it decays in about 60 s.
+            ("c_h", None) => 2.0 * (m * bob_start.0.powi(2) + bob_start.1) / 60.0,
             ("m_s", None) => {
                 // From the bounce frequency when k is known (M = k / omega_r^2),
                 // else a light spring (5 % of the bob): either way off the bound.
@@ -334,8 +336,11 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             });
         }
         let known = &run.meta.initial;
-        let mut initial = vec![rs, 0.0, 0.0, 0.0];
-        let mut initial_free = vec![true; 4];
+        // The spring's (r, theta, r', theta'), then with the hinged bob its (phi, phi').
+        let n_states = model.n_states();
+        let mut initial = vec![0.0; n_states];
+        initial[0] = rs;
+        let mut initial_free = vec![true; n_states];
         for (i, ch) in [(0usize, Channel::Stretch), (1, Channel::Angle)] {
             // A camera run shows both coordinates through its track.
             let shown = match (run.is_camera(), pol) {
@@ -383,10 +388,23 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
                 }
             }
         }
-        for (i, v) in [known.r, known.theta, known.r_dot, known.theta_dot]
-            .iter()
-            .enumerate()
-        {
+        if n_states == 6 {
+            // The bob starts along the spring (what the first frames show of
+            // both); held with the spring's angle when that is held.
+            initial[4] = initial[1];
+            initial[5] = initial[3];
+            initial_free[4] = initial_free[1];
+            initial_free[5] = initial_free[3];
+        }
+        let given = [
+            known.r,
+            known.theta,
+            known.r_dot,
+            known.theta_dot,
+            known.phi,
+            known.phi_dot,
+        ];
+        for (i, v) in given.iter().enumerate().take(n_states) {
             if let Some(v) = v {
                 initial[i] = *v;
                 initial_free[i] = false;

@@ -28,7 +28,7 @@ use crate::model::MarkerPosition;
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
 /// The state's components with the hinge.
-pub(super) const STATE_NAMES: [&str; 6] = ["r", "theta", "r_dot", "theta_dot", "phi", "phi_dot"];
+pub(super) const STATE_NAMES: [&str; 6] = crate::model::STATE_NAMES;
 
 /// Index of phi and phi' in the state.
 pub(super) const PHI: usize = 4;

@@ -1,0 +1,157 @@
+//! The hinged-bob fit benchmark of `springid bench` (issue 27): a 25 s camera
+//! track at 30 frames/s of a slotted mass on a hook (the rig of
+//! `datasets/hook-rig`), fitted with the model that made it.
+
+use super::{median_time, FitBench};
+use crate::data::Channel;
+use crate::fit::dynamic::{
+    fit_dynamic, ChannelData, DynamicFit, DynamicOptions, FitSetup, MarkerOffset, Observation,
+    RunData,
+};
+use crate::fit::identify::{camera_polar, start_value_and_rate};
+use crate::model::{Model, SpringPendulum};
+use crate::sim::{simulate, IntegrationError, Tolerances};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+
+/// The benchmark's model.
+pub const HINGE_MODEL: &str = "truth+hinged-bob+air-drag";
+
+/// Its true parameters (datasets/hook-rig's truth) in the model's order:
+/// `k, Ft, c_r, c_theta, tau_c, c_d, c_h, d_h, I_h, m, m_s, l, g`.
+pub const HINGE_TRUTH: [f64; 13] = [
+    25.6, 0.8, 0.004, 2e-4, 0.0, 0.001, 1e-4, 0.04, 2.1e-4, 0.4, 0.03, 0.35, 9.81,
+];
+
+/// The marker on the bob, from the hook [m], and the tracking noise per axis [m].
+const MARKER_M: f64 = 0.04;
+const NOISE_M: f64 = 1e-3;
+
+/// The physical parameters fitted (indices into [`HINGE_TRUTH`]): all but the rig constants.
+const FREE: [usize; 9] = [0, 1, 2, 3, 4, 5, 6, 7, 8];
+
+/// The camera run: released from rest at 0.4 rad with r0 = 0.17 m, 25 s at
+/// 30 frames/s, seeded white noise; its initial state starts from the first
+/// frames (the bob along the spring), as `fit` starts it.
+pub fn hinged_camera_run(seed: u64) -> Result<RunData, IntegrationError> {
+    let model = SpringPendulum::from_name(HINGE_MODEL).expect("a known model");
+    let times: Vec<f64> = (0..=750).map(|i| i as f64 / 30.0).collect();
+    let tol = Tolerances {
+        rtol: 1e-11,
+        atol: 1e-13,
+        ..Tolerances::default()
+    };
+    let x0 = [0.17, 0.4, 0.0, 0.0, 0.4, 0.0];
+    let traj = simulate(&model, &HINGE_TRUTH, &x0, 0.0, &times, &tol, None)?;
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let normal = Normal::new(0.0, NOISE_M).expect("positive noise level");
+    let (mut ds, mut dp) = (vec![0.0; 12], vec![0.0; 2 * HINGE_TRUTH.len()]);
+    let (mut xs, mut ys) = (vec![], vec![]);
+    for k in 0..times.len() {
+        let x: Vec<f64> = (0..6).map(|i| traj.state(k, i)).collect();
+        let pos = model
+            .marker_position(&x, &HINGE_TRUTH, MARKER_M, &mut ds, &mut dp)
+            .expect("a marker on the bob");
+        xs.push(pos.x_m + normal.sample(&mut rng));
+        ys.push(pos.y_m + normal.sample(&mut rng));
+    }
+    let l = HINGE_TRUTH[11];
+    let (r, theta) = camera_polar(&xs, &ys, (0.0, 0.0), l + MARKER_M);
+    let (r0, r_dot0) = start_value_and_rate(&times, &r);
+    let (theta0, theta_dot0) = start_value_and_rate(&times, &theta);
+    let channel = |name, observes, values| ChannelData {
+        name,
+        observes,
+        values,
+        sigma: NOISE_M,
+    };
+    Ok(RunData {
+        name: "hook-1".into(),
+        time_s: times,
+        channels: vec![
+            channel(Channel::X, Observation::MarkerX, xs),
+            channel(Channel::Y, Observation::MarkerY, ys),
+        ],
+        initial: vec![r0, theta0, r_dot0, theta_dot0, theta0, theta_dot0],
+        initial_free: vec![true; 6],
+        offsets: vec![0.0, 0.0],
+    })
+}
+
+/// The setup: the nine physical parameters free from `identify::prepare`'s
+/// kind of start (k 5 % off, as a label gives it, Ft from the static stretch,
+/// 60 s damping time constants, the bob's centre and radius of gyration a
+/// quarter of its 6 cm size), the marker held as rig.toml gives it.
+pub fn hinged_setup(run: RunData) -> FitSetup {
+    let mut start = HINGE_TRUTH.to_vec();
+    let (m, ms, l, g) = (start[9], start[10], start[11], start[12]);
+    let big_m = m + ms / 3.0;
+    let mu = m + ms / 2.0;
+    let k = 1.05 * HINGE_TRUTH[0];
+    let r_med = crate::signal::median(
+        &camera_polar(
+            &run.channels[0].values,
+            &run.channels[1].values,
+            (0.0, 0.0),
+            l + MARKER_M,
+        )
+        .0,
+    );
+    let (d, inertia) = (0.015, m * 0.015f64.powi(2));
+    start[..9].copy_from_slice(&[
+        k,
+        (mu * g - k * r_med).max(0.0),
+        2.0 * big_m / 60.0,
+        2.0 * big_m * (l + 0.07).powi(2) / 60.0,
+        1e-4 * mu * g * (l + 0.07),
+        big_m / 150.0,
+        2.0 * (m * d * d + inertia) / 60.0,
+        d,
+        inertia,
+    ]);
+    FitSetup {
+        params: start,
+        free: FREE.to_vec(),
+        runs: vec![run],
+        offsets: false,
+        priors: vec![],
+        latency: vec![],
+        marker: Some(MarkerOffset {
+            value: MARKER_M,
+            free: false,
+            lower: -0.06,
+            upper: 0.06,
+        }),
+        limits: vec![],
+    }
+}
+
+/// Time the fit on one thread (`repeats` times, the median), bar 1 s.
+pub fn hinged_fit_bench(
+    repeats: usize,
+    seed: u64,
+    options: &DynamicOptions,
+) -> Result<(FitBench, DynamicFit), IntegrationError> {
+    let model = SpringPendulum::from_name(HINGE_MODEL).expect("a known model");
+    let setup = hinged_setup(hinged_camera_run(seed)?);
+    let one = super::pool(1);
+    let (seconds, fit) = one.install(|| {
+        median_time(repeats.max(1), || {
+            fit_dynamic(&model, &setup, options).expect("the fit starts")
+        })
+    });
+    let row = super::fit_row(
+        (
+            format!(
+                "{HINGE_MODEL}, 1 camera run 25 s @ 30 frames/s (hook-rig truth), 9 parameters + 6 initial states free (phi0, phi'0 among them), marker held"
+            ),
+            1,
+            repeats.max(1),
+        ),
+        ((seconds, 1.0, seconds), "the bar of issue 27: 1 s".into()),
+        (1.0, super::BarOn::Seconds),
+        &fit,
+    );
+    Ok((row, fit))
+}
