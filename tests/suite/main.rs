@@ -32,6 +32,7 @@ mod fit_wild_start;
 mod fuzz_loaders;
 mod garbage_cases;
 mod implausible_rigs;
+mod hinged_bob;
 mod import_readers;
 mod import_real;
 mod independent_climb;
