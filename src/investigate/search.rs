@@ -221,8 +221,8 @@ fn climb(
         let keep = opts.fit_best_candidates.unwrap_or(remaining.len());
         let ctx = candidates::Context {
             ds,
-            estimation_runs: &estimation_runs,
-            seed_values: &seed_values,
+            estimation_runs,
+            seed_values,
             fit_marker,
             opts,
             calibration_of: &calibration_of,
@@ -287,7 +287,7 @@ fn climb(
                     &spec,
                     &scored,
                     RefitOf {
-                        runs: &estimation_runs,
+                        runs: estimation_runs,
                         calibration: calibration.as_ref(),
                         fit_marker,
                         precision,
@@ -494,7 +494,7 @@ fn climb(
             let mut req = request(
                 &spec,
                 estimation_runs.clone(),
-                start_values(Some(&scored.summary), &seed_values),
+                start_values(Some(&scored.summary), seed_values),
                 None,
                 None,
                 fit_marker,
