@@ -281,6 +281,16 @@ def investigate(
     validate: Optional[Names] = None,
     thresholds: Optional[PathLike] = None,
 ) -> Investigation: ...
+def judge(
+    dataset: Union[PathLike, Dataset],
+    model: str,
+    *,
+    start: Optional[Dict[str, float]] = None,
+    held: Optional[Dict[str, float]] = None,
+    stretch_latency: bool = False,
+    validate: Optional[Sequence[str]] = None,
+) -> Dict[str, Any]:
+    """Whether `model` is adequate on `dataset`, judged as `investigate` judges a step."""
 def model_switches() -> List[str]: ...
 def model_parameters(model: str) -> List[Tuple[str, str, bool]]:
     """(name, unit, is a rig constant) in the model's order."""

@@ -608,6 +608,39 @@ fn investigate(
     })
 }
 
+/// Whether `model` is adequate on `dataset`, judged exactly as `investigate`
+/// judges a model of its climb (and as `springid verdict-check` does): the
+/// same run roles, pull-test prior, marker, held-out whitening and guards.
+/// `start`: start values over the physical seeds; `held`: parameters held.
+#[pyfunction]
+#[pyo3(signature = (dataset, model, *, start=None, held=None, stretch_latency=false, validate=None))]
+fn judge<'py>(
+    py: Python<'py>,
+    dataset: &Bound<'py, PyAny>,
+    model: &str,
+    start: Option<BTreeMap<String, f64>>,
+    held: Option<BTreeMap<String, f64>>,
+    stretch_latency: bool,
+    validate: Option<&Bound<'py, PyAny>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let ds = dataset_arg(py, dataset)?
+        .ok_or_else(|| input_error(py, None, "judge: expected a dataset path or Dataset"))?;
+    let spec = springid::investigate::ModelSpec {
+        model: model_arg(py, model)?.name(),
+        stretch_latency,
+        held: held.unwrap_or_default().into_iter().collect(),
+    };
+    let opts = springid::investigate::InvestigateOptions {
+        validate: strings(py, validate, "validate")?,
+        ..Default::default()
+    };
+    let start: Vec<(String, f64)> = start.unwrap_or_default().into_iter().collect();
+    let verdict = py
+        .detach(|| springid::investigate::held_out_verdict(&ds, &spec, &start, &opts))
+        .map_err(|e| input_error(py, None, e))?;
+    results::to_py(py, &verdict)
+}
+
 /// The names of the model switches (`design+<switch>+...`).
 #[pyfunction]
 fn model_switches() -> Vec<&'static str> {
@@ -632,6 +665,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(decay, m)?)?;
     m.add_function(wrap_pyfunction!(calibrate, m)?)?;
     m.add_function(wrap_pyfunction!(investigate, m)?)?;
+    m.add_function(wrap_pyfunction!(judge, m)?)?;
     m.add_function(wrap_pyfunction!(model_switches, m)?)?;
     m.add_function(wrap_pyfunction!(model_parameters, m)?)?;
     m.add_class::<PyDataset>()?;

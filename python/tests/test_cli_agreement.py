@@ -120,6 +120,21 @@ def test_investigate_matches_cli(cli, repo, tmp_path, monkeypatch):
     assert inv.chosen in inv.fits
     assert inv.adequate[inv.chosen]
     assert inv.conclusion in repr(inv)
+    # One judge: `springid.judge` (verdict-check's judge) reaches the climb's
+    # verdict on the first model and on the chosen one, each fitted from the
+    # climb's own estimates of it.
+    steps = inv.to_dict()["steps"]
+    for step in (steps[0], steps[-1]):
+        spec = step["spec"]
+        start = {n: p["value"] for n, p in step["fit"]["parameters"].items() if p["free"]}
+        verdict = springid.judge(
+            DATASET,
+            spec["model"],
+            start=start,
+            held=dict(spec.get("held", [])),
+            stretch_latency=spec["stretch_latency"],
+        )
+        assert verdict["adequate"] == step["adequate"], (spec, verdict["reasons"])
 
     py_out = tmp_path / "py"
     written = inv.write(py_out / "fits", py_out / "reports")

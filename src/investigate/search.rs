@@ -23,7 +23,6 @@
 
 use super::candidates::Precision;
 use super::*;
-use crate::data::Channel;
 
 /// What every climb of one investigation shares.
 #[derive(Clone, Copy)]
@@ -239,45 +238,6 @@ fn climb(
             log.work.fits += 1;
             log.work.warm_started += 1;
         }
-        // Held-out runs: physical parameters held, only the start estimated
-        // (fitted here, judged below).
-        let validate = |solved: &Solved| {
-            let fit = &solved.summary;
-            let held: Vec<(String, f64)> = fit
-                .parameter_order
-                .iter()
-                .map(|n| (n.clone(), fit.parameters[n].value))
-                .chain(fit.marker_m.as_ref().map(|m| (MARKER.to_string(), m.value)))
-                .collect();
-            let latency = fit.latency.get(&Channel::Stretch).map_or(0.0, |p| p.value);
-            validation_runs
-                .iter()
-                .map(|v| {
-                    let req = at_precision(request(
-                        &spec,
-                        vec![v.clone()],
-                        held.clone(),
-                        Some(vec![]),
-                        Some(latency),
-                        false,
-                        opts,
-                    ));
-                    let outcome = fit_and_predict(ds, &req, None).map(|vs| {
-                        // Judged on the residual whitened against the
-                        // estimation's parameter uncertainty (see `heldout`).
-                        let whitened = super::heldout::whitened_residuals(
-                            &req.model,
-                            &solved.fit,
-                            &vs.fit,
-                            &req.options.tol,
-                            opts.dropout_sigmas,
-                        );
-                        (vs, whitened)
-                    });
-                    (v.clone(), outcome)
-                })
-                .collect::<Vec<_>>()
-        };
         // The plain refit (when the robust loss overreaches), then the
         // held-out fits of the fit the step is judged on.
         let judged_fits = || {
@@ -295,10 +255,12 @@ fn climb(
                     opts,
                 )
             });
-            let validations = validate(match &plain {
+            let judged_fit = match &plain {
                 Some(Ok(p)) => p,
                 _ => &scored,
-            });
+            };
+            let validations =
+                judge::fit_held_out(ds, &spec, judged_fit, validation_runs, precision, opts);
             (plain, validations)
         };
         // A model passed by on a ranking fit is all but never adequate: its
@@ -325,168 +287,24 @@ fn climb(
             None => None,
         };
         let solved = plain.as_ref().unwrap_or(&scored);
-        let fit = &solved.summary;
-        let params: Vec<f64> = fit
-            .parameter_order
-            .iter()
-            .map(|n| fit.parameters[n].value)
-            .collect();
-        let (wr, wt) = model.linear_frequencies(&params);
-        let freqs = (wr / std::f64::consts::TAU, wt / std::f64::consts::TAU);
-        let mut runs: Vec<RunReport> = vec![];
-        let mut keep_series = |fr: &FittedRun, role: Role| {
-            let entry = match log.series.iter_mut().position(|s| s.run == fr.name) {
-                Some(i) => &mut log.series[i],
-                None => {
-                    log.series.push(RunSeries {
-                        run: fr.name.clone(),
-                        role,
-                        time_s: fr.time_s.clone(),
-                        channels: fr
-                            .channels
-                            .iter()
-                            .map(|c| SeriesChannel {
-                                name: c.name,
-                                measured: c.measured.clone(),
-                                predicted: BTreeMap::new(),
-                            })
-                            .collect(),
-                    });
-                    log.series.last_mut().expect("just pushed")
-                }
-            };
-            for c in &fr.channels {
-                if let Some(sc) = entry.channels.iter_mut().find(|sc| sc.name == c.name) {
-                    sc.predicted.insert(spec.label(), c.predicted.clone());
-                }
-            }
-        };
+        log.work.fits += validations.len();
+        log.work.warm_started += validations.len();
+        let judge::Judgement {
+            runs,
+            validation_fits,
+            notes,
+            objections,
+            verdict: step_verdict,
+        } = judge::judge(&spec, solved, validations, calibration.as_ref(), opts);
+        log.notes.extend(notes);
         for fr in &solved.runs {
-            keep_series(fr, Role::Estimate);
-            runs.push(RunReport {
-                run: fr.name.clone(),
-                role: Role::Estimate,
-                channels: fr
-                    .channels
-                    .iter()
-                    .filter_map(|c| analyse_channel(&fr.time_s, c, fit.n_estimated, freqs, opts))
-                    .collect(),
-            });
+            keep_series(&mut log.series, &spec, fr, Role::Estimate);
         }
-        for (v, outcome) in validations {
-            log.work.fits += 1;
-            log.work.warm_started += 1;
-            match outcome {
-                Ok((vs, whitened)) => {
-                    if whitened.is_none() {
-                        log.notes.push(format!(
-                            "{}: validation run {v} judged without the parameter uncertainty (no covariance or sensitivities)",
-                            spec.label()
-                        ));
-                    }
-                    for (ri, fr) in vs.runs.iter().enumerate() {
-                        keep_series(fr, Role::Validate);
-                        let judged_channels: Vec<FittedChannel> = fr
-                            .channels
-                            .iter()
-                            .enumerate()
-                            .map(|(ci, c)| FittedChannel {
-                                name: c.name,
-                                measured: c.measured.clone(),
-                                predicted: match &whitened {
-                                    Some(w) => c
-                                        .measured
-                                        .iter()
-                                        .zip(&w[ri][ci])
-                                        .map(|(y, wk)| y - wk)
-                                        .collect(),
-                                    None => c.predicted.clone(),
-                                },
-                                sigma: c.sigma,
-                            })
-                            .collect();
-                        runs.push(RunReport {
-                            run: fr.name.clone(),
-                            role: Role::Validate,
-                            channels: judged_channels
-                                .iter()
-                                .filter_map(|c| {
-                                    analyse_channel(
-                                        &fr.time_s,
-                                        c,
-                                        vs.summary.n_estimated,
-                                        freqs,
-                                        opts,
-                                    )
-                                })
-                                .collect(),
-                        });
-                    }
-                }
-                Err(e) => log.notes.push(format!(
-                    "{}: validation run {v} could not be re-simulated: {e}",
-                    spec.label()
-                )),
-            }
+        for fr in &validation_fits {
+            keep_series(&mut log.series, &spec, fr, Role::Validate);
         }
-        let validation: Vec<&RunReport> =
-            runs.iter().filter(|r| r.role == Role::Validate).collect();
-        let judged = if validation.is_empty() {
-            runs.iter().collect::<Vec<_>>()
-        } else {
-            validation
-        };
-        let failing: Vec<String> = judged
-            .iter()
-            .flat_map(|r| {
-                r.channels
-                    .iter()
-                    .filter(|c| !c.assessment.verdict.adequate)
-                    .map(move |c| {
-                        format!(
-                            "{} {}: {}",
-                            r.run,
-                            c.channel,
-                            c.assessment.verdict.reasons.join("; ")
-                        )
-                    })
-            })
-            .collect();
-        let objections = fit_objections(&model, fit, calibration.as_ref());
-        // Residuals at the noise floor are not enough: the model must explain
-        // the motion and agree with the pull test (see `guards::not_explained`).
-        let mut failing = failing;
-        failing.extend(guards::not_explained(
-            judged.iter().flat_map(|r| {
-                r.channels
-                    .iter()
-                    .map(move |c| (r.run.as_str(), c.channel.as_str(), &c.assessment.statistics))
-            }),
-            &objections,
-        ));
-        let adequate = failing.is_empty() && judged.iter().all(|r| !r.channels.is_empty());
-        let mut verdict = if adequate {
-            format!(
-                "adequate: on the {} run(s) the residuals are at the noise floor and white",
-                if judged.iter().any(|r| r.role == Role::Validate) {
-                    "validation"
-                } else {
-                    "estimation"
-                }
-            )
-        } else {
-            format!("inadequate: {}", failing.join(" | "))
-        };
-        if !objections.is_empty() {
-            verdict.push_str(&format!(
-                "; estimates in question: {}",
-                objections
-                    .iter()
-                    .map(Objection::sentence)
-                    .collect::<Vec<_>>()
-                    .join("; ")
-            ));
-        }
+        let adequate = step_verdict.adequate;
+        let verdict = step_verdict.sentence(&objections);
         if adequate && !converging {
             // Judged adequate on a ranking fit: fit it to convergence from
             // where it stopped, and judge that.
@@ -642,6 +460,35 @@ fn climb(
     }
 
     Ok(steps)
+}
+
+/// Keep a run's measured series (once) and `spec`'s prediction of it.
+fn keep_series(series: &mut Vec<RunSeries>, spec: &ModelSpec, fr: &FittedRun, role: Role) {
+    let entry = match series.iter().position(|s| s.run == fr.name) {
+        Some(i) => &mut series[i],
+        None => {
+            series.push(RunSeries {
+                run: fr.name.clone(),
+                role,
+                time_s: fr.time_s.clone(),
+                channels: fr
+                    .channels
+                    .iter()
+                    .map(|c| SeriesChannel {
+                        name: c.name,
+                        measured: c.measured.clone(),
+                        predicted: BTreeMap::new(),
+                    })
+                    .collect(),
+            });
+            series.last_mut().expect("just pushed")
+        }
+    };
+    for c in &fr.channels {
+        if let Some(sc) = entry.channels.iter_mut().find(|sc| sc.name == c.name) {
+            sc.predicted.insert(spec.label(), c.predicted.clone());
+        }
+    }
 }
 
 /// Why the climb takes a relaxation: the symptoms it answers, its test, the

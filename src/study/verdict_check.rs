@@ -8,7 +8,7 @@
 use crate::data::load_dataset;
 use crate::investigate::{held_out_verdict, InvestigateOptions, ModelSpec};
 use crate::model::{Feature, Model, SpringPendulum};
-use crate::synth::{generate, truth_model, truth_parameters, Recipe, RunRecipe};
+use crate::synth::{generate, truth_model, truth_parameters, Recipe};
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -202,31 +202,10 @@ fn realisation(
     let ds = load_dataset(&dir).map_err(|e| e.to_string());
     let _ = std::fs::remove_dir_all(&dir);
     let ds = ds?;
-    let free: Vec<&RunRecipe> = r
-        .runs
-        .iter()
-        .filter(|x| x.kind == crate::data::RunKind::Free)
-        .collect();
-    let mut validation: Vec<String> = free
-        .iter()
-        .filter(|x| x.role == Some(crate::data::Role::Validate))
-        .map(|x| x.name.clone())
-        .collect();
-    if validation.is_empty() {
-        validation = free
-            .last()
-            .map(|x| vec![x.name.clone()])
-            .unwrap_or_default();
-    }
-    let estimation: Vec<String> = free
-        .iter()
-        .filter(|x| !validation.contains(&x.name))
-        .map(|x| x.name.clone())
-        .collect();
     Ok(specs
         .iter()
         .map(|(_, spec)| {
-            held_out_verdict(&ds, spec, &estimation, &validation, start, opts)
+            held_out_verdict(&ds, spec, start, opts)
                 .ok()
                 .map(|v| v.adequate)
         })

@@ -337,6 +337,8 @@ fn climb_bars(folder: &str, must_have: &[&str], must_lack: &[&str], also: &[&str
         failed.push("bar 5: no chosen model".into());
     }
 
+    failed.extend(one_judge(&tmp.path().join(folder), &inv));
+
     let summary = format!(
         "{folder}: exit {code:?}\n  {}\ntrail:\n{}",
         report.join("\n  "),
@@ -349,6 +351,52 @@ fn climb_bars(folder: &str, must_have: &[&str], must_lack: &[&str], also: &[&str
         failed.len(),
         failed.join("\n  ")
     );
+}
+
+/// One judge (issue 24 item 5, issue 28 item 2): the verdict
+/// `verdict-check` uses (`held_out_verdict`, a fit from the given start
+/// judged on the held-out run) agrees with the climb's verdict on the same
+/// data, for the first model judged and for the last (each fitted from the
+/// climb's own estimates of it).
+fn one_judge(dataset: &Path, inv: &Value) -> Vec<String> {
+    use springid::investigate::{held_out_verdict, InvestigateOptions, ModelSpec};
+    let ds = springid::data::load_dataset(dataset).expect("the copied dataset loads");
+    let steps = inv["steps"].as_array().expect("steps");
+    let mut disagreements = vec![];
+    for step in [steps.first(), steps.last()].into_iter().flatten() {
+        let spec = ModelSpec {
+            model: step["spec"]["model"].as_str().unwrap().to_string(),
+            stretch_latency: step["spec"]["stretch_latency"].as_bool().unwrap(),
+            held: step["spec"]["held"]
+                .as_array()
+                .map(|h| {
+                    h.iter()
+                        .map(|p| (p[0].as_str().unwrap().to_string(), p[1].as_f64().unwrap()))
+                        .collect()
+                })
+                .unwrap_or_default(),
+        };
+        let start: Vec<(String, f64)> = step["fit"]["parameters"]
+            .as_object()
+            .unwrap()
+            .iter()
+            .filter(|(_, p)| p["free"].as_bool() == Some(true))
+            .map(|(n, p)| (n.clone(), p["value"].as_f64().unwrap()))
+            .collect();
+        let verdict = held_out_verdict(&ds, &spec, &start, &InvestigateOptions::default())
+            .unwrap_or_else(|e| panic!("{}: held_out_verdict fails: {e}", spec.model));
+        let climb = step["adequate"].as_bool().unwrap();
+        if verdict.adequate != climb {
+            disagreements.push(format!(
+                "one judge: the climb calls {} {} but held_out_verdict (verdict-check's judge) calls it {}: {:?}",
+                spec.model,
+                if climb { "adequate" } else { "inadequate" },
+                if verdict.adequate { "adequate" } else { "inadequate" },
+                verdict.reasons
+            ));
+        }
+    }
+    disagreements
 }
 
 #[test]
