@@ -70,7 +70,22 @@ pub(super) fn conclude(
             .unwrap_or_default()
     };
     if let Some(step) = chosen_step(steps) {
-        let path: Vec<String> = steps.iter().filter_map(|s| s.added.clone()).collect();
+        // The way there: relaxations added (forward) and terms the backward
+        // check removed, from the first model judged.
+        let path: Vec<String> = steps
+            .iter()
+            .filter_map(|s| match (&s.added, &s.removed) {
+                (Some(a), _) => Some(a.clone()),
+                (None, Some(r)) => Some(format!("without {r}")),
+                _ => None,
+            })
+            .collect();
+        let from = match steps.first() {
+            Some(s) if s.spec.model != "design" => {
+                format!("the fullest model, {},", s.spec.label())
+            }
+            _ => "the design model".to_string(),
+        };
         let refit = final_fit.map_or(String::new(), |f| {
             format!(
                 " Its parameters are reported from its refit on the whole recording ({}), after the choice on the held-out part{}.",
@@ -87,9 +102,11 @@ pub(super) fn conclude(
         });
         let text = format!(
             "The simplest adequate model is {}: on the held-out run(s) its residuals are at the noise floor \
-             and white. It was reached from the design model in {} relaxation(s): {}.{}{}{}",
+             and white. It was reached from {} in {} {}: {}.{}{}{}",
             step.spec.label(),
+            from,
             path.len(),
+            if steps.iter().any(|s| s.removed.is_some()) { "step(s)" } else { "relaxation(s)" },
             if path.is_empty() { "none".to_string() } else { path.join(", then ") },
             refit,
             calibration_words(step),

@@ -40,7 +40,7 @@ pub(super) struct Unneeded {
 }
 
 /// Test every relaxation of the adequate model `ctx.spec` (fitted in
-/// `ctx.scored`, to convergence); the least needed term, if any is not.
+/// `ctx.scored`, to convergence); of the terms not needed, the one whose removal leaves the lowest AIC.
 pub(super) fn check(ctx: &Context, level: f64) -> (Vec<BackwardCheck>, Option<Unneeded>) {
     let fit = &ctx.scored.summary;
     let scale = fit.reduced_chi_square.max(1.0);
@@ -71,7 +71,12 @@ pub(super) fn check(ctx: &Context, level: f64) -> (Vec<BackwardCheck>, Option<Un
             p_value: test.p_value,
             needed,
         });
-        if !needed && worst.as_ref().is_none_or(|w| test.p_value > w.p_value) {
+        // Of the terms the test does not need, the one whose removal leaves
+        // the lowest AIC goes first: where several are each unneeded only
+        // because another stands in for them, the best reduced model decides,
+        // not the order in which p-values near 1 happen to fall.
+        let aic = solved.summary.aic;
+        if !needed && worst.as_ref().is_none_or(|w| aic < w.solved.summary.aic) {
             worst = Some(Unneeded {
                 relaxation: r,
                 spec,
@@ -109,20 +114,44 @@ fn wald_p(ctx: &Context, r: Relaxation, scale: f64) -> Option<f64> {
     (dof > 0).then(|| crate::dist::chi_square_upper_p(w / scale, dof as f64))
 }
 
-/// The chosen model without `r`, fitted to convergence from its solution.
+/// Fits behind each likelihood-ratio check: from the chosen model's
+/// solution and from the physical seeds (see [`refit_without`]).
+pub(super) const STARTS_PER_REFIT: usize = 2;
+
+/// The chosen model without `r`, fitted to convergence twice: from the chosen
+/// model's solution (its other terms where they are) and from the physical
+/// seeds the fullest model starts from; the lower objective is kept. Where
+/// two terms stand in for each other (air drag for radial and pivot damping
+/// on a camera rig, say), the chosen model's solution sits anywhere in a
+/// flat valley between them, and the start from it stays on the side it
+/// came from: the model without the stand-in is then refitted beside the
+/// one without the true term, and the better of the two wins (`check`).
 fn refit_without(ctx: &Context, r: Relaxation) -> Option<(ModelSpec, Solved)> {
     let spec = without_relaxation(ctx.spec, r);
-    let mut req = request(
-        &spec,
-        ctx.estimation_runs.to_vec(),
-        start_values(Some(&ctx.scored.summary), ctx.seed_values),
-        None,
-        None,
-        ctx.fit_marker,
-        ctx.opts,
-    );
-    req.options.first_window_s = None;
     let cal = (ctx.calibration_of)(&spec);
-    let solved = fit_and_predict_from(ctx.ds, &req, cal.as_ref(), Some(&ctx.scored.fit.solved));
-    solved.ok().map(|s| (spec, s))
+    let fit_from = |start: Vec<(String, f64)>, warm: bool| {
+        let mut req = request(
+            &spec,
+            ctx.estimation_runs.to_vec(),
+            start,
+            None,
+            None,
+            ctx.fit_marker,
+            ctx.opts,
+        );
+        req.options.first_window_s = None;
+        let neighbour = warm.then_some(&ctx.scored.fit.solved);
+        fit_and_predict_from(ctx.ds, &req, cal.as_ref(), neighbour).ok()
+    };
+    let warm = fit_from(
+        start_values(Some(&ctx.scored.summary), ctx.seed_values),
+        true,
+    );
+    let fresh = fit_from(ctx.seed_values.to_vec(), false);
+    let best = match (warm, fresh) {
+        (Some(w), Some(f)) if f.summary.objective < w.summary.objective => Some(f),
+        (Some(w), _) => Some(w),
+        (None, f) => f,
+    };
+    best.map(|s| (spec, s))
 }

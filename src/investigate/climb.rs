@@ -94,7 +94,9 @@ pub fn investigate(
     );
     let final_fit = final_fit::after_split(&climbed, &mut steps, opts, &mut notes);
     let chosen = chosen_step(&steps).map(|s| s.spec.label());
-    let (conclusion, best_inadequate) = conclude(&steps, final_fit.as_ref());
+    let (mut conclusion, best_inadequate) = conclude(&steps, final_fit.as_ref());
+    let model_dependence = dependence::model_dependence(&steps, opts.selection_level);
+    conclusion.push_str(&dependence::sentence(&model_dependence));
     let audit = audit(&steps, pull_test.as_ref(), &decays, chosen.is_some());
     let mut provenance = BTreeMap::new();
     provenance.insert("toolkit_version".into(), crate::io::toolkit_version());
@@ -120,6 +122,7 @@ pub fn investigate(
         chosen,
         best_inadequate,
         conclusion,
+        model_dependence,
         rule: opts.thresholds.describe(),
         audit,
         notes,

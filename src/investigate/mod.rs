@@ -42,6 +42,7 @@ mod audit;
 pub mod backward;
 mod candidates;
 mod climb;
+pub mod dependence;
 pub mod evidence;
 pub mod final_fit;
 mod groundwork;

@@ -314,6 +314,11 @@ pub struct Investigation {
     pub best_inadequate: Option<BestInadequate>,
     /// The conclusion in words.
     pub conclusion: String,
+    /// Estimates of the chosen model whose interval excludes their value in
+    /// an adequate model the data could not tell from it (see
+    /// `investigate::dependence`); read `ci95_across_models` for them.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub model_dependence: Vec<super::dependence::ModelDependence>,
     /// The verdict rule in words.
     pub rule: String,
     /// Assumption audit.

@@ -375,7 +375,8 @@ fn climb(
         // An adequate model's every term must be needed (`backward`).
         let (backward, unneeded) = if adequate {
             let (checks, u) = backward::check(&ctx, opts.selection_level);
-            let refits = checks.iter().filter(|c| c.by == "likelihood-ratio").count();
+            let refits = backward::STARTS_PER_REFIT
+                * checks.iter().filter(|c| c.by == "likelihood-ratio").count();
             log.work.fits += refits;
             log.work.warm_started += refits;
             (checks, u)
