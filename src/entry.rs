@@ -448,7 +448,7 @@ pub struct CalibrationOutcome {
     /// The fit.
     pub fit: PullFit,
     /// What `fits/<dataset>/calibration.json` holds (without the envelope).
-    pub body: crate::schema::CalibrationBody,
+    pub body: crate::documents::CalibrationBody,
     /// The same as a JSON value.
     pub document: serde_json::Value,
 }
@@ -479,11 +479,11 @@ pub fn calibrate(
     if let Some(rs) = fit.static_stretch_m {
         estimates.insert("rs".into(), rs.into());
     }
-    let body = crate::schema::CalibrationBody {
+    let body = crate::documents::CalibrationBody {
         dataset: dataset.to_string(),
         estimates,
         pull_test: fit.clone(),
-        provenance: crate::schema::Provenance {
+        provenance: crate::documents::Provenance {
             toolkit_version: crate::io::toolkit_version(),
             input_sha256: inputs.clone(),
             options: calibration_options(opts)

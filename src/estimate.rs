@@ -32,7 +32,7 @@ pub struct Estimate {
     pub ci95_profile: Option<[Option<f64>; 2]>,
     /// Identifiability from the profile, where one was computed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub identifiability: Option<crate::fit::profile::Identifiability>,
+    pub identifiability: Option<Identifiability>,
     /// Whether it was fitted (false: held at `value`), where that applies.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub free: Option<bool>,
@@ -185,3 +185,26 @@ impl<T: Serialize> Document<T> {
 
 /// Estimates by name (the JSON form of every list of named estimates).
 pub type Estimates = BTreeMap<String, Estimate>;
+
+/// How a parameter's profile classifies it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum Identifiability {
+    /// Both sides of the profile are closed (a crossing or a bound), at least one by a crossing.
+    Identifiable,
+    /// A side stays under the threshold as far as searched, or only bounds close it.
+    PracticallyNonIdentifiable,
+    /// The profile is flat: the data do not depend on the parameter once the others adjust.
+    StructurallyNonIdentifiable,
+}
+
+impl Identifiability {
+    /// The classification as written in the JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Identifiability::Identifiable => "identifiable",
+            Identifiability::PracticallyNonIdentifiable => "practically-non-identifiable",
+            Identifiability::StructurallyNonIdentifiable => "structurally-non-identifiable",
+        }
+    }
+}

@@ -1,6 +1,7 @@
 //! Safe output: atomic writes that never destroy earlier results unasked,
 //! and content hashes for provenance.
 
+use serde::Serialize;
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
@@ -49,7 +50,16 @@ impl WriteOutcome {
     }
 }
 
-crate::data::word_enum!(WriteOutcome, "write outcome");
+crate::words::word_enum!(WriteOutcome, "write outcome");
+
+/// One file a command wrote (or found identical and left).
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
+pub struct WrittenFile {
+    /// Path as written.
+    pub path: String,
+    /// "created", "unchanged" or "replaced".
+    pub outcome: WriteOutcome,
+}
 
 /// Write `bytes` to `path` atomically (temporary file in the same folder, then
 /// rename), creating parent folders. An existing file with different content

@@ -3,6 +3,7 @@
 
 use crate::dataset::PyDataset;
 use crate::errors::{data_error, input_error};
+use crate::values::warn_all;
 use numpy::PyReadonlyArray1;
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyString, PyTuple};
@@ -59,22 +60,6 @@ pub fn load_dataset_py(py: Python<'_>, path: &std::path::Path) -> PyResult<Datas
         .map_err(|e| data_error(py, &e))?;
     warn_all(py, &ds.warnings)?;
     Ok(ds)
-}
-
-/// Issue each finding as a `UserWarning`.
-pub fn warn_all(py: Python<'_>, warnings: &[String]) -> PyResult<()> {
-    if warnings.is_empty() {
-        return Ok(());
-    }
-    let warn = py.import("warnings")?.getattr("warn")?;
-    for w in warnings {
-        warn.call1((
-            w.as_str(),
-            py.get_type::<pyo3::exceptions::PyUserWarning>(),
-            2,
-        ))?;
-    }
-    Ok(())
 }
 
 const RIG_KEYS: [&str; 4] = [

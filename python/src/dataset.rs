@@ -2,7 +2,7 @@
 //! `springid.Run`): the loaded folder and SI arrays, with the CLI's summary
 //! as their `repr()`.
 
-use crate::results::{array, to_py};
+use crate::values::{array, to_py};
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;

@@ -8,6 +8,7 @@ mod dataset;
 mod errors;
 mod notebook;
 mod results;
+mod values;
 
 use convert::{
     data_arg, dataset_arg, float_vec, initial_arg, load_dataset_py, named_values, rig_arg,
@@ -296,7 +297,7 @@ fn fit(
         .map_err(|e| call_error(py, &e, None))?;
     if !outcome.summary.converged {
         // Never confident on garbage: a notebook shows warnings, not only fields.
-        convert::warn_all(
+        values::warn_all(
             py,
             &[format!(
                 "springid.fit: the solver did not converge ({}); the values are not an optimum",
@@ -427,14 +428,14 @@ fn decay(
                         vec![arrays],
                     )
                     .map_err(|e| data_error(py, &e))?;
-                    convert::warn_all(py, &ds.warnings)?;
+                    values::warn_all(py, &ds.warnings)?;
                     let the_run = ds.runs[0].clone();
                     (Some(ds), the_run, "arrays".to_string(), BTreeMap::new())
                 }
                 None => {
                     let (the_run, warnings) =
                         springid::entry::run_from_arrays(arrays).map_err(|e| data_error(py, &e))?;
-                    convert::warn_all(py, &warnings)?;
+                    values::warn_all(py, &warnings)?;
                     (None, the_run, "arrays".to_string(), BTreeMap::new())
                 }
             }

@@ -2,27 +2,16 @@
 //! own value; `to_dict()` is the JSON the CLI writes for it, and `repr()` the
 //! text the CLI prints.
 
+use crate::values::{array, to_py};
 use numpy::PyArray1;
 use numpy::PyArray2;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use serde::Serialize;
 use springid::calib::pull::PullFit;
 use springid::data::Channel;
 use springid::entry::{CalibrationOutcome, DecayOutcome, FitOutcome, RunPrediction};
 use springid::fit::identify::{FitSummary, ParamOut};
 use springid::investigate::Investigation;
-
-/// A serialisable value as Python objects, through the CLI's own JSON.
-pub fn to_py<'py>(py: Python<'py>, value: &impl Serialize) -> PyResult<Bound<'py, PyAny>> {
-    let text = serde_json::to_string(value)
-        .map_err(|e| crate::errors::analysis_error(py, format!("cannot serialise: {e}")))?;
-    py.import("json")?.call_method1("loads", (text,))
-}
-
-pub(crate) fn array<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
-    PyArray1::from_slice(py, v)
-}
 
 /// One estimated or held value.
 #[pyclass(name = "Parameter", module = "springid", frozen, skip_from_py_object)]
@@ -612,7 +601,7 @@ impl PyInvestigation {
         )
         .map_err(|e| crate::errors::analysis_error(py, e))?;
         if let Some(why) = &output.resonance_left_out {
-            crate::convert::warn_all(py, &[format!("resonance section left out: {why}")])?;
+            crate::values::warn_all(py, &[format!("resonance section left out: {why}")])?;
         }
         springid::entry::write_investigation(&output, &fits, force).map_err(|e| match e {
             springid::entry::WriteError::Commit(springid::staged::CommitError::WouldReplace(_)) => {

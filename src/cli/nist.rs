@@ -19,7 +19,7 @@ pub fn linear(a: &NistArgs) -> anyhow::Result<()> {
     if a.json {
         let doc = springid::estimate::Document::new(
             springid::estimate::DocumentKind::NistLinear,
-            springid::schema::NistLinearBody { rows },
+            springid::documents::NistLinearBody { rows },
         );
         super::emit(&doc.to_json()?)
     } else {

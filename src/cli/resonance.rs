@@ -321,10 +321,10 @@ pub fn run(a: &ResonanceArgs) -> anyhow::Result<()> {
     })?;
     extra_notes.append(&mut result.report.notes);
     result.report.notes = extra_notes;
-    let document = springid::schema::ResonanceDocument {
+    let document = springid::documents::ResonanceDocument {
         report: result.report.clone(),
         name,
-        provenance: springid::schema::Provenance {
+        provenance: springid::documents::Provenance {
             toolkit_version: springid::io::toolkit_version(),
             input_sha256,
             options,

@@ -248,7 +248,7 @@ pub fn run(a: &SimulateArgs) -> anyhow::Result<()> {
         );
     }
     if a.json {
-        let body = springid::schema::SimulationBody {
+        let body = springid::documents::SimulationBody {
             model: model.name(),
             parameters: named_values(&model, &p),
             initial_state: x0,
@@ -350,7 +350,7 @@ pub fn linearize(a: &LinearizeArgs) -> anyhow::Result<()> {
     }
     let tau = std::f64::consts::TAU;
     if a.json {
-        let body = springid::schema::LinearizationBody {
+        let body = springid::documents::LinearizationBody {
             model: model.name(),
             static_stretch_m: rs,
             omega_r_rad_s: wr,

@@ -123,7 +123,7 @@ impl TryFrom<&str> for Channel {
 
 // Display, serde and the plain-string schema (so the committed schemas and a
 // map keyed by channel are unchanged).
-crate::data::word_enum!(@serde Channel);
+crate::words::word_enum!(@serde Channel);
 
 #[cfg(test)]
 mod tests {

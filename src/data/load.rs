@@ -13,6 +13,7 @@ pub use run::*;
 use tables::*;
 
 use super::error::{DataError, DatasetErrors};
+use super::toml_lines::{key_line, TomlTexts};
 use super::types::*;
 use super::Channel;
 use crate::io::sha256_hex;
@@ -37,6 +38,7 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
         errors: vec![],
         warnings: vec![],
         hashes: BTreeMap::new(),
+        texts: TomlTexts::default(),
     };
     if !root.is_dir() {
         return Err(DatasetErrors(vec![DataError::file(
@@ -156,7 +158,7 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
         input_sha256: ld.hashes,
     };
     // Files that load may still describe an impossible rig or experiment.
-    let found = super::plausibility::check_dataset(&ds);
+    let found = super::plausibility::check_dataset(&ds, &ld.texts);
     if !found.errors.is_empty() {
         return Err(DatasetErrors(found.errors));
     }
@@ -239,29 +241,4 @@ fn check_root_names(root: &Path, ld: &mut Loader) {
             ld.errors.push(DataError::file(root.join(name), message));
         }
     }
-}
-
-/// 1-based line of `key = ...` inside `[table]` of a TOML text (for messages
-/// about values that parse but are out of range).
-pub(super) fn key_line(text: &str, table: &str, key: &str) -> Option<usize> {
-    let mut current = String::new();
-    for (i, line) in text.lines().enumerate() {
-        let t = line.trim();
-        if let Some(h) = t.strip_prefix('[') {
-            current = h.split(']').next().unwrap_or("").trim().to_string();
-            continue;
-        }
-        let Some(rest) = t.strip_prefix(key) else {
-            continue;
-        };
-        let matches_here = current == table && rest.trim_start().starts_with('=');
-        let dotted = format!("{table}.{key}");
-        let matches_dotted = current.is_empty()
-            && t.starts_with(&dotted)
-            && t[dotted.len()..].trim_start().starts_with('=');
-        if matches_here || matches_dotted {
-            return Some(i + 1);
-        }
-    }
-    None
 }

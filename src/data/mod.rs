@@ -5,10 +5,11 @@ mod error;
 mod load;
 pub mod plausibility;
 mod summary;
+mod toml_lines;
 mod types;
 mod units;
-mod words;
 mod write;
+pub use crate::words::UnknownWord;
 pub use channel::{Channel, UnknownChannel};
 pub use error::{DataError, DatasetErrors};
 pub use load::{
@@ -16,8 +17,7 @@ pub use load::{
     MAX_INPUT_BYTES, MIN_RUN_SAMPLES,
 };
 pub use summary::{summarise, tracker_jumps, DatasetSummary, RunSummary, JUMP_THRESHOLD};
+pub use toml_lines::TomlTexts;
 pub use types::*;
 pub use units::{unit_slip_message, unit_slips, UnitSlip, UnitSlipKind};
-pub(crate) use words::word_enum;
-pub use words::UnknownWord;
 pub use write::{camera_csv, run_csv};

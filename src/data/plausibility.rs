@@ -11,10 +11,11 @@
 //! mode (the integrator's work grows with it).
 
 use super::error::DataError;
+use super::toml_lines::TomlTexts;
 use super::types::{Dataset, Run};
 use super::Channel;
 use std::f64::consts::{PI, TAU};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// Largest spring stretch as a multiple of the unstretched length: beyond it a
 /// coil spring is permanently deformed (extension springs are rated for well
@@ -137,16 +138,10 @@ fn line_fit(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
     (sxx > 0.0).then(|| (my - sxy / sxx * mx, sxy / sxx))
 }
 
-/// Line of `key` in a TOML file (read again: only for messages).
-fn toml_line(path: &Path, table: &str, key: &str) -> Option<usize> {
-    let text = std::fs::read_to_string(path).ok()?;
-    super::load::key_line(&text, table, key)
-}
-
-fn rig_error(ds: &Dataset, key: &str, message: String) -> DataError {
+fn rig_error(ds: &Dataset, texts: &TomlTexts, key: &str, message: String) -> DataError {
     let path = ds.root.join("rig.toml");
     DataError {
-        line: toml_line(&path, "rig", key),
+        line: texts.line(&path, "rig", key),
         file: path,
         column: Some(format!("rig.{key}")),
         message,
@@ -154,7 +149,7 @@ fn rig_error(ds: &Dataset, key: &str, message: String) -> DataError {
 }
 
 /// Every check of a loaded dataset.
-pub fn check_dataset(ds: &Dataset) -> Findings {
+pub fn check_dataset(ds: &Dataset, texts: &TomlTexts) -> Findings {
     let mut f = Findings::default();
     let ctx = RigContext::of(ds);
     let rig_path = ds.root.join("rig.toml");
@@ -223,6 +218,7 @@ pub fn check_dataset(ds: &Dataset) -> Findings {
         if rs > limit {
             f.errors.push(rig_error(
                 ds,
+                texts,
                 "mass_kg",
                 format!(
                     "the static stretch (m g - Ft)/k = {rs:.4} m (m = {} kg, k = {:.4} N/m from {}) is more than {limit_why}: the spring cannot hold this bob (mass in grams?)",
@@ -233,9 +229,9 @@ pub fn check_dataset(ds: &Dataset) -> Findings {
             ));
         }
     }
-    check_weight(ds, &ctx, &mut f);
+    check_weight(ds, texts, &ctx, &mut f);
     for run in &ds.runs {
-        let found = check_run(run, &ctx);
+        let found = check_run(run, &ctx, texts);
         f.errors.extend(found.errors);
         f.warnings.extend(found.warnings);
     }
@@ -247,7 +243,7 @@ pub fn check_dataset(ds: &Dataset) -> Findings {
 /// rig's `[nominal]` values and for the line through the pull test each. A
 /// pull test in grams (forces ~100 times the newtons) puts its Ft far above
 /// the weight, or its k far from the nominal one.
-fn check_weight(ds: &Dataset, ctx: &RigContext, f: &mut Findings) {
+fn check_weight(ds: &Dataset, texts: &TomlTexts, ctx: &RigContext, f: &mut Findings) {
     let (Some(m), Some(g)) = (ctx.mass_kg, ctx.gravity_m_s2) else {
         return;
     };
@@ -256,7 +252,7 @@ fn check_weight(ds: &Dataset, ctx: &RigContext, f: &mut Findings) {
     if let (Some(k), Some(ft)) = (ds.nominal.k_n_per_m, ds.nominal.pretension_n) {
         if k > 0.0 && ft >= weight {
             f.errors.push(DataError {
-                line: toml_line(&rig_path, "nominal", "pretension_N"),
+                line: texts.line(&rig_path, "nominal", "pretension_N"),
                 file: rig_path.clone(),
                 column: Some("nominal.pretension_N".into()),
                 message: format!(
@@ -304,7 +300,7 @@ fn meta_path(run: &Run) -> PathBuf {
 }
 
 /// Checks of one run against what the rig allows.
-pub fn check_run(run: &Run, ctx: &RigContext) -> Findings {
+pub fn check_run(run: &Run, ctx: &RigContext, texts: &TomlTexts) -> Findings {
     let mut f = Findings::default();
     let path = &run.path;
     let line = |k: usize| run.lines.get(k).copied().unwrap_or(0);
@@ -451,7 +447,7 @@ pub fn check_run(run: &Run, ctx: &RigContext) -> Findings {
     let init = &run.meta.initial;
     let mp = meta_path(run);
     let init_error = |key: &str, message: String| DataError {
-        line: toml_line(&mp, "initial", key),
+        line: texts.line(&mp, "initial", key),
         file: mp.clone(),
         column: Some(format!("initial.{key}")),
         message,

@@ -95,7 +95,7 @@ impl SensorUnit {
 }
 
 // Serialised as its word (the schema a plain string, as when it was one).
-crate::data::word_enum!(SensorUnit, "sensor unit");
+crate::words::word_enum!(SensorUnit, "sensor unit");
 
 /// value = gain * volts + offset, in `unit`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -220,12 +220,12 @@ impl RunKind {
 }
 
 // Serialised as its word (the schema a plain string, as when it was one).
-crate::data::word_enum!(@serde RunKind);
+crate::words::word_enum!(@serde RunKind);
 
 impl std::str::FromStr for RunKind {
-    type Err = crate::data::UnknownWord;
+    type Err = crate::words::UnknownWord;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        RunKind::parse(s).ok_or_else(|| crate::data::UnknownWord {
+        RunKind::parse(s).ok_or_else(|| crate::words::UnknownWord {
             what: "run kind",
             word: s.to_string(),
             known: RunKind::ALL.iter().map(|k| k.as_str()).collect(),

@@ -295,7 +295,7 @@ impl DampingTerm {
     }
 }
 
-crate::data::word_enum!(DampingTerm, "damping term");
+crate::words::word_enum!(DampingTerm, "damping term");
 
 /// F-test of a nested pair.
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]

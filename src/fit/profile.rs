@@ -104,28 +104,8 @@ pub fn bounded_threshold(d: f64) -> f64 {
 /// that a flat profile is followed far (89 standard errors) in ten refits.
 const STEPS: [f64; 10] = [1.0, 2.0, 3.0, 5.0, 8.0, 13.0, 21.0, 34.0, 55.0, 89.0];
 
-/// How a parameter's profile classifies it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]
-#[serde(rename_all = "kebab-case")]
-pub enum Identifiability {
-    /// Both sides of the profile are closed (a crossing or a bound), at least one by a crossing.
-    Identifiable,
-    /// A side stays under the threshold as far as searched, or only bounds close it.
-    PracticallyNonIdentifiable,
-    /// The profile is flat: the data do not depend on the parameter once the others adjust.
-    StructurallyNonIdentifiable,
-}
-
-impl Identifiability {
-    /// The classification as written in the JSON.
-    pub fn as_str(self) -> &'static str {
-        match self {
-            Identifiability::Identifiable => "identifiable",
-            Identifiability::PracticallyNonIdentifiable => "practically-non-identifiable",
-            Identifiability::StructurallyNonIdentifiable => "structurally-non-identifiable",
-        }
-    }
-}
+/// Where the classification lives: with the estimate shape that carries it.
+pub use crate::estimate::Identifiability;
 
 /// How one side of a profile ends.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, schemars::JsonSchema)]

@@ -69,7 +69,7 @@ impl Format {
 }
 
 // Serialised as its command-line name (the schema a plain string, as when it was one).
-crate::data::word_enum!(Format, "import format");
+crate::words::word_enum!(Format, "import format");
 
 /// Axis of a three-axis gyroscope.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -319,7 +319,7 @@ pub struct ImportReport {
     /// What the reader noticed and did (e.g. times rebuilt from the frame interval).
     pub notes: Vec<String>,
     /// Files written.
-    pub written: Vec<crate::schema::WrittenFile>,
+    pub written: Vec<crate::io::WrittenFile>,
 }
 
 /// Why an import did not happen.
@@ -720,8 +720,8 @@ pub fn import_into(
     }
 }
 
-fn written_file(path: &Path, outcome: WriteOutcome) -> crate::schema::WrittenFile {
-    crate::schema::WrittenFile {
+fn written_file(path: &Path, outcome: WriteOutcome) -> crate::io::WrittenFile {
+    crate::io::WrittenFile {
         path: path.display().to_string(),
         outcome,
     }

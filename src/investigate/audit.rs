@@ -58,7 +58,7 @@ pub(super) fn conclude(
             .map(|b| {
                 // The report's one number style (uncertainty by the PDG rule, the
                 // value to its place): a fixed two decimals printed "30.60 +- 0.00".
-                use crate::report::format::fmt_value_unc;
+                use crate::numfmt::fmt_value_unc;
                 format!(
                     " Its dynamic k = {} beside the pull test's {}: {:+.2} % ({:.1} combined standard errors).",
                     fmt_value_unc(b.dynamic_value.0, b.dynamic_value.1.unwrap_or(f64::NAN), "N/m"),
@@ -150,7 +150,7 @@ pub(super) fn conclude(
 
 /// The intervals to believe for an inadequate model, in a sentence.
 fn robust_sentence(estimates: &[MisfitEstimate]) -> String {
-    use crate::report::format::fmt_value_unc;
+    use crate::numfmt::fmt_value_unc;
     let listed: Vec<String> = estimates
         .iter()
         .filter_map(|e| {
@@ -325,7 +325,7 @@ pub(super) fn audit(
             l.fit.latency.get(&Channel::Stretch).map(|p| {
                 format!(
                     "estimated ultrasonic latency {}",
-                    crate::report::format::fmt_value_unc(
+                    crate::numfmt::fmt_value_unc(
                         p.value * 1e3,
                         p.std_err.map_or(f64::NAN, |s| s * 1e3),
                         "ms"

@@ -134,7 +134,7 @@ impl Calibration {
             .map(|(i, (n, v))| {
                 // The report's one number style (value rounded to its standard error).
                 let se = self.covariance[i][i].sqrt();
-                format!("{n} = {}", crate::report::format::fmt_value_unc(*v, se, ""))
+                format!("{n} = {}", crate::numfmt::fmt_value_unc(*v, se, ""))
             })
             .collect();
         format!("{law} ({})", values.join(", "))

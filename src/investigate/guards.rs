@@ -266,7 +266,7 @@ impl Objection {
                 NonPhysicalKind::NegativeLatency => format!(
                     "{parameter} = {} is negative: the sensor would read before the motion happens",
                     match std_err {
-                        Some(s) => crate::report::format::fmt_value_unc(value * 1e3, s * 1e3, "ms"),
+                        Some(s) => crate::numfmt::fmt_value_unc(value * 1e3, s * 1e3, "ms"),
                         None => format!("{:.2} ms", value * 1e3),
                     }
                 ),

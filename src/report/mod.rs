@@ -16,7 +16,8 @@ pub mod decay_views;
 pub mod figures;
 pub mod fit_text;
 pub mod font;
-pub mod format;
+/// The number style, kept where every layer can use it.
+pub use crate::numfmt as format;
 pub mod html;
 pub mod investigation;
 pub mod markdown;

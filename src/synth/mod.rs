@@ -7,18 +7,23 @@
 //! drop-outs, latency, sampling jitter), so no fit is trivially perfect. Every
 //! true value is written to TRUTH.toml beside the data.
 
-pub mod camera;
+mod camera;
+mod files;
 mod generate;
 mod recipe;
+mod toml_files;
+mod truth;
 
-pub use generate::{
-    file_stream, generate, truth_model, truth_parameters, Generated, GeneratedFile, RunTruth,
-    JITTER_CLIP_FRACTION, TIME_DECIMALS, VOLTS_DECIMALS,
+pub use files::{
+    file_stream, Generated, GeneratedFile, RunTruth, JITTER_CLIP_FRACTION, POSITION_DECIMALS,
+    TIME_DECIMALS, VOLTS_DECIMALS,
 };
+pub use generate::generate;
 pub use recipe::{
     load_recipe, parse_recipe, EffectsRecipe, NominalRecipe, PullTestRecipe, Recipe, RigRecipe,
     RunRecipe, SensorRecipe, SensorTablesRecipe, SensorsRecipe, TableRecipe, TruthRecipe,
 };
+pub use truth::{camera_truth_model, camera_truth_parameters, truth_model, truth_parameters};
 
 use crate::io::{sha256_hex, write_output, OutputError, WriteOutcome};
 use serde::Serialize;

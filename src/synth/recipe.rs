@@ -318,7 +318,7 @@ impl RunFormat {
 
 // Read from the recipe as its word: an unknown one is refused with the words
 // allowed, at its line.
-crate::data::word_enum!(RunFormat, "run format");
+crate::words::word_enum!(RunFormat, "run format");
 
 /// A channel a recipe's run records, by the recipe's short word.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -353,7 +353,7 @@ impl RecipeChannel {
     }
 }
 
-crate::data::word_enum!(RecipeChannel, "recipe channel");
+crate::words::word_enum!(RecipeChannel, "recipe channel");
 
 impl RunRecipe {
     /// Whether a channel is recorded.

@@ -4,6 +4,7 @@ mod adequacy_signals;
 mod adequacy_stats;
 mod adequacy_verdict;
 mod api_request;
+mod architecture;
 mod calib_craig;
 mod calib_linear;
 mod calib_pull;

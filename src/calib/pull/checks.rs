@@ -68,14 +68,14 @@ pub(super) fn linearity_test(
         format!(
             "{} detected: k2 = {}, p = {}; the linear-spring assumption does not hold at this data's precision",
             if k2 > 0.0 { "stiffening" } else { "softening" },
-            crate::report::format::fmt_value_unc(k2, se, "N/m^2"),
-            crate::report::format::fmt_p_value(p)
+            crate::numfmt::fmt_value_unc(k2, se, "N/m^2"),
+            crate::numfmt::fmt_p_value(p)
         )
     } else {
         format!(
             "no significant curvature: k2 = {}, p = {}; the linear-spring assumption holds at this data's precision",
-            crate::report::format::fmt_value_unc(k2, se, "N/m^2"),
-            crate::report::format::fmt_p_value(p)
+            crate::numfmt::fmt_value_unc(k2, se, "N/m^2"),
+            crate::numfmt::fmt_p_value(p)
         )
     };
     Ok(Some(LinearityTest {

@@ -144,7 +144,7 @@ impl PullMethod {
     }
 }
 
-crate::data::word_enum!(PullMethod, "pull-test method");
+crate::words::word_enum!(PullMethod, "pull-test method");
 
 /// Full pull-test result (serialises to `fits/<dataset>/calibration.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]

@@ -79,6 +79,7 @@ pub fn load_calibration_table(path: &Path) -> Result<CalibrationTable, DatasetEr
         errors: vec![],
         warnings: vec![],
         hashes: BTreeMap::new(),
+        texts: TomlTexts::default(),
     };
     match load_calibration_table_into(&mut ld, path) {
         Some(t) if ld.errors.is_empty() => Ok(t),

@@ -9,6 +9,8 @@ pub(super) struct Loader {
     pub(super) errors: Vec<DataError>,
     pub(super) warnings: Vec<String>,
     pub(super) hashes: BTreeMap<String, String>,
+    /// The TOML texts read, for the lines of later messages.
+    pub(super) texts: TomlTexts,
 }
 
 impl Loader {
@@ -65,7 +67,10 @@ impl Loader {
     ) -> Option<(T, String)> {
         let text = self.read(path)?;
         match toml::from_str::<T>(&text) {
-            Ok(v) => Some((v, text)),
+            Ok(v) => {
+                self.texts.insert(path, text.clone());
+                Some((v, text))
+            }
             Err(e) => {
                 let line = e
                     .span()

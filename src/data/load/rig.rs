@@ -31,6 +31,7 @@ pub fn load_rig(path: &Path) -> Result<RigInfo, DatasetErrors> {
         errors: vec![],
         warnings: vec![],
         hashes: BTreeMap::new(),
+        texts: TomlTexts::default(),
     };
     let info = ld
         .parse_toml::<RigFile>(path)

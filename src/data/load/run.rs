@@ -12,12 +12,14 @@ pub fn load_run(path: &Path, sensors: &Sensors) -> Result<(Run, Vec<String>), Da
         errors: vec![],
         warnings: vec![],
         hashes: BTreeMap::new(),
+        texts: TomlTexts::default(),
     };
     match load_run_into(&mut ld, path, sensors, true, None) {
         Some(run) if ld.errors.is_empty() => {
             let found = crate::data::plausibility::check_run(
                 &run,
                 &crate::data::plausibility::RigContext::default(),
+                &ld.texts,
             );
             if !found.errors.is_empty() {
                 return Err(DatasetErrors(found.errors));

@@ -39,19 +39,19 @@ impl std::error::Error for UnknownWord {}
 macro_rules! word_enum {
     ($t:ty, $what:literal) => {
         impl std::str::FromStr for $t {
-            type Err = $crate::data::UnknownWord;
+            type Err = $crate::words::UnknownWord;
             fn from_str(s: &str) -> Result<Self, Self::Err> {
                 <$t>::ALL
                     .into_iter()
                     .find(|v| v.as_str() == s)
-                    .ok_or_else(|| $crate::data::UnknownWord {
+                    .ok_or_else(|| $crate::words::UnknownWord {
                         what: $what,
                         word: s.to_string(),
                         known: <$t>::ALL.iter().map(|v| v.as_str()).collect(),
                     })
             }
         }
-        $crate::data::word_enum!(@serde $t);
+        $crate::words::word_enum!(@serde $t);
     };
     (@serde $t:ty) => {
         impl std::fmt::Display for $t {
@@ -91,17 +91,38 @@ pub(crate) use word_enum;
 
 #[cfg(test)]
 mod tests {
-    use crate::data::SensorUnit;
+    /// A made-up enum of fixed words (the leaf knows no enum of the format).
+    #[derive(Debug, Clone, Copy, PartialEq, Eq)]
+    enum Unit {
+        Deg,
+        Rad,
+        Mm,
+        M,
+    }
+
+    impl Unit {
+        const ALL: [Unit; 4] = [Unit::Deg, Unit::Rad, Unit::Mm, Unit::M];
+        fn as_str(self) -> &'static str {
+            match self {
+                Unit::Deg => "deg",
+                Unit::Rad => "rad",
+                Unit::Mm => "mm",
+                Unit::M => "m",
+            }
+        }
+    }
+
+    crate::words::word_enum!(Unit, "sensor unit");
 
     #[test]
     fn words_round_trip_and_unknown_ones_are_named() {
-        for u in SensorUnit::ALL {
+        for u in Unit::ALL {
             let json = serde_json::to_string(&u).unwrap();
             assert_eq!(json, format!("\"{}\"", u.as_str()));
-            assert_eq!(serde_json::from_str::<SensorUnit>(&json).unwrap(), u);
-            assert_eq!(u.as_str().parse::<SensorUnit>(), Ok(u));
+            assert_eq!(serde_json::from_str::<Unit>(&json).unwrap(), u);
+            assert_eq!(u.as_str().parse::<Unit>(), Ok(u));
         }
-        let e = "cm".parse::<SensorUnit>().unwrap_err();
+        let e = "cm".parse::<Unit>().unwrap_err();
         assert_eq!(
             e.to_string(),
             "unknown sensor unit 'cm': expected one of deg, rad, mm, m"
@@ -110,10 +131,7 @@ mod tests {
 
     #[test]
     fn display_keeps_table_widths_and_schema_is_a_string() {
-        assert_eq!(format!("[{:<5}]", SensorUnit::Mm), "[mm   ]");
-        assert_eq!(
-            schemars::schema_for!(SensorUnit),
-            schemars::schema_for!(String)
-        );
+        assert_eq!(format!("[{:<5}]", Unit::Mm), "[mm   ]");
+        assert_eq!(schemars::schema_for!(Unit), schemars::schema_for!(String));
     }
 }
