@@ -5,6 +5,7 @@ use pyo3::types::PyList;
 use springid::data::DatasetErrors;
 use springid::entry::CallError;
 use springid::fit::identify::IdentifyError;
+use springid::investigate::{ErrorKind, InvestigateError};
 
 fn class<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyAny>> {
     py.import("springid._errors")?.getattr(name)
@@ -108,5 +109,16 @@ pub fn call_error(py: Python<'_>, e: &CallError, file: Option<&str>) -> PyErr {
         CallError::Decay(_) | CallError::Pull(_) => input_error(py, file, e),
         CallError::Missing(_) => input_error(py, None, e),
         _ => analysis_error(py, e),
+    }
+}
+
+/// An investigation that could not run, classed by its type as the CLI
+/// classes it: bad input (`InputError`, `ModelError`) or no result from valid
+/// input (`AnalysisError`).
+pub fn investigate_error(py: Python<'_>, e: &InvestigateError) -> PyErr {
+    match (e, e.kind()) {
+        (InvestigateError::Identify(i), _) => identify_error(py, i),
+        (_, ErrorKind::BadInput) => input_error(py, None, e),
+        (_, ErrorKind::NoResult) => analysis_error(py, e),
     }
 }

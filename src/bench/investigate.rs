@@ -67,7 +67,7 @@ pub fn investigate_bench(
             &scratch.join("reports"),
             "bench",
         )
-        .map_err(|e| InvestigateError::Setup(format!("building the outputs: {e}")))?;
+        .map_err(|e| crate::investigate::InvestigateFailure::Outputs(e.to_string()))?;
         total_t.push(t0.elapsed().as_secs_f64());
         last = Some(inv);
     }

@@ -83,12 +83,11 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
     let made_from = super::outputs::fingerprint("investigate", &options, &ds.input_sha256);
     super::outputs::refuse_before_work(&fits.join("investigation.json"), &made_from, a.force)?;
     opts.progress = Some(super::progress::step);
-    let inv = investigate(&ds, &opts).map_err(|e| match e {
-        // Data without information are not bad input: the analysis cannot give a result (exit 1).
-        springid::investigate::InvestigateError::NotIdentifiable(why) => {
-            anyhow::anyhow!(why)
-        }
-        other => BadInput(other.to_string()).into(),
+    // The error's type says whose fault it is: bad input (exit 2), or valid
+    // input without a trustworthy result (exit 1).
+    let inv = investigate(&ds, &opts).map_err(|e| match e.kind() {
+        springid::investigate::ErrorKind::BadInput => BadInput(e.to_string()).into(),
+        springid::investigate::ErrorKind::NoResult => anyhow::anyhow!(e),
     })?;
     super::progress::step("resonance of the chosen model, report and figures");
     let output = springid::entry::investigation_output(&ds, &inv, &fits, &reports, &made_from)?;

@@ -407,7 +407,7 @@ pub fn held_out_verdict(
             &req.options.tol,
             opts.dropout_sigmas,
         )
-        .ok_or_else(|| InvestigateError::Setup("no covariance for the held-out test".into()))?;
+        .ok_or(InvestigateFailure::NoHeldOutCovariance)?;
         for (ri, fr) in vs.runs.iter().enumerate() {
             for (ci, c) in fr.channels.iter().enumerate() {
                 let judged = FittedChannel {

@@ -17,7 +17,7 @@ pub fn investigate(
     let mut notes: Vec<String> = vec![];
     opts.thresholds
         .validate()
-        .map_err(|e| InvestigateError::Setup(format!("verdict thresholds: {e}")))?;
+        .map_err(|e| InvestigateInputError::Thresholds(e.to_string()))?;
 
     // 1-3. Sensor calibrations, the pull test, the decay runs.
     let Groundwork {
@@ -56,9 +56,7 @@ pub fn investigate(
     };
     for v in &validation_runs {
         if !ds.runs.iter().any(|r| &r.name == v) {
-            return Err(InvestigateError::Setup(format!(
-                "no run '{v}' to validate on"
-            )));
+            return Err(InvestigateInputError::NoSuchValidationRun(v.clone()).into());
         }
     }
     let estimation_runs: Vec<String> = {
@@ -79,15 +77,12 @@ pub fn investigate(
         }
     };
     // One recording is enough (see `split::split_alone`).
-    let why = "no other run to estimate from, and the validation run cannot be split in time";
     let (split_dataset, estimation_runs, validation_runs, splits) =
         split::split_alone(ds, estimation_runs, validation_runs, opts.split_fraction)
-            .map_err(|e| InvestigateError::Setup(format!("{why}: {e}")))?;
+            .map_err(|e| InvestigateInputError::CannotSplit(e.to_string()))?;
     let (recorded, ds) = (ds, split_dataset.as_ref().unwrap_or(ds));
     if estimation_runs.is_empty() {
-        return Err(InvestigateError::Setup(
-            "no free run with both channels to estimate from (declare role = \"estimate\" in a run's TOML)".into(),
-        ));
+        return Err(InvestigateInputError::NoEstimationRun.into());
     }
     let mu_g_l = match (
         ds.rig.mass_kg,

@@ -349,16 +349,121 @@ pub struct DecaySignal {
     pub values: Vec<f64>,
 }
 
-/// Why an investigation could not run.
+/// Why an investigation could not run. [`InvestigateError::kind`] says
+/// whether the input was at fault (the CLI's exit 2, Python's `InputError`)
+/// or the analysis could not give a result from valid input (exit 1,
+/// `AnalysisError`).
 #[derive(Debug, thiserror::Error)]
 pub enum InvestigateError {
-    /// Nothing to estimate from.
-    #[error("{0}")]
-    Setup(String),
-    /// A fit could not start.
+    /// The dataset or the options do not allow an investigation.
+    #[error(transparent)]
+    Input(#[from] InvestigateInputError),
+    /// A fit could not start (bad input) or the solver refused its setup.
     #[error(transparent)]
     Identify(#[from] crate::fit::identify::IdentifyError),
     /// The estimation runs carry no information (pure noise, no motion).
     #[error("{0}")]
     NotIdentifiable(String),
+    /// A computation failed on valid input.
+    #[error(transparent)]
+    Failed(#[from] InvestigateFailure),
+}
+
+/// What is wrong with the input of an investigation.
+#[derive(Debug, thiserror::Error)]
+pub enum InvestigateInputError {
+    /// The verdict thresholds are out of range.
+    #[error("verdict thresholds: {0}")]
+    Thresholds(String),
+    /// A validation run named that the dataset does not have.
+    #[error("no run '{0}' to validate on")]
+    NoSuchValidationRun(String),
+    /// One recording only, and it cannot be split in time.
+    #[error("no other run to estimate from, and the validation run cannot be split in time: {0}")]
+    CannotSplit(String),
+    /// No run to estimate from.
+    #[error("no free run with both channels to estimate from (declare role = \"estimate\" in a run's TOML)")]
+    NoEstimationRun,
+}
+
+/// A computation of an investigation that failed on valid input.
+#[derive(Debug, thiserror::Error)]
+pub enum InvestigateFailure {
+    /// The fitted model could not be simulated again for its predictions.
+    #[error("re-simulation failed: {0}")]
+    Resimulation(String),
+    /// The pull test's covariance gives no prior (not positive definite).
+    #[error("pull-test prior: {0}")]
+    PullTestPrior(String),
+    /// The held-out run's sensitivities give no covariance to whiten with.
+    #[error("no covariance for the held-out test")]
+    NoHeldOutCovariance,
+    /// A fitted run is not in the dataset it was fitted from.
+    #[error("run {0} vanished from the dataset")]
+    FittedRunMissing(String),
+    /// A fitted channel is not in the run it was fitted from.
+    #[error("run {run} has no channel {channel}")]
+    FittedChannelMissing {
+        /// Run name.
+        run: String,
+        /// The channel's name.
+        channel: String,
+    },
+    /// The outputs (documents, report, figures) could not be built.
+    #[error("building the outputs: {0}")]
+    Outputs(String),
+}
+
+/// Whose fault an error is: it decides the exit code and the exception.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ErrorKind {
+    /// The input is at fault (exit 2; Python `InputError`).
+    BadInput,
+    /// Valid input, no trustworthy result (exit 1; Python `AnalysisError`).
+    NoResult,
+}
+
+impl InvestigateError {
+    /// Whose fault the error is.
+    pub fn kind(&self) -> ErrorKind {
+        use crate::fit::identify::IdentifyError;
+        match self {
+            InvestigateError::Input(_) => ErrorKind::BadInput,
+            InvestigateError::Identify(IdentifyError::Fit(_)) => ErrorKind::NoResult,
+            InvestigateError::Identify(_) => ErrorKind::BadInput,
+            InvestigateError::NotIdentifiable(_) | InvestigateError::Failed(_) => {
+                ErrorKind::NoResult
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod error_kind_tests {
+    use super::*;
+    use crate::fit::identify::IdentifyError;
+
+    #[test]
+    fn input_errors_are_bad_input_and_failures_are_no_result() {
+        let bad = [
+            InvestigateError::from(InvestigateInputError::NoEstimationRun),
+            InvestigateInputError::NoSuchValidationRun("free9".into()).into(),
+            InvestigateError::Identify(IdentifyError::NoRuns("none".into())),
+        ];
+        for e in bad {
+            assert_eq!(e.kind(), ErrorKind::BadInput, "{e}");
+        }
+        let no_result = [
+            InvestigateError::from(InvestigateFailure::Resimulation("step too small".into())),
+            InvestigateFailure::NoHeldOutCovariance.into(),
+            InvestigateError::NotIdentifiable("no motion".into()),
+        ];
+        for e in no_result {
+            assert_eq!(e.kind(), ErrorKind::NoResult, "{e}");
+        }
+        assert_eq!(
+            InvestigateError::from(InvestigateFailure::Resimulation("x".into())).to_string(),
+            "re-simulation failed: x"
+        );
+    }
 }

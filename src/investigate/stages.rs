@@ -71,7 +71,7 @@ pub(super) fn fit_and_predict_from(
             .insert("priors".into(), cal.describe());
     }
     let predicted = predictions(&req.model, &fit.solved, &req.options.tol)
-        .map_err(|e| InvestigateError::Setup(format!("re-simulation failed: {}", e.reason)))?;
+        .map_err(|e| InvestigateFailure::Resimulation(e.reason))?;
     let runs = fit
         .solved
         .runs
@@ -107,7 +107,7 @@ pub(super) fn prepare_with_prior(
     if let Some(cal) = calibration {
         let priors = cal
             .priors(&req.model)
-            .map_err(|e| InvestigateError::Setup(format!("pull-test prior: {e}")))?;
+            .map_err(|e| InvestigateFailure::PullTestPrior(e.to_string()))?;
         prepared.setup.priors.extend(priors);
     }
     Ok(prepared)
@@ -341,13 +341,18 @@ pub(super) fn plain_refit(
     // The same model with another loss: the robust fit is its neighbour.
     let mut plain = fit_and_predict_from(&clean, &req, calibration, Some(&robust.fit.solved))?;
     for fr in &mut plain.runs {
-        let full = ds.runs.iter().find(|r| r.name == fr.name).ok_or_else(|| {
-            InvestigateError::Setup(format!("run {} vanished from the dataset", fr.name))
-        })?;
+        let full = ds
+            .runs
+            .iter()
+            .find(|r| r.name == fr.name)
+            .ok_or_else(|| InvestigateFailure::FittedRunMissing(fr.name.clone()))?;
         for c in &mut fr.channels {
-            let measured = full.channel(c.name).ok_or_else(|| {
-                InvestigateError::Setup(format!("run {} has no channel {}", fr.name, c.name))
-            })?;
+            let measured =
+                full.channel(c.name)
+                    .ok_or_else(|| InvestigateFailure::FittedChannelMissing {
+                        run: fr.name.clone(),
+                        channel: c.name.to_string(),
+                    })?;
             c.predicted = interpolate_at(&fr.time_s, &c.predicted, &full.time_s);
             c.measured = measured.to_vec();
         }
