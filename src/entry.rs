@@ -670,3 +670,30 @@ pub fn resonance_of_chosen(
         .map(Some)
         .map_err(|e| e.to_string())
 }
+
+/// The refusal every front door (the CLI's `fit` and `investigate`,
+/// [`crate::identify`], Python's `fit` and `investigate`) makes of data in
+/// the wrong unit: the message naming each slip, when there is one.
+pub fn unit_slip_refusal(ds: &Dataset) -> Option<String> {
+    let slips = crate::data::unit_slips(ds);
+    (!slips.is_empty()).then(|| crate::data::unit_slip_message(&slips))
+}
+
+/// The refusal every front door makes when every run to estimate from
+/// shows no motion above its noise: no parameter can be identified (not bad
+/// input: the analysis has no result, the CLI's exit 1).
+pub fn no_motion_refusal(ds: &Dataset, runs: &[String]) -> Option<String> {
+    let silent: Vec<String> = runs
+        .iter()
+        .filter_map(|name| ds.runs.iter().find(|r| &r.name == name))
+        .filter_map(|r| {
+            crate::data::plausibility::no_motion(r).map(|why| format!("{}: {why}", r.name))
+        })
+        .collect();
+    (!runs.is_empty() && silent.len() == runs.len()).then(|| {
+        format!(
+            "not identifiable from these data: every run to estimate from shows no motion above its noise, so no parameter can be identified and nothing is reported as a result:\n  {}",
+            silent.join("\n  ")
+        )
+    })
+}

@@ -287,6 +287,7 @@ fn fit(
             .collect::<PyResult<_>>()?,
         options,
     };
+    refuse(py, &ds, &req.runs)?;
     let boot = BootstrapOptions {
         replicates: bootstrap,
         seed,
@@ -567,6 +568,25 @@ fn calibrate(
     Ok(PyCalibration { outcome })
 }
 
+/// The refusals every front door makes (`springid::entry`): data in the
+/// wrong unit (`InputError`), and no motion above the noise in every run to
+/// estimate from (`AnalysisError`, the CLI's exit 1). `runs` empty: the
+/// dataset's estimation runs.
+fn refuse(py: Python<'_>, ds: &springid::data::Dataset, runs: &[String]) -> PyResult<()> {
+    if let Some(message) = springid::entry::unit_slip_refusal(ds) {
+        return Err(input_error(py, None, message));
+    }
+    let runs = if runs.is_empty() {
+        springid::fit::identify::estimation_runs(ds)
+    } else {
+        runs.to_vec()
+    };
+    match springid::entry::no_motion_refusal(ds, &runs) {
+        Some(message) => Err(analysis_error(py, message)),
+        None => Ok(()),
+    }
+}
+
 /// The whole loop on a dataset (calibrations, decays, the model climb,
 /// adequacy on held-out runs); returns the investigation without writing files.
 #[pyfunction]
@@ -579,6 +599,8 @@ fn investigate(
 ) -> PyResult<PyInvestigation> {
     let ds = dataset_arg(py, dataset)?
         .ok_or_else(|| input_error(py, None, "investigate: expected a dataset path or Dataset"))?;
+    let all_runs: Vec<String> = ds.runs.iter().map(|r| r.name.clone()).collect();
+    refuse(py, &ds, &all_runs)?;
     let mut opts = springid::investigate::InvestigateOptions {
         validate: strings(py, validate, "validate")?,
         ..Default::default()
@@ -593,7 +615,7 @@ fn investigate(
     }
     let inv = py
         .detach(|| springid::investigate::investigate(&ds, &opts))
-        .map_err(|e| input_error(py, None, e))?;
+        .map_err(|e| errors::investigate_error(py, &e))?;
     // The fingerprint `springid investigate` records with the same options,
     // so that the files `write` puts down are the command line's.
     let options = springid::entry::investigation_options(

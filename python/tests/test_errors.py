@@ -122,3 +122,26 @@ def test_degree_looking_angles_warn():
     with pytest.warns(UserWarning, match="look like degrees"):
         with pytest.raises(springid.ModelError):
             springid.fit(frame, model="no-such-model", rig=RIG)
+
+
+def _silent_frame():
+    # The CLI test's silent run (tests/suite/cli_exit_codes.rs): a +-1 noise
+    # pattern at the sensors' levels about the static stretch, no motion.
+    i = np.arange(3001, dtype=np.uint64)
+    e = ((i * np.uint64(2654435761)) % np.uint64(1000)).astype(float) / 500.0 - 1.0
+    return {"time_s": i.astype(float) * 0.01, "stretch_m": 0.0696 + 3e-4 * e, "angle_rad": -2e-3 * e}
+
+
+def test_no_motion_is_refused_as_the_cli_refuses_it(repo, tmp_path):
+    # The refusal lives in springid::entry, shared with `springid fit` and
+    # `investigate` (exit 1) and springid::identify: no result, so an
+    # AnalysisError, not bad input.
+    with pytest.raises(springid.AnalysisError, match="no motion above its noise"):
+        springid.fit(_silent_frame(), model="design", rig=RIG)
+    (tmp_path / "runs").mkdir()
+    (tmp_path / "rig.toml").write_text((repo / "datasets" / "craig-2017" / "rig.toml").read_text())
+    f = _silent_frame()
+    rows = "".join(f"{t:.4f},{r:.6f},{a:.6f}\n" for t, r, a in zip(f["time_s"], f["stretch_m"], f["angle_rad"]))
+    (tmp_path / "runs" / "quiet.csv").write_text("time_s,stretch_m,angle_rad\n" + rows)
+    with pytest.raises(springid.AnalysisError, match="no motion above its noise"):
+        springid.investigate(tmp_path)

@@ -132,27 +132,16 @@ pub enum ApiError {
 /// refuses): runs the dataset does not have, data that look like the wrong
 /// units, and runs that show no motion above their noise.
 pub fn identify(dataset: &Dataset, request: &Request) -> Result<FitOutcome, ApiError> {
-    let slips = crate::data::unit_slips(dataset);
-    if !slips.is_empty() {
-        return Err(ApiError::UnitSlip(crate::data::unit_slip_message(&slips)));
+    if let Some(message) = crate::entry::unit_slip_refusal(dataset) {
+        return Err(ApiError::UnitSlip(message));
     }
     let runs = if request.identify.runs.is_empty() {
         crate::fit::identify::estimation_runs(dataset)
     } else {
         request.identify.runs.clone()
     };
-    let silent: Vec<String> = runs
-        .iter()
-        .filter_map(|name| dataset.runs.iter().find(|r| &r.name == name))
-        .filter_map(|r| {
-            crate::data::plausibility::no_motion(r).map(|why| format!("{}: {why}", r.name))
-        })
-        .collect();
-    if !runs.is_empty() && silent.len() == runs.len() {
-        return Err(ApiError::Fit(CallError::NotIdentifiable(format!(
-            "not identifiable from these data: every run to estimate from shows no motion above its noise: {}",
-            silent.join("; ")
-        ))));
+    if let Some(message) = crate::entry::no_motion_refusal(dataset, &runs) {
+        return Err(ApiError::Fit(CallError::NotIdentifiable(message)));
     }
     let extras = FitExtras {
         limits: request.limits.clone(),

@@ -219,26 +219,19 @@ pub fn stop_on_unit_slips(ds: &springid::data::Dataset, accept: bool) -> anyhow:
         }
         return Ok(());
     }
-    Err(BadInput(springid::data::unit_slip_message(&slips)).into())
+    match springid::entry::unit_slip_refusal(ds) {
+        Some(message) => Err(BadInput(message).into()),
+        None => Ok(()),
+    }
 }
 
 /// Runs that carry no information (no motion above the noise on any channel):
 /// when every fitted run is such, no parameter can be identified (exit 1).
 pub fn refuse_uninformative(ds: &springid::data::Dataset, runs: &[String]) -> anyhow::Result<()> {
-    let silent: Vec<String> = runs
-        .iter()
-        .filter_map(|name| ds.runs.iter().find(|r| &r.name == name))
-        .filter_map(|r| {
-            springid::data::plausibility::no_motion(r).map(|why| format!("{}: {why}", r.name))
-        })
-        .collect();
-    if !runs.is_empty() && silent.len() == runs.len() {
-        anyhow::bail!(
-            "not identifiable from these data: every run to estimate from shows no motion above its noise, so no parameter can be identified and nothing is reported as a result:\n  {}",
-            silent.join("\n  ")
-        );
+    match springid::entry::no_motion_refusal(ds, runs) {
+        Some(message) => anyhow::bail!(message),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 pub fn run(a: &FitArgs) -> anyhow::Result<()> {
