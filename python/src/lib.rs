@@ -8,6 +8,7 @@ mod dataset;
 mod errors;
 mod notebook;
 mod results;
+mod values;
 
 use convert::{
     data_arg, dataset_arg, float_vec, initial_arg, load_dataset_py, named_values, rig_arg,
@@ -286,6 +287,7 @@ fn fit(
             .collect::<PyResult<_>>()?,
         options,
     };
+    refuse(py, &ds, &req.runs)?;
     let boot = BootstrapOptions {
         replicates: bootstrap,
         seed,
@@ -296,7 +298,7 @@ fn fit(
         .map_err(|e| call_error(py, &e, None))?;
     if !outcome.summary.converged {
         // Never confident on garbage: a notebook shows warnings, not only fields.
-        convert::warn_all(
+        values::warn_all(
             py,
             &[format!(
                 "springid.fit: the solver did not converge ({}); the values are not an optimum",
@@ -427,14 +429,14 @@ fn decay(
                         vec![arrays],
                     )
                     .map_err(|e| data_error(py, &e))?;
-                    convert::warn_all(py, &ds.warnings)?;
+                    values::warn_all(py, &ds.warnings)?;
                     let the_run = ds.runs[0].clone();
                     (Some(ds), the_run, "arrays".to_string(), BTreeMap::new())
                 }
                 None => {
                     let (the_run, warnings) =
                         springid::entry::run_from_arrays(arrays).map_err(|e| data_error(py, &e))?;
-                    convert::warn_all(py, &warnings)?;
+                    values::warn_all(py, &warnings)?;
                     (None, the_run, "arrays".to_string(), BTreeMap::new())
                 }
             }
@@ -566,6 +568,25 @@ fn calibrate(
     Ok(PyCalibration { outcome })
 }
 
+/// The refusals every front door makes (`springid::entry`): data in the
+/// wrong unit (`InputError`), and no motion above the noise in every run to
+/// estimate from (`AnalysisError`, the CLI's exit 1). `runs` empty: the
+/// dataset's estimation runs.
+fn refuse(py: Python<'_>, ds: &springid::data::Dataset, runs: &[String]) -> PyResult<()> {
+    if let Some(message) = springid::entry::unit_slip_refusal(ds) {
+        return Err(input_error(py, None, message));
+    }
+    let runs = if runs.is_empty() {
+        springid::fit::identify::estimation_runs(ds)
+    } else {
+        runs.to_vec()
+    };
+    match springid::entry::no_motion_refusal(ds, &runs) {
+        Some(message) => Err(analysis_error(py, message)),
+        None => Ok(()),
+    }
+}
+
 /// The whole loop on a dataset (calibrations, decays, the model climb,
 /// adequacy on held-out runs); returns the investigation without writing files.
 #[pyfunction]
@@ -578,6 +599,8 @@ fn investigate(
 ) -> PyResult<PyInvestigation> {
     let ds = dataset_arg(py, dataset)?
         .ok_or_else(|| input_error(py, None, "investigate: expected a dataset path or Dataset"))?;
+    let all_runs: Vec<String> = ds.runs.iter().map(|r| r.name.clone()).collect();
+    refuse(py, &ds, &all_runs)?;
     let mut opts = springid::investigate::InvestigateOptions {
         validate: strings(py, validate, "validate")?,
         ..Default::default()
@@ -592,7 +615,7 @@ fn investigate(
     }
     let inv = py
         .detach(|| springid::investigate::investigate(&ds, &opts))
-        .map_err(|e| input_error(py, None, e))?;
+        .map_err(|e| errors::investigate_error(py, &e))?;
     // The fingerprint `springid investigate` records with the same options,
     // so that the files `write` puts down are the command line's.
     let options = springid::entry::investigation_options(
@@ -637,8 +660,8 @@ fn judge<'py>(
     let start: Vec<(String, f64)> = start.unwrap_or_default().into_iter().collect();
     let verdict = py
         .detach(|| springid::investigate::held_out_verdict(&ds, &spec, &start, &opts))
-        .map_err(|e| input_error(py, None, e))?;
-    results::to_py(py, &verdict)
+        .map_err(|e| errors::investigate_error(py, &e))?;
+    values::to_py(py, &verdict)
 }
 
 /// The names of the model switches (`design+<switch>+...`).

@@ -11,7 +11,7 @@ pub fn investigate(
     let mut notes: Vec<String> = vec![];
     opts.thresholds
         .validate()
-        .map_err(|e| InvestigateError::Setup(format!("verdict thresholds: {e}")))?;
+        .map_err(|e| InvestigateInputError::Thresholds(e.to_string()))?;
 
     // 1-3. Sensor calibrations, the pull test, the decay runs.
     let Groundwork {

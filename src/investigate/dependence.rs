@@ -129,7 +129,7 @@ pub(super) fn model_dependence(steps: &[ModelStep], level: f64) -> Vec<ModelDepe
 
 /// The sentence the conclusion carries (empty when nothing depends).
 pub(super) fn sentence(dependence: &[ModelDependence]) -> String {
-    use crate::report::format::{fmt_ci, fmt_p_value, fmt_sig, fmt_value_unc};
+    use crate::numfmt::{fmt_ci, fmt_p_value, fmt_sig, fmt_value_unc};
     if dependence.is_empty() {
         return String::new();
     }

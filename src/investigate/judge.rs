@@ -88,9 +88,7 @@ pub(super) fn footing(
     };
     for v in &validation_runs {
         if !ds.runs.iter().any(|r| &r.name == v) {
-            return Err(InvestigateError::Setup(format!(
-                "no run '{v}' to validate on"
-            )));
+            return Err(InvestigateInputError::NoSuchValidationRun(v.clone()).into());
         }
     }
     let estimation_runs: Vec<String> = {
@@ -108,14 +106,11 @@ pub(super) fn footing(
                 .collect()
         }
     };
-    let why = "no other run to estimate from, and the validation run cannot be split in time";
     let (split_dataset, estimation_runs, validation_runs, splits) =
         split::split_alone(ds, estimation_runs, validation_runs, opts.split_fraction)
-            .map_err(|e| InvestigateError::Setup(format!("{why}: {e}")))?;
+            .map_err(|e| InvestigateInputError::CannotSplit(e.to_string()))?;
     if estimation_runs.is_empty() {
-        return Err(InvestigateError::Setup(
-            "no free run with both channels to estimate from (declare role = \"estimate\" in a run's TOML)".into(),
-        ));
+        return Err(InvestigateInputError::NoEstimationRun.into());
     }
     let rig = &ds.rig;
     let mu_g_l = match (rig.mass_kg, rig.gravity_m_s2, rig.unstretched_length_m) {
