@@ -266,6 +266,7 @@ pub fn dataset_from_arrays(
         runs: out,
         warnings,
         input_sha256: BTreeMap::new(),
+        hand_starts: vec![],
     })
 }
 

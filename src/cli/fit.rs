@@ -83,6 +83,10 @@ pub struct FitArgs {
     /// a fit stopped by it did not converge (exit 1).
     #[arg(long)]
     max_iter: Option<u64>,
+    /// Keep the frames before a hand release (by default a run that starts in the
+    /// experimenter's hand is fitted from its release; `check` lists such runs).
+    #[arg(long)]
+    keep_start: bool,
 }
 
 /// `huber`, `huber:2.5`, `cauchy`, `cauchy:3`.
@@ -161,6 +165,7 @@ fn result_options(a: &FitArgs) -> Vec<(&'static str, String)> {
     .into_iter()
     // Only when given, so fits made without it keep their names.
     .chain(a.max_iter.map(|n| ("max_iter", n.to_string())))
+    .chain(a.keep_start.then(|| ("keep_start", "true".to_string())))
     .collect()
 }
 
@@ -261,7 +266,7 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
     if a.max_iter == Some(0) {
         return Err(BadInput("--max-iter must be at least 1".into()).into());
     }
-    let ds = load_dataset(&a.dataset)?;
+    let mut ds = load_dataset(&a.dataset)?;
     // Named by what made it (model and an options tag), so a fit with other
     // options never collides with another fit or with `investigate`'s files;
     // a refusal to replace it is decided here, before the work.
@@ -277,6 +282,7 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
     super::outputs::refuse_before_work(&path, &made_from, a.force)?;
     require_rig_keys(&ds, &FIT_RIG_KEYS, "fit")?;
     stop_on_unit_slips(&ds, a.accept_units)?;
+    ds.exclude_hand_starts(a.keep_start);
     values.extend(fixed.iter().cloned());
     // --start values are fitted from there (prepare holds every value it is
     // given unless the free list names it).

@@ -34,6 +34,10 @@ pub struct InvestigateArgs {
     /// selection) instead of the two that screen best.
     #[arg(long)]
     fit_all_candidates: bool,
+    /// Keep the frames before a hand release (by default a run that starts in the
+    /// experimenter's hand is fitted from its release; `check` lists such runs).
+    #[arg(long)]
+    keep_start: bool,
 }
 
 /// The list of files the last investigation wrote (its stale ones are removed
@@ -55,9 +59,10 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
         springid::staged::recover(&fits)?;
     }
     super::progress::step("loading the dataset");
-    let ds = load_dataset(&a.dataset)?;
+    let mut ds = load_dataset(&a.dataset)?;
     super::fit::require_rig_keys(&ds, &super::fit::FIT_RIG_KEYS, "investigate")?;
     stop_on_unit_slips(&ds, a.accept_units)?;
+    ds.exclude_hand_starts(a.keep_start);
     super::fit::refuse_uninformative(
         &ds,
         &ds.runs.iter().map(|r| r.name.clone()).collect::<Vec<_>>(),
@@ -78,6 +83,9 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
     );
     if a.fit_all_candidates {
         options.push(("fit_all_candidates", "true".into()));
+    }
+    if a.keep_start {
+        options.push(("keep_start", "true".into()));
     }
     let reports = a.reports_dir.join(&name);
     let made_from = super::outputs::fingerprint("investigate", &options, &ds.input_sha256);

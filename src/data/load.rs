@@ -154,6 +154,7 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
         runs,
         warnings: ld.warnings,
         input_sha256: ld.hashes,
+        hand_starts: vec![],
     };
     // Files that load may still describe an impossible rig or experiment.
     let found = super::plausibility::check_dataset(&ds);

@@ -4,6 +4,7 @@ mod channel;
 mod error;
 mod load;
 pub mod plausibility;
+pub mod release;
 mod summary;
 mod types;
 mod units;

@@ -30,6 +30,10 @@ pub struct RunSummary {
     /// Camera runs: frames where the tracker leapt (see [`tracker_jumps`]).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tracker_jumps: Option<Vec<usize>>,
+    /// The frames before a hand release, when the run starts in the
+    /// experimenter's hand (see [`super::release`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub hand_start: Option<super::release::HandStart>,
 }
 
 /// Multiple of the robust spread of the prediction errors beyond which a
@@ -172,6 +176,7 @@ pub fn summarise(ds: &Dataset) -> DatasetSummary {
             rig.insert(k.to_string(), v);
         }
     }
+    let hand_starts = ds.detect_hand_starts();
     let runs = ds
         .runs
         .iter()
@@ -195,6 +200,7 @@ pub fn summarise(ds: &Dataset) -> DatasetSummary {
                     (Some(x), Some(y)) => Some(tracker_jumps(&run.time_s, x, y)),
                     _ => None,
                 },
+                hand_start: hand_starts.iter().find(|h| h.run == run.name).cloned(),
             }
         })
         .collect();
@@ -278,6 +284,9 @@ impl DatasetSummary {
                     }
                 ));
             }
+        }
+        for h in self.runs.iter().filter_map(|r| r.hand_start.as_ref()) {
+            s.push_str(&format!("  hand release: {}\n", h.check_sentence()));
         }
         for w in &self.warnings {
             s.push_str(&format!("  warning: {w}\n"));

@@ -412,4 +412,8 @@ pub struct Dataset {
     pub warnings: Vec<String>,
     /// SHA-256 of every file read, keyed by path relative to `root`.
     pub input_sha256: std::collections::BTreeMap<String, String>,
+    /// Runs found to start in the experimenter's hand, and whether those
+    /// frames were left out ([`Dataset::exclude_hand_starts`]; empty when
+    /// that was not asked for).
+    pub hand_starts: Vec<super::release::HandStart>,
 }

@@ -212,6 +212,7 @@ mod tests {
             }],
             warnings: vec![],
             input_sha256: Default::default(),
+            hand_starts: vec![],
         }
     }
 

@@ -396,6 +396,49 @@ pub struct DynamicFit {
     pub total_iterations: u64,
     /// Total evaluations over all stages.
     pub total_evaluations: usize,
+    /// The starts tried, when the fit was checked against the first cycle
+    /// (camera runs; `fit::identify` fills it).
+    pub multistart: Option<MultiStart>,
+}
+
+/// One start of a checked fit.
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
+pub struct StartTried {
+    /// Where it started.
+    pub label: String,
+    /// k at the start [N/m].
+    pub k_start: f64,
+    /// k at its solution [N/m].
+    pub k: f64,
+    /// Objective at its solution.
+    pub objective: f64,
+    /// Reduced chi-square of its last stage.
+    pub reduced_chi_square: f64,
+    /// RMS of the weighted residuals over the first swing cycle.
+    pub first_cycle_rms: f64,
+    /// RMS of the weighted residuals over the whole records.
+    pub record_rms: f64,
+    /// Whether its last stage converged.
+    pub converged: bool,
+    /// Why it could not be fitted, when it could not.
+    pub failed: Option<String>,
+    /// Whether it reached the chosen solution (objective and k).
+    pub agrees: bool,
+    /// Whether it is the fit kept.
+    pub chosen: bool,
+}
+
+/// The multi-start table of a checked fit.
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
+pub struct MultiStart {
+    /// Length of the first swing cycle checked [s].
+    pub first_cycle_s: f64,
+    /// Whether the fit from the first start followed the first cycle (no restarts then).
+    pub first_cycle_followed: bool,
+    /// Starts that reached the chosen solution.
+    pub agreed: usize,
+    /// Every start tried, the first one first.
+    pub starts: Vec<StartTried>,
 }
 
 /// Fit `setup` with horizon continuation. Not converging is reported in the
@@ -491,6 +534,7 @@ pub fn fit_dynamic(
                 stages,
                 total_iterations,
                 total_evaluations,
+                multistart: None,
             });
         }
         // Grow the window at least geometrically, and straight to where the

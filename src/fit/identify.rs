@@ -3,6 +3,7 @@
 //! `fits/<dataset>/<model>.json`.
 
 mod prepare;
+mod starts;
 
 pub use prepare::*;
 
@@ -227,6 +228,14 @@ pub struct FitSummary {
     /// residuals are coloured (an inadequate model), where `std_err` does not.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub robust_std_err: BTreeMap<String, f64>,
+    /// Runs that started in the experimenter's hand: where each was
+    /// released and whether the frames before it were left out.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub hand_held_start: Vec<crate::data::release::HandStart>,
+    /// The starts tried (camera runs): the fit checked against the first
+    /// cycle, restarts when it did not follow it, how many agreed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub multistart: Option<super::dynamic::MultiStart>,
     /// Where the inputs came from.
     pub provenance: Provenance,
 }
@@ -399,7 +408,7 @@ pub fn solve(
 ) -> Result<DynamicFit, IdentifyError> {
     let mut options = req.options.clone();
     options.lm.loss = req.loss;
-    Ok(fit_dynamic(model, &prepared.setup, &options)?)
+    Ok(starts::fit_checked(model, &prepared.setup, &options)?)
 }
 
 /// Gather the JSON summary of a solved fit.
@@ -676,6 +685,13 @@ pub fn summarise(
         prefit: None,
         profiles: None,
         robust_std_err: robust_std_errors(req, prepared, fit),
+        hand_held_start: ds
+            .hand_starts
+            .iter()
+            .filter(|h| prepared.setup.runs.iter().any(|r| r.name == h.run))
+            .cloned()
+            .collect(),
+        multistart: fit.multistart.clone(),
         provenance: Provenance {
             toolkit_version: crate::io::toolkit_version(),
             input_sha256: ds.input_sha256.clone(),

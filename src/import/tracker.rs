@@ -27,6 +27,14 @@ fn base_name(h: &str) -> String {
 
 pub fn read(path: &Path, opts: &Options) -> Result<Imported, Vec<DataError>> {
     let (text, _, latin1) = read_text(path)?;
+    // Tracker's project file is XML; its data export is a table.
+    let project = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("trk"))
+        || text.trim_start().starts_with("<?xml");
+    if project {
+        return super::trk::read(path, opts);
+    }
     let table = parse_table(
         path,
         &text,

@@ -485,6 +485,7 @@ fn ds_without_runs(ds: &Dataset) -> Dataset {
         runs: vec![],
         warnings: vec![],
         input_sha256: ds.input_sha256.clone(),
+        hand_starts: vec![],
     }
 }
 

@@ -31,6 +31,7 @@ mod fit_recovery;
 mod fit_wild_start;
 mod fuzz_loaders;
 mod garbage_cases;
+mod hand_release;
 mod hinged_bob;
 mod implausible_rigs;
 mod import_readers;
