@@ -59,6 +59,39 @@ pub fn start_value_and_rate(t: &[f64], y: &[f64]) -> (f64, f64) {
     }
 }
 
+/// Amplitude of the line at `f` [Hz] in `y` (a one-bin Fourier projection of
+/// the mean-removed record; irregular times are fine).
+fn line_amplitude(t: &[f64], y: &[f64], f: f64) -> f64 {
+    let mean = y.iter().sum::<f64>() / y.len().max(1) as f64;
+    let w = std::f64::consts::TAU * f;
+    let (mut c, mut s) = (0.0, 0.0);
+    for (ti, yi) in t.iter().zip(y) {
+        c += (yi - mean) * (w * ti).cos();
+        s += (yi - mean) * (w * ti).sin();
+    }
+    2.0 * c.hypot(s) / y.len().max(1) as f64
+}
+
+/// When the stretch's strongest line `f` sits at twice the swing's `fs`
+/// (within 7.5 %), the strongest line outside that band if it holds at least
+/// a fifth of the amplitude: the bounce. `None` keeps `f` (a rig tuned to
+/// 2:1 has its bounce there; the restarts of `starts` try the other line).
+pub(super) fn bounce_beside_swing_harmonic(t: &[f64], r: &[f64], f: f64, fs: f64) -> Option<f64> {
+    if (f / (2.0 * fs) - 1.0).abs() > 0.075 {
+        return None;
+    }
+    let candidates = [
+        dominant_frequency_hz(t, r, (0.3, 1.85 * fs)),
+        dominant_frequency_hz(t, r, (2.15 * fs, 10.0)),
+    ];
+    let best = candidates
+        .into_iter()
+        .flatten()
+        .map(|c| (c, line_amplitude(t, r, c)))
+        .max_by(|a, b| a.1.total_cmp(&b.1))?;
+    (best.1 >= 0.2 * line_amplitude(t, r, f)).then_some(best.0)
+}
+
 /// Build the fit setup: weights, initial states and physics-based starting values.
 pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, IdentifyError> {
     let model = &req.model;
@@ -224,13 +257,32 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
                 let (run, stretch) = stretch_runs.first().ok_or_else(|| {
                     IdentifyError::NoStart("k".into(), "no stretch channel to read the bounce frequency from; give [nominal] k_N_per_m or --start k=...".into())
                 })?;
-                let f =
+                let mut f =
                     dominant_frequency_hz(&run.time_s, stretch, (0.3, 10.0)).ok_or_else(|| {
                         IdentifyError::NoStart(
                             "k".into(),
                             "no bounce peak in the stretch spectrum".into(),
                         )
                     })?;
+                // A camera track's stretch carries the swing's second
+                // harmonic (the centrifugal pull and g (1 - cos theta)); a
+                // wide swing makes it the strongest line.
+                let swing = runs
+                    .iter()
+                    .zip(&polar)
+                    .find(|(r, _)| r.name == run.name && r.is_camera())
+                    .and_then(|(_, p)| p.as_ref())
+                    .and_then(|(_, th)| dominant_frequency_hz(&run.time_s, th, (0.1, 10.0)));
+                if let Some(fs) = swing {
+                    if let Some(other) = bounce_beside_swing_harmonic(&run.time_s, stretch, f, fs) {
+                        warnings.push(format!(
+                            "the stretch's strongest line {f:.3} Hz of run {} is the swing's second harmonic \
+                             (swing {fs:.3} Hz): k started from the next line, {other:.3} Hz",
+                            run.name
+                        ));
+                        f = other;
+                    }
+                }
                 warnings.push(format!(
                     "k started from the bounce frequency {f:.3} Hz of run {}",
                     run.name

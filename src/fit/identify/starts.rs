@@ -9,7 +9,8 @@
 //! its first cycle not at all. So after the fit the first swing cycle is
 //! checked: its weighted residuals' RMS must be within
 //! [`FIRST_CYCLE_FACTOR`] of the whole record's (or at noise level, below
-//! [`FIRST_CYCLE_NOISE_RMS`]). When it is not, the fit is restarted from
+//! [`FIRST_CYCLE_NOISE_RMS`]), and the fitted initial angle within
+//! [`START_ANGLE_RAD`] of what the first frames show. When it is not, the fit is restarted from
 //! other phases of the initial state (at rest; the rates reversed) and from
 //! the bounce line's harmonics (k for half and twice the frequency), and
 //! the fit with the least objective is kept. Every start tried is reported,
@@ -25,6 +26,26 @@ pub const FIRST_CYCLE_FACTOR: f64 = 2.0;
 
 /// ... or at most this (three noise sigmas RMS: a first cycle at noise level).
 pub const FIRST_CYCLE_NOISE_RMS: f64 = 3.0;
+
+/// Largest difference [rad] between a camera run's fitted initial angle and
+/// the angle its first frames show (the polar track's local quadratic) for
+/// the fit to count as following its start.
+pub const START_ANGLE_RAD: f64 = 0.05;
+
+/// Largest |fitted - shown| initial angle over the camera runs whose angle
+/// was estimated from their first frames.
+fn start_angle_miss(setup: &FitSetup, fit: &DynamicFit) -> f64 {
+    setup
+        .runs
+        .iter()
+        .zip(&fit.initial_states)
+        .filter(|(r, _)| {
+            r.initial_free.get(1) == Some(&true)
+                && r.channels.iter().any(|c| c.observes == Observation::MarkerX)
+        })
+        .map(|(r, x)| (x[1] - r.initial[1]).abs())
+        .fold(0.0, f64::max)
+}
 
 /// Two starts agree when their objectives differ by less than this fraction
 /// (and by less than one chi-square unit, whichever is larger) and their k by
@@ -161,7 +182,8 @@ pub(super) fn fit_checked(
     }
     let tol = options.tol;
     let check = first_cycle_rms(model, &first, &tol);
-    let follows = check.is_none_or(|(f, a, _)| f <= FIRST_CYCLE_NOISE_RMS || f <= FIRST_CYCLE_FACTOR * a);
+    let follows = check.is_none_or(|(f, a, _)| f <= FIRST_CYCLE_NOISE_RMS || f <= FIRST_CYCLE_FACTOR * a)
+        && start_angle_miss(setup, &first) <= START_ANGLE_RAD;
     let first_result = Ok(first);
     let mut rows = vec![row("from the first frames and the bounce line", model, setup, &first_result, &tol)];
     let mut fits = vec![first_result];
