@@ -162,7 +162,11 @@ fn robust_line(rows: &[[f64; 2]], b: &[f64], fit_from: usize) -> Option<(Vec<f64
 }
 
 /// The polar track of a run about the pivot: rho (distance) and theta.
-fn polar_track(run: &Run, length_m: Option<f64>, pivot: (f64, f64)) -> Option<(Vec<f64>, Vec<f64>)> {
+fn polar_track(
+    run: &Run,
+    length_m: Option<f64>,
+    pivot: (f64, f64),
+) -> Option<(Vec<f64>, Vec<f64>)> {
     match (&run.x_m, &run.y_m, &run.stretch_m, &run.angle_rad) {
         (Some(x), Some(y), _, _) => Some(
             x.iter()
@@ -218,7 +222,9 @@ pub fn detect_hand_start(
         swing_b.push(add);
         scale.push((pdd.abs(), add.abs() * p));
     }
-    let fit_from = (centres.len() / 10).max((1.0 / dt) as usize).min(centres.len() / 2);
+    let fit_from = (centres.len() / 10)
+        .max((1.0 / dt) as usize)
+        .min(centres.len() / 2);
     let (res_r, sd_r) = robust_line(&radial_rows, &radial_b, fit_from)?;
     let (res_s, sd_s) = robust_line(&swing_rows, &swing_b, fit_from)?;
     let miss: Vec<f64> = (0..centres.len())

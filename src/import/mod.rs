@@ -745,7 +745,9 @@ fn notice_run(ds: &crate::data::Dataset, mut report: ImportReport) -> ImportRepo
         .into_iter()
         .find(|h| h.run == report.run)
     {
-        report.notes.push(format!("hand release: {}", h.check_sentence()));
+        report
+            .notes
+            .push(format!("hand release: {}", h.check_sentence()));
     }
     report
 }

@@ -36,7 +36,10 @@ struct Element {
 
 impl Element {
     fn attr(&self, key: &str) -> Option<&str> {
-        self.attrs.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
+        self.attrs
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
     }
     /// The `<property name=...>` child of this element (or of its `<object>`).
     fn property(&self, name: &str) -> Option<&Element> {
@@ -106,10 +109,13 @@ fn parse_xml(text: &str) -> Result<Element, (usize, String)> {
         } else if rest.starts_with("</") {
             let end = skip_to(">").ok_or((line_at(i), "unclosed end tag".into()))?;
             let name = text[i + 2..end - 1].trim();
-            let done = stack.pop().filter(|e| e.name == name && stack.len() > 0).ok_or((
-                line_at(i),
-                format!("</{name}> does not close the open element"),
-            ))?;
+            let done = stack
+                .pop()
+                .filter(|e| e.name == name && stack.len() > 0)
+                .ok_or((
+                    line_at(i),
+                    format!("</{name}> does not close the open element"),
+                ))?;
             stack.last_mut().expect("root stays").children.push(done);
             i = end;
         } else {
@@ -129,13 +135,19 @@ fn parse_xml(text: &str) -> Result<Element, (usize, String)> {
             };
             let mut a = inner[name_end..].trim();
             while !a.is_empty() {
-                let eq = a.find('=').ok_or((el.line, format!("bad attribute in <{}>", el.name)))?;
+                let eq = a
+                    .find('=')
+                    .ok_or((el.line, format!("bad attribute in <{}>", el.name)))?;
                 let key = a[..eq].trim().to_string();
                 let v = a[eq + 1..].trim_start();
-                let quote = v.chars().next().filter(|c| *c == '"' || *c == '\'').ok_or((
-                    el.line,
-                    format!("attribute {key} of <{}> is not quoted", el.name),
-                ))?;
+                let quote = v
+                    .chars()
+                    .next()
+                    .filter(|c| *c == '"' || *c == '\'')
+                    .ok_or((
+                        el.line,
+                        format!("attribute {key} of <{}> is not quoted", el.name),
+                    ))?;
                 let close = v[1..]
                     .find(quote)
                     .ok_or((el.line, format!("attribute {key} is not closed")))?;
@@ -220,12 +232,18 @@ pub fn read(path: &Path, opts: &Options) -> Result<Imported, Vec<DataError>> {
     if !panel.class().ends_with("TrackerPanel") {
         return Err(err(
             panel.line,
-            format!("the XML holds a {} and no TrackerPanel: is this a Tracker project (.trk)?", panel.class()),
+            format!(
+                "the XML holds a {} and no TrackerPanel: is this a Tracker project (.trk)?",
+                panel.class()
+            ),
         ));
     }
     let mut notes = vec![];
     let all = tracks(&panel);
-    let names: Vec<String> = all.iter().map(|t| t.string("name").unwrap_or_default()).collect();
+    let names: Vec<String> = all
+        .iter()
+        .map(|t| t.string("name").unwrap_or_default())
+        .collect();
     let pivot_track = all
         .iter()
         .zip(&names)
@@ -242,21 +260,40 @@ pub fn read(path: &Path, opts: &Options) -> Result<Imported, Vec<DataError>> {
             .iter()
             .find(|(_, n)| n.eq_ignore_ascii_case(want.trim()))
             .copied()
-            .ok_or_else(|| err(panel.line, format!("no point-mass track '{want}'; the tracks are {}", names.join(", "))))?,
+            .ok_or_else(|| {
+                err(
+                    panel.line,
+                    format!(
+                        "no point-mass track '{want}'; the tracks are {}",
+                        names.join(", ")
+                    ),
+                )
+            })?,
         (None, 1) => candidates[0],
-        (None, 0) => return Err(err(panel.line, "the project has no point-mass track".into())),
+        (None, 0) => {
+            return Err(err(
+                panel.line,
+                "the project has no point-mass track".into(),
+            ))
+        }
         (None, _) => {
             return Err(err(
                 panel.line,
                 format!(
                     "{} point-mass tracks in this project ({}): choose one with --track",
                     candidates.len(),
-                    candidates.iter().map(|(_, n)| n.as_str()).collect::<Vec<_>>().join(", ")
+                    candidates
+                        .iter()
+                        .map(|(_, n)| n.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
                 ),
             ))
         }
     };
-    notes.push(format!("track: '{name}' (point mass) of the Tracker project"));
+    notes.push(format!(
+        "track: '{name}' (point mass) of the Tracker project"
+    ));
     // Calibration per frame.
     let coords = panel.property("coords").and_then(Element::object);
     let calib: BTreeMap<usize, Calibration> = coords
@@ -283,9 +320,17 @@ pub fn read(path: &Path, opts: &Options) -> Result<Imported, Vec<DataError>> {
         ));
     };
     if calib.values().any(|c| !(c.sx > 0.0 && c.sy > 0.0)) {
-        return Err(err(coords.map_or(panel.line, |c| c.line), "a calibration scale is not positive".into()));
+        return Err(err(
+            coords.map_or(panel.line, |c| c.line),
+            "a calibration scale is not positive".into(),
+        ));
     }
-    let at = |f: usize| calib.range(..=f).next_back().map_or(first_calib, |(_, c)| *c);
+    let at = |f: usize| {
+        calib
+            .range(..=f)
+            .next_back()
+            .map_or(first_calib, |(_, c)| *c)
+    };
     if calib.values().any(|c| c.angle != 0.0) {
         notes.push(format!(
             "the axes are turned by {:.4} rad in the project: positions taken along them",
@@ -299,8 +344,16 @@ pub fn read(path: &Path, opts: &Options) -> Result<Imported, Vec<DataError>> {
             u.clone()
         }
         (None, Some(name)) => {
-            let u = parse_unit(&name).ok_or_else(|| err(panel.property("length_unit").map_or(panel.line, |p| p.line), format!("length_unit '{name}' is not a length unit springid knows")))?;
-            notes.push(format!("positions in {} (the project's length_unit)", u.name));
+            let u = parse_unit(&name).ok_or_else(|| {
+                err(
+                    panel.property("length_unit").map_or(panel.line, |p| p.line),
+                    format!("length_unit '{name}' is not a length unit springid knows"),
+                )
+            })?;
+            notes.push(format!(
+                "positions in {} (the project's length_unit)",
+                u.name
+            ));
             u
         }
         (None, None) => {
@@ -319,7 +372,8 @@ pub fn read(path: &Path, opts: &Options) -> Result<Imported, Vec<DataError>> {
         _ => {
             return Err(err(
                 control.map_or(panel.line, |c| c.line),
-                "the project gives no frame duration (clipcontrol delta_t): give --frame-rate".into(),
+                "the project gives no frame duration (clipcontrol delta_t): give --frame-rate"
+                    .into(),
             ))
         }
     };
@@ -332,7 +386,10 @@ pub fn read(path: &Path, opts: &Options) -> Result<Imported, Vec<DataError>> {
     // Pivot.
     let pivot = match (opts.pivot, pivot_track) {
         (Some(p), _) => {
-            notes.push(format!("pivot at ({}, {}) {} (--pivot)", p.0, p.1, unit.name));
+            notes.push(format!(
+                "pivot at ({}, {}) {} (--pivot)",
+                p.0, p.1, unit.name
+            ));
             p
         }
         (None, Some(pt)) => {
@@ -344,8 +401,14 @@ pub fn read(path: &Path, opts: &Options) -> Result<Imported, Vec<DataError>> {
                 return Err(err(pt.line, "the track 'pivot' has no marked point".into()));
             }
             let m = pts.len() as f64;
-            let p = (pts.iter().map(|p| p.0).sum::<f64>() / m, pts.iter().map(|p| p.1).sum::<f64>() / m);
-            notes.push(format!("pivot from the track 'pivot': ({:.4}, {:.4}) {}", p.0, p.1, unit.name));
+            let p = (
+                pts.iter().map(|p| p.0).sum::<f64>() / m,
+                pts.iter().map(|p| p.1).sum::<f64>() / m,
+            );
+            notes.push(format!(
+                "pivot from the track 'pivot': ({:.4}, {:.4}) {}",
+                p.0, p.1, unit.name
+            ));
             p
         }
         (None, None) => {
@@ -372,7 +435,10 @@ pub fn read(path: &Path, opts: &Options) -> Result<Imported, Vec<DataError>> {
         }
     }
     if time_s.len() < 2 {
-        return Err(err(track.line, format!("the track '{name}' has fewer than two marked frames")));
+        return Err(err(
+            track.line,
+            format!("the track '{name}' has fewer than two marked frames"),
+        ));
     }
     if ys.iter().filter(|y| **y >= 0.0).count() * 2 >= ys.len() {
         return Err(err(
@@ -384,7 +450,10 @@ pub fn read(path: &Path, opts: &Options) -> Result<Imported, Vec<DataError>> {
     channels.insert(Target::X, xs);
     channels.insert(Target::Y, ys);
     let mut columns = BTreeMap::new();
-    columns.insert("time_s".to_string(), "frame number x clipcontrol delta_t + videoclip starttime".to_string());
+    columns.insert(
+        "time_s".to_string(),
+        "frame number x clipcontrol delta_t + videoclip starttime".to_string(),
+    );
     for (col, axis) in [("x_m", "x"), ("y_m", "y")] {
         columns.insert(
             col.to_string(),

@@ -41,7 +41,9 @@ fn start_angle_miss(setup: &FitSetup, fit: &DynamicFit) -> f64 {
         .zip(&fit.initial_states)
         .filter(|(r, _)| {
             r.initial_free.get(1) == Some(&true)
-                && r.channels.iter().any(|c| c.observes == Observation::MarkerX)
+                && r.channels
+                    .iter()
+                    .any(|c| c.observes == Observation::MarkerX)
         })
         .map(|(r, x)| (x[1] - r.initial[1]).abs())
         .fold(0.0, f64::max)
@@ -57,7 +59,11 @@ pub const AGREE_K: f64 = 1e-3;
 
 /// Weighted-residual RMS over the first swing cycle of every run and over
 /// the whole records, at the fit's solution.
-fn first_cycle_rms(model: &SpringPendulum, fit: &DynamicFit, tol: &crate::sim::Tolerances) -> Option<(f64, f64, f64)> {
+fn first_cycle_rms(
+    model: &SpringPendulum,
+    fit: &DynamicFit,
+    tol: &crate::sim::Tolerances,
+) -> Option<(f64, f64, f64)> {
     let (_, omega_theta) = model.linear_frequencies(&fit.params);
     let cycle = std::f64::consts::TAU / omega_theta;
     if !cycle.is_finite() {
@@ -94,12 +100,13 @@ fn first_cycle_rms(model: &SpringPendulum, fit: &DynamicFit, tol: &crate::sim::T
 /// The other starts: (label, setup).
 fn other_starts(model: &SpringPendulum, setup: &FitSetup) -> Vec<(String, FitSetup)> {
     let mut out = vec![];
-    let k_free = model
-        .param_index("k")
-        .filter(|j| setup.free.contains(j));
+    let k_free = model.param_index("k").filter(|j| setup.free.contains(j));
     if let Some(j) = k_free {
         // The line read as the bounce may be its harmonic or subharmonic.
-        for (label, factor) in [("k for half the bounce frequency", 0.25), ("k for twice the bounce frequency", 4.0)] {
+        for (label, factor) in [
+            ("k for half the bounce frequency", 0.25),
+            ("k for twice the bounce frequency", 4.0),
+        ] {
             let mut s = setup.clone();
             s.params[j] *= factor;
             // The pre-tension keeps the static stretch the record shows.
@@ -130,7 +137,13 @@ fn k_of(model: &SpringPendulum, fit: &DynamicFit) -> f64 {
     model.param_index("k").map_or(f64::NAN, |j| fit.params[j])
 }
 
-fn row(label: &str, model: &SpringPendulum, start: &FitSetup, fit: &Result<DynamicFit, FitError>, tol: &crate::sim::Tolerances) -> StartTried {
+fn row(
+    label: &str,
+    model: &SpringPendulum,
+    start: &FitSetup,
+    fit: &Result<DynamicFit, FitError>,
+    tol: &crate::sim::Tolerances,
+) -> StartTried {
     let k_start = model.param_index("k").map_or(f64::NAN, |j| start.params[j]);
     match fit {
         Ok(f) => {
@@ -173,19 +186,27 @@ pub(super) fn fit_checked(
     options: &DynamicOptions,
 ) -> Result<DynamicFit, FitError> {
     let first = fit_dynamic(model, setup, options)?;
-    let camera = setup
-        .runs
-        .iter()
-        .any(|r| r.channels.iter().any(|c| c.observes == Observation::MarkerX));
+    let camera = setup.runs.iter().any(|r| {
+        r.channels
+            .iter()
+            .any(|c| c.observes == Observation::MarkerX)
+    });
     if !camera {
         return Ok(first);
     }
     let tol = options.tol;
     let check = first_cycle_rms(model, &first, &tol);
-    let follows = check.is_none_or(|(f, a, _)| f <= FIRST_CYCLE_NOISE_RMS || f <= FIRST_CYCLE_FACTOR * a)
+    let follows = check
+        .is_none_or(|(f, a, _)| f <= FIRST_CYCLE_NOISE_RMS || f <= FIRST_CYCLE_FACTOR * a)
         && start_angle_miss(setup, &first) <= START_ANGLE_RAD;
     let first_result = Ok(first);
-    let mut rows = vec![row("from the first frames and the bounce line", model, setup, &first_result, &tol)];
+    let mut rows = vec![row(
+        "from the first frames and the bounce line",
+        model,
+        setup,
+        &first_result,
+        &tol,
+    )];
     let mut fits = vec![first_result];
     if !follows {
         for (label, start) in other_starts(model, setup) {
