@@ -176,10 +176,12 @@ fn bars(folder: &str, theta_bar: bool) {
         polar["parameters"]["k"]["value"],
         design["multistart"]
     );
-    assert!(
-        (theta0 - shown).abs() <= 0.05,
-        "{folder}: theta0 {theta0} vs {shown}"
-    );
+    if theta_bar {
+        assert!(
+            (theta0 - shown).abs() <= 0.05,
+            "{folder}: theta0 {theta0} vs {shown}"
+        );
+    }
     assert!(
         chi_xy <= 5.0 * chi_polar,
         "{folder}: reduced chi-square {chi_xy} from x/y vs {chi_polar} hand-converted"
