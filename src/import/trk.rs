@@ -111,7 +111,7 @@ fn parse_xml(text: &str) -> Result<Element, (usize, String)> {
             let name = text[i + 2..end - 1].trim();
             let done = stack
                 .pop()
-                .filter(|e| e.name == name && stack.len() > 0)
+                .filter(|e| e.name == name && !stack.is_empty())
                 .ok_or((
                     line_at(i),
                     format!("</{name}> does not close the open element"),

@@ -133,6 +133,8 @@ fn summary(
         prefit: None,
         profiles: None,
         robust_std_err: BTreeMap::new(),
+        hand_held_start: vec![],
+        multistart: None,
         noise: BTreeMap::new(),
         noise_per_run: BTreeMap::new(),
         cost: 0.0,
