@@ -2,8 +2,10 @@
 
 mod channel;
 mod error;
+mod hand;
 mod load;
 pub mod plausibility;
+pub mod release;
 mod summary;
 mod toml_lines;
 mod types;

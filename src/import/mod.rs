@@ -12,10 +12,12 @@ mod arduino;
 mod columns;
 mod csvmap;
 mod extract;
+mod notice;
 mod phyphox;
 pub mod table;
 mod timebase;
 mod tracker;
+mod trk;
 pub mod units;
 mod vendor;
 
@@ -697,7 +699,7 @@ pub fn import_into(
         written,
     };
     match crate::data::load_dataset(&dest.dataset) {
-        Ok(_) => Ok(report),
+        Ok(ds) => Ok(notice::notice_run(&ds, report)),
         Err(errors) => {
             // Put the dataset back as it was: an import that check refuses
             // leaves nothing behind.
