@@ -51,6 +51,40 @@ pub struct Camera {
 pub struct BobGeometry {
     /// Largest dimension of the bob [m] (e.g. a ball's diameter).
     pub size_m: Option<f64>,
+    /// How the bob is attached to the spring's end (`[bob] mount`); `None`
+    /// when rig.toml does not say.
+    pub mount: Option<BobMount>,
+}
+
+impl BobGeometry {
+    /// Whether the bob is declared to swing about its attachment (`[bob]
+    /// mount = "hook"`): only then is the hinged bob (`hinged-bob`) a
+    /// relaxation the climb tries and its line looked for in the residuals.
+    /// A rigid mount, or none declared, keeps the bob fixed to the spring.
+    pub fn may_swing(&self) -> bool {
+        self.mount == Some(BobMount::Hook)
+    }
+}
+
+/// `[bob] mount` of rig.toml: how the bob hangs from the spring's end.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BobMount {
+    /// Fixed to the spring's end (screwed, clamped, glued): it cannot swing
+    /// on its own, so the hinged bob is never fitted to the rig.
+    Rigid,
+    /// Hung on a hook or eye: it may swing about it (the hinged bob).
+    Hook,
+}
+
+impl BobMount {
+    /// As rig.toml writes it.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            BobMount::Rigid => "rigid",
+            BobMount::Hook => "hook",
+        }
+    }
 }
 
 /// Unit a linear sensor calibration produces.

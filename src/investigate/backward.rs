@@ -46,7 +46,7 @@ pub(super) fn check(ctx: &Context, level: f64) -> (Vec<BackwardCheck>, Option<Un
     let scale = fit.reduced_chi_square.max(1.0);
     let present: Vec<Relaxation> = Relaxation::for_dataset(ctx.ds)
         .into_iter()
-        .filter(|r| has(ctx.spec, *r))
+        .filter(|r| holds(ctx.spec, *r))
         .collect();
     let mut checks = vec![];
     let mut worst: Option<Unneeded> = None;

@@ -135,13 +135,21 @@ fn candidate_request(ctx: &Context, next: &ModelSpec, from: &FitSummary) -> Iden
     // the current model, so its fit cannot end above it (the nesting
     // invariant of `select`). A value `from` carries (a screening fit's) wins.
     let next_model = model_of(next);
+    let hinge_new = next_model.has(Feature::HingedBob) && !ctx.model.has(Feature::HingedBob);
     for p in next_model.parameters() {
         let new = ctx.model.param_index(p.name).is_none();
         let carried = from.parameters.get(p.name).is_some_and(|e| e.is_free());
-        if new && !p.rig_constant && !carried && p.lower <= 0.0 && p.upper >= 0.0 {
+        // The hinge is not nested at zero (see `nested`): its bob starts
+        // where `hinge_start` puts it.
+        let hinge_param = hinge_new && HINGE_PARAMS.contains(&p.name);
+        if new && !p.rig_constant && !carried && !hinge_param && p.lower <= 0.0 && p.upper >= 0.0 {
             values.retain(|(n, _)| n != p.name);
             values.push((p.name.to_string(), 0.0));
         }
+    }
+    // A screening fit of the hinge (`from`) carries its own values.
+    if hinge_new && !from.parameters.contains_key("d_h") {
+        hinge_start(&mut values, from);
     }
     let mut req = request(
         next,
@@ -156,14 +164,46 @@ fn candidate_request(ctx: &Context, next: &ModelSpec, from: &FitSummary) -> Iden
     req
 }
 
+/// The parameters the hinged bob adds.
+const HINGE_PARAMS: [&str; 3] = ["c_h", "d_h", "I_h"];
+
+/// Start values of a hinge fitted from a model without it. Its parameters at
+/// zero are no start: a bob whose inertia about the hook vanishes has an own
+/// mode `sqrt(g / d_h)` without bound (the integration grows stiff), and at
+/// `d_h = I_h = 0` the hinge's gradient is zero. From an extended bob, the
+/// hinge starts at its locked limit's geometry (`d_h = d_cm`, `I_h = I_cm`,
+/// the bob released along the spring, no hook friction); otherwise at the
+/// compact bob of `identify::prepare` (from the declared size).
+fn hinge_start(values: &mut Vec<(String, f64)>, from: &FitSummary) {
+    let value = |name: &str| {
+        from.parameters
+            .get(name)
+            .map(|e| e.value)
+            .filter(|v| v.is_finite() && *v > 0.0)
+    };
+    for (hinge, fixed) in [("d_h", "d_cm"), ("I_h", "I_cm")] {
+        if let Some(v) = value(fixed) {
+            values.retain(|(n, _)| n != hinge);
+            values.push((hinge.to_string(), v));
+        }
+    }
+    values.retain(|(n, _)| n != "c_h");
+    values.push(("c_h".to_string(), 0.0));
+}
+
 /// Carry the neighbour's fitted initial states, offsets, latencies and marker
 /// into a prepared setup of the same runs (the parameters come through the
-/// request's start values).
+/// request's start values). A neighbour without the hinge gives the hinge
+/// its spring's start, the bob along the spring (`phi = theta`).
 pub(super) fn warm_start(setup: &mut FitSetup, neighbour: &FitSetup) {
     for run in &mut setup.runs {
         if let Some(n) = neighbour.runs.iter().find(|n| n.name == run.name) {
             if n.initial.len() == run.initial.len() {
                 run.initial = n.initial.clone();
+            } else if n.initial.len() == 4 && run.initial.len() == 6 {
+                let (theta, theta_dot) = (n.initial[1], n.initial[3]);
+                run.initial = n.initial.clone();
+                run.initial.extend([theta, theta_dot]);
             }
             if n.offsets.len() == run.offsets.len() {
                 run.offsets = n.offsets.clone();
@@ -240,8 +280,15 @@ fn screen(ctx: &Context, r: Relaxation) -> Result<(f64, ScreenedStart), Investig
 /// Whether a relaxation is nested in the model it relaxes by a parameter
 /// value (its parameters at zero reproduce the model): every one but the
 /// spring's mass, whose `m_s` is a measured rig constant.
+/// Nor is the hinged bob: at `d_h = I_h = 0` it is the point bob, but a
+/// singular one (see `hinge_start`), and it is not nested in the extended
+/// bob by any parameter value (the locked limit is a stiff hook); it is
+/// tested against the model it relaxes at that model's objective.
 pub(super) fn nested(r: Relaxation) -> bool {
-    r != Relaxation::Switch(crate::model::Feature::SpringMass)
+    !matches!(
+        r,
+        Relaxation::Switch(Feature::SpringMass) | Relaxation::Switch(Feature::HingedBob)
+    )
 }
 
 /// Fit a candidate in full (within [`CANDIDATE_MAX_ITERATIONS`]). Parameters

@@ -83,7 +83,20 @@ pub(super) fn candidate_name(r: Relaxation, from: &ModelSpec, next: &ModelSpec) 
     name
 }
 
+/// Whether `spec` has relaxed `r`'s assumption: holds the relaxation or one
+/// that generalises it (the hinged bob holds the fixed extended bob as its
+/// locked limit, so a hinged model is never offered `extended-bob`).
 pub(super) fn has(spec: &ModelSpec, r: Relaxation) -> bool {
+    let model = model_of(spec);
+    match r {
+        Relaxation::Switch(Feature::ExtendedBob) if model.has(Feature::HingedBob) => true,
+        _ => holds(spec, r),
+    }
+}
+
+/// Whether `spec` holds the relaxation `r` itself (a term it can be refitted
+/// without).
+pub(super) fn holds(spec: &ModelSpec, r: Relaxation) -> bool {
     match r {
         Relaxation::StretchLatency => spec.stretch_latency,
         Relaxation::Switch(f) => model_of(spec).has(f),

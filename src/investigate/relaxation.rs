@@ -28,7 +28,10 @@ impl Relaxation {
     /// The relaxations worth trying on a dataset: [`Relaxation::ALL`], and
     /// for camera-tracked runs (a real bob filmed swinging through air) the
     /// real-rig switches of MODEL.md, [`Feature::REAL_RIG`]; the stretch
-    /// latency only where a run has a stretch channel.
+    /// latency only where a run has a stretch channel; the hinged bob where
+    /// rig.toml declares the bob's size (`[bob] size_m`, which bounds d_h and
+    /// I_h) and that it hangs on a hook (`[bob] mount = "hook"`; a bob
+    /// declared `"rigid"`, or not declared, is never given a hinge).
     pub fn for_dataset(ds: &crate::data::Dataset) -> Vec<Relaxation> {
         let camera = ds.runs.iter().any(|r| r.is_camera());
         let stretch = ds.runs.iter().any(|r| r.stretch_m.is_some());
@@ -44,6 +47,9 @@ impl Relaxation {
                     out.push(r);
                 }
             }
+        }
+        if ds.bob.size_m.is_some() && ds.bob.may_swing() {
+            out.push(Relaxation::Switch(Feature::HingedBob));
         }
         out
     }
@@ -92,8 +98,8 @@ impl Relaxation {
                 )
             }
             Relaxation::StretchLatency => effect == E::SensorLatency,
-            // Not a relaxation of the climb yet (the model exists; see issue 27).
-            Relaxation::Switch(Feature::HingedBob) => false,
+            // The bob's own pendulum mode on its hook.
+            Relaxation::Switch(Feature::HingedBob) => effect == E::BobSwingsOnHook,
         }
     }
 

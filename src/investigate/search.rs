@@ -514,7 +514,7 @@ fn climb(
         let symptoms = if adequate {
             vec![]
         } else {
-            diagnose(&spec, solved, mu_g_l)
+            diagnose(&spec, solved, mu_g_l, &ds.bob)
         };
 
         // Score every remaining relaxation from this model: screen them all,

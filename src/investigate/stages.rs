@@ -200,7 +200,12 @@ pub(super) fn latency_from_residual(
 }
 
 /// Physical diagnoses of a model's misfit on the estimation runs.
-pub(super) fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64>) -> Vec<Symptom> {
+pub(super) fn diagnose(
+    spec: &ModelSpec,
+    solved: &Solved,
+    rig_mu_g_l: Option<f64>,
+    bob: &crate::data::BobGeometry,
+) -> Vec<Symptom> {
     let mut out: Vec<Symptom> = vec![];
     // Each channel's line is compared with the model's line of the same mode.
     let fit = &solved.summary;
@@ -211,6 +216,16 @@ pub(super) fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64
         .collect();
     let (wr, wt) = model_of(spec).linear_frequencies(&params);
     let (bounce_hz, swing_hz) = (wr / std::f64::consts::TAU, wt / std::f64::consts::TAU);
+    // The bob's own line on its hook: looked for where the rig may have one
+    // (a declared size, not declared rigid) and the model does not make it.
+    let model = model_of(spec);
+    let bob_band = bob
+        .size_m
+        .filter(|_| bob.may_swing() && !model.has(crate::model::Feature::HingedBob))
+        .map(|size| {
+            let g = model.param_index("g").map_or(9.81, |j| params[j]);
+            (size, g)
+        });
     for fr in &solved.runs {
         let (run, t) = (&fr.name, &fr.time_s);
         for fc in &fr.channels {
@@ -265,6 +280,21 @@ pub(super) fn diagnose(spec: &ModelSpec, solved: &Solved, rig_mu_g_l: Option<f64
             };
             if let Ok(Some(d)) = diagnose_frequency_offset(&tk, &yk, &hk, ch, &offset_opts) {
                 push(diagnosed(d));
+            }
+            if let Some((size, g)) = bob_band {
+                let residual: Vec<f64> = yk.iter().zip(&hk).map(|(a, b)| a - b).collect();
+                let band = super::symptoms::bob_line_band_hz(size, g);
+                if let Some((line_hz, ratio_to_median)) =
+                    super::symptoms::bob_line(&tk, &residual, band, (bounce_hz, swing_hz))
+                {
+                    push(Symptom::BobSwing {
+                        run: run.clone(),
+                        channel: name,
+                        line_hz,
+                        ratio_to_median,
+                        expected_hz: super::symptoms::bob_pendulum_hz(size, g),
+                    });
+                }
             }
             if name == Channel::Stretch && !spec.stretch_latency {
                 if let Some((d, c)) = latency_from_residual(&tk, &yk, &hk, *sigma) {

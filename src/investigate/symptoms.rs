@@ -30,6 +30,8 @@ pub enum PhysicalEffect {
     SensorLatency,
     /// The decay rate grows with amplitude faster than the model's (quadratic air drag).
     AmplitudeDependentDamping,
+    /// A residual line near the bob's own pendulum frequency: the bob swings on its hook.
+    BobSwingsOnHook,
 }
 
 impl PhysicalEffect {
@@ -51,6 +53,9 @@ impl PhysicalEffect {
             PhysicalEffect::SensorLatency => "a sensor that reports late",
             PhysicalEffect::AmplitudeDependentDamping => {
                 "damping that grows with amplitude (quadratic air drag on the bob)"
+            }
+            PhysicalEffect::BobSwingsOnHook => {
+                "a mode of the bob's own (the bob swings on its hook)"
             }
         }
     }
@@ -78,6 +83,20 @@ pub enum Symptom {
         /// Correlation of the residual with the predicted rate.
         correlation: f64,
     },
+    /// The residual holds a spectral line near the bob's own pendulum
+    /// frequency on its hook, which no mode of the model makes.
+    BobSwing {
+        /// Run.
+        run: String,
+        /// Channel name.
+        channel: Channel,
+        /// The residual line [Hz].
+        line_hz: f64,
+        /// Its amplitude over the residual spectrum's median (its noise level).
+        ratio_to_median: f64,
+        /// The bob's own pendulum frequency estimated from its declared size [Hz].
+        expected_hz: f64,
+    },
 }
 
 impl Symptom {
@@ -96,6 +115,17 @@ impl Symptom {
                  part of a delay; only the rest shows in the residual), so the sensors do not report instantly",
                 at_least_s * 1e3
             ),
+            Symptom::BobSwing {
+                run,
+                channel,
+                line_hz,
+                ratio_to_median,
+                expected_hz,
+            } => format!(
+                "{run}: the {channel} residual holds a line at {line_hz:.2} Hz ({ratio_to_median:.0} times its \
+                 spectrum's median) that no mode of the model makes, near the bob's own pendulum \
+                 frequency on a hook ({expected_hz:.2} Hz from its declared size): the bob swings on its hook"
+            ),
         }
     }
 
@@ -103,6 +133,7 @@ impl Symptom {
     pub fn effect(&self) -> PhysicalEffect {
         match self {
             Symptom::SensorLag { .. } => PhysicalEffect::SensorLatency,
+            Symptom::BobSwing { .. } => PhysicalEffect::BobSwingsOnHook,
             Symptom::Diagnosed { diagnosis, .. } => {
                 let bounce = diagnosis.channel == Coordinate::Stretch;
                 match diagnosis.finding {
@@ -131,4 +162,61 @@ pub fn effects(symptoms: &[Symptom]) -> Vec<PhysicalEffect> {
     e.sort();
     e.dedup();
     e
+}
+
+/// The bob's own pendulum frequency on a hook [Hz], `sqrt(m g d / (I + m d^2))
+/// / 2 pi`, estimated from its declared size: the centre half its size below
+/// the hook, the radius of gyration a quarter of it (a compact bob), so
+/// `sqrt(g d / (d^2 + rho^2))` with `d = size/2`, `rho = size/4`.
+pub fn bob_pendulum_hz(size_m: f64, g: f64) -> f64 {
+    let (d, rho) = (size_m / 2.0, size_m / 4.0);
+    (g * d / (d * d + rho * rho)).sqrt() / std::f64::consts::TAU
+}
+
+/// The band a bob's line on its hook falls in [Hz]: from the free bob with the
+/// centre at the bob's far end and the largest radius of gyration (half its
+/// size), `sqrt(g / (1.25 size))`, up to three times the estimate of
+/// [`bob_pendulum_hz`] (coupled to the spring's end, whose inertia is finite,
+/// the bob's mode lies above its free frequency).
+pub fn bob_line_band_hz(size_m: f64, g: f64) -> (f64, f64) {
+    let low = (g / (1.25 * size_m)).sqrt() / std::f64::consts::TAU;
+    (low, 3.0 * bob_pendulum_hz(size_m, g))
+}
+
+/// The strongest residual line in the bob's band that sits at none of the
+/// model's own frequencies (bounce, swing, their doubles, sum and difference):
+/// `(line, ratio to the spectrum's median)`. The line must stand above the
+/// noise as [`crate::adequacy::spectrum::PeakOptions`]'s default (5 times the
+/// median, a chance of 3e-8 per bin for white noise).
+pub fn bob_line(
+    t: &[f64],
+    residual: &[f64],
+    band_hz: (f64, f64),
+    model_hz: (f64, f64),
+) -> Option<(f64, f64)> {
+    use crate::adequacy::spectrum::{
+        residual_spectrum, spring_pendulum_frequencies, FrequencyTolerance, PeakOptions,
+        SpectrumOptions,
+    };
+    let model = spring_pendulum_frequencies(model_hz.0, model_hz.1);
+    let peaks = PeakOptions {
+        max_peaks: 8,
+        min_frequency_hz: band_hz.0,
+        max_frequency_hz: Some(band_hz.1),
+        ..PeakOptions::default()
+    };
+    let spectrum = residual_spectrum(
+        t,
+        residual,
+        &model,
+        &SpectrumOptions::default(),
+        &peaks,
+        &FrequencyTolerance::default(),
+    )
+    .ok()?;
+    spectrum
+        .peaks
+        .iter()
+        .find(|p| !spectrum.flags.iter().any(|f| f.peak == **p))
+        .map(|p| (p.frequency_hz, p.ratio_to_median))
 }

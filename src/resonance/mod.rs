@@ -16,6 +16,7 @@
 pub mod exchange;
 pub mod fitfile;
 pub mod floquet;
+mod locked;
 mod types;
 pub mod uncertainty;
 
@@ -287,6 +288,9 @@ fn percent_off(value: f64, reference: f64) -> f64 {
 
 /// Run the whole analysis.
 pub fn analyse(input: &ResonanceInput) -> Result<Resonance, ResonanceError> {
+    if let Some(locked) = locked::locked(input) {
+        return locked::analyse_locked(input, &locked);
+    }
     let model = &input.model;
     let p = &input.params;
     let cov = input.covariance.as_ref();

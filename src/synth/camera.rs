@@ -150,6 +150,9 @@ fn rig_toml(r: &Recipe, c: &CameraRecipe) -> String {
     }
     if let Some(b) = &r.bob {
         s.push_str(&format!("\n[bob]\nsize_m = {}\n", toml_f64(b.size_m)));
+        if let Some(mount) = b.mount {
+            s.push_str(&format!("mount = \"{}\"\n", mount.as_str()));
+        }
     }
     s
 }

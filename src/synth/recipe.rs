@@ -196,6 +196,9 @@ pub struct CameraRecipe {
 pub struct BobRecipe {
     /// Largest dimension [m], written to rig.toml `[bob] size_m`.
     pub size_m: f64,
+    /// How the bob hangs, written to rig.toml `[bob] mount` when given.
+    #[serde(default)]
+    pub mount: Option<crate::data::BobMount>,
 }
 
 /// Effects common to every run.

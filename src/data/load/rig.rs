@@ -105,7 +105,8 @@ pub(super) fn rig_info(
         }
     }
     let bob = BobGeometry {
-        size_m: f.bob.and_then(|b| b.size_m),
+        size_m: f.bob.as_ref().and_then(|b| b.size_m),
+        mount: f.bob.as_ref().and_then(|b| b.mount),
     };
     if bob.size_m.is_some_and(|v| !(v.is_finite() && v > 0.0)) {
         errors.push(DataError {

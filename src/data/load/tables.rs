@@ -43,6 +43,7 @@ pub(super) struct RangeTable {
 #[serde(deny_unknown_fields)]
 pub(super) struct BobTable {
     pub(super) size_m: Option<f64>,
+    pub(super) mount: Option<crate::data::BobMount>,
 }
 
 #[derive(Deserialize)]

@@ -71,10 +71,24 @@ struct At {
     force: Vector3<f64>,
     acc: Vector3<f64>,
     solve: Solve,
+    /// `J_b - (m d_h sin delta)^2 / M_r - (m d_h L cos delta)^2 / (M_r L^2)`,
+    /// the mass matrix's Schur complement on phi: computed once per state and
+    /// shared by every solve there (the rhs and all Jacobian columns). `None`
+    /// when it is not positive (M not positive definite, solved by LU).
+    schur: Option<f64>,
 }
 
 fn unit(angle_sin: f64, angle_cos: f64) -> Vector2<f64> {
     Vector2::new(angle_sin, -angle_cos)
+}
+
+/// The Schur complement `M22 - M20^2 / M00 - M21^2 / M11` of a mass matrix
+/// with `M01 = 0`, when it and the two leading diagonal entries are positive
+/// (the matrix is then positive definite).
+fn schur_on_phi(m: &Matrix3<f64>) -> Option<f64> {
+    let (a, b) = (m[(0, 0)], m[(1, 1)]);
+    let s = m[(2, 2)] - m[(0, 2)] * m[(0, 2)] / a - m[(1, 2)] * m[(1, 2)] / b;
+    (a > 0.0 && b > 0.0 && s > 0.0 && s.is_finite()).then_some(s)
 }
 
 impl At {
@@ -154,6 +168,7 @@ impl At {
             force,
             acc: Vector3::zeros(),
             solve,
+            schur: schur_on_phi(&mass),
         };
         at.acc = at.solve(&at.force);
         at
@@ -172,8 +187,15 @@ impl At {
             }
         };
         match self.solve {
-            Solve::Full => match m.cholesky() {
-                Some(c) => c.solve(v),
+            Solve::Full => match self.schur {
+                Some(schur) => {
+                    // Block elimination of the r and theta rows (M's (0, 1)
+                    // entry is zero): phi'' from the Schur complement, then
+                    // r'' and theta'' by back substitution.
+                    let (a, b, c, e) = (m[(0, 0)], m[(1, 1)], m[(0, 2)], m[(1, 2)]);
+                    let x2 = (v[2] - c / a * v[0] - e / b * v[1]) / schur;
+                    Vector3::new((v[0] - c * x2) / a, (v[1] - e * x2) / b, x2)
+                }
                 None => m.lu().solve(v).unwrap_or(Vector3::repeat(f64::NAN)),
             },
             Solve::Stuck if m[(2, 2)] == 0.0 => Vector3::new(v[0] / m[(0, 0)], 0.0, 0.0),
