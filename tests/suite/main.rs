@@ -32,6 +32,7 @@ mod fit_wild_start;
 mod fuzz_loaders;
 mod garbage_cases;
 mod hinged_bob;
+mod hinged_climb;
 mod implausible_rigs;
 mod import_readers;
 mod import_real;
