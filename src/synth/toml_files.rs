@@ -56,6 +56,9 @@ pub(super) fn rig_toml(r: &Recipe) -> String {
             }
             if let Some(b) = &r.bob {
                 s.push_str(&format!("\n[bob]\nsize_m = {}\n", toml_f64(b.size_m)));
+                if let Some(mount) = b.mount {
+                    s.push_str(&format!("mount = \"{}\"\n", mount.as_str()));
+                }
             }
         }
         None => {

@@ -35,6 +35,7 @@ mod fuzz_loaders;
 mod garbage_cases;
 mod hand_release;
 mod hinged_bob;
+mod hinged_climb;
 mod implausible_rigs;
 mod import_readers;
 mod import_real;
