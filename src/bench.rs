@@ -115,6 +115,8 @@ pub fn synthetic_run(
         initial: vec![r, theta, r_dot, theta_dot],
         initial_free: vec![true; 4],
         offsets: vec![0.0, 0.0],
+        bob: None,
+        scale: None,
     })
 }
 
@@ -150,6 +152,7 @@ pub fn truth_setup(params: &[f64], runs: Vec<RunData>) -> FitSetup {
         latency: vec![],
         marker: None,
         limits: vec![],
+        bobs: None,
     }
 }
 

@@ -54,6 +54,11 @@ pub fn normal_quantile(p: f64) -> f64 {
         .unwrap_or(f64::NAN)
 }
 
+/// Upper tail `P(Z >= z)` of the standard normal (from its survival function).
+pub fn normal_sf(z: f64) -> f64 {
+    Normal::new(0.0, 1.0).map(|d| d.sf(z)).unwrap_or(f64::NAN)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -66,6 +71,7 @@ mod tests {
         assert!((f_upper_p(4.964_603, 1, 10) - 0.05).abs() < 1e-6);
         assert!((chi_square_upper_p(7.814_728, 3.0) - 0.05).abs() < 1e-6);
         assert!((normal_quantile(0.975) - 1.959_964).abs() < 1e-6);
+        assert!((normal_sf(1.959_964) - 0.025).abs() < 1e-7);
         assert!((t_two_sided_p(2.228_139, 10) - 0.05).abs() < 1e-6);
         assert!(t975(0).is_nan() && t_two_sided_p(1.0, 0).is_nan());
         assert!(f_upper_p(1.0, 0, 5).is_nan() && chi_square_upper_p(1.0, 0.0).is_nan());

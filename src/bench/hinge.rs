@@ -76,6 +76,8 @@ pub fn hinged_camera_run(seed: u64) -> Result<RunData, IntegrationError> {
         initial: vec![r0, theta0, r_dot0, theta_dot0, theta0, theta_dot0],
         initial_free: vec![true; 6],
         offsets: vec![0.0, 0.0],
+        bob: None,
+        scale: None,
     })
 }
 
@@ -124,6 +126,7 @@ pub fn hinged_setup(run: RunData) -> FitSetup {
             upper: 0.06,
         }),
         limits: vec![],
+        bobs: None,
     }
 }
 

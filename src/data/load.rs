@@ -129,6 +129,7 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
             format!("cannot read runs folder: {e}"),
         )),
     }
+    check_bobs_agree(&runs, &mut ld.errors);
     if runs.is_empty() && pull_test.is_none() && sensor_tables.is_empty() && ld.errors.is_empty() {
         ld.errors.push(DataError::file(
             root,
@@ -162,6 +163,31 @@ pub fn load_dataset(root: &Path) -> Result<Dataset, DatasetErrors> {
     }
     ds.warnings.extend(found.warnings);
     Ok(ds)
+}
+
+/// Runs that name the same bob must declare the same bob: one mass, size
+/// and marker offset per label.
+fn check_bobs_agree(runs: &[Run], errors: &mut Vec<DataError>) {
+    let mut first: BTreeMap<&str, &Run> = BTreeMap::new();
+    for run in runs {
+        let Some(bob) = &run.meta.bob else { continue };
+        let Some(earlier) = first.get(bob.name.as_str()) else {
+            first.insert(&bob.name, run);
+            continue;
+        };
+        let other = earlier.meta.bob.as_ref().expect("inserted with a bob");
+        if other != bob {
+            errors.push(DataError::file(
+                &run.path.with_extension("toml"),
+                format!(
+                    "bob '{}' is declared differently here (mass {} kg, size {:?} m, marker {:?} m) than in run {} \
+                     (mass {} kg, size {:?} m, marker {:?} m): one label, one bob",
+                    bob.name, bob.mass_kg, bob.size_m, bob.marker_m, earlier.name,
+                    other.mass_kg, other.size_m, other.marker_m
+                ),
+            ));
+        }
+    }
 }
 
 /// The file beside `path` with the same stem and extension `ext` in any case

@@ -43,6 +43,11 @@ pub struct Camera {
     pub pivot_x_m: Option<f64>,
     /// Vertical position of the pivot in the tracker's frame [m] (0 when absent).
     pub pivot_y_m: Option<f64>,
+    /// Standard deviation of each video's length calibration, relative (e.g.
+    /// 0.02: a 1 m stick read to 2 cm). When given, every camera run's scale
+    /// factor `s` (the tracker's lengths are `s` times the true ones) is
+    /// estimated with the prior `s ~ N(1, scale_sd)`; absent, s is held at 1.
+    pub scale_sd: Option<f64>,
 }
 
 /// `[bob]` of rig.toml: the bob's measured geometry, which bounds the
@@ -250,6 +255,29 @@ pub struct InitialState {
     pub phi_dot: Option<f64>,
 }
 
+/// The bob a run carried, from its TOML (`[bob]` or a top-level `mass_kg`):
+/// runs with different bobs on one spring share k, Ft and m_s and each bob
+/// has its own mass, geometry (d_cm, I_cm, ...) and marker offset.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunBob {
+    /// The bob's label (`[bob] name`, else its mass in grams, e.g. `700g`):
+    /// its own parameters are named `d_cm@700g`, `marker_m@700g`, ...
+    pub name: String,
+    /// Its weighed mass [kg].
+    pub mass_kg: f64,
+    /// Its largest dimension [m] (bounds its d_cm, I_cm and marker offset).
+    pub size_m: Option<f64>,
+    /// The camera marker's offset beyond the spring's end [m], when measured.
+    pub marker_m: Option<f64>,
+}
+
+impl RunBob {
+    /// The label of a bob declared by its mass alone: its mass in grams.
+    pub fn default_name(mass_kg: f64) -> String {
+        format!("{}g", (mass_kg * 1000.0 * 10.0).round() / 10.0)
+    }
+}
+
 /// Run metadata from `runs/<run>.toml`.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct RunMeta {
@@ -261,6 +289,8 @@ pub struct RunMeta {
     pub role: Option<Role>,
     /// Known initial state.
     pub initial: InitialState,
+    /// The bob this run carried, when declared (several bobs on one spring).
+    pub bob: Option<RunBob>,
 }
 
 /// What a run is for in an investigation: estimating the parameters or

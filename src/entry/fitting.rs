@@ -216,6 +216,23 @@ pub fn fit_observed(
             .map(|s| format!("before fitting: {s}.")),
     );
     summary.prefit = Some(pre);
+    if summary.converged {
+        // Several bobs on one spring: each bob's k beside the joint one.
+        summary.per_bob_k = crate::fit::identify::per_bob_k(ds, req, &summary);
+        if let Some(check) = &summary.per_bob_k {
+            for bob in check.bobs.iter().filter(|b| b.disagrees) {
+                summary.warnings.push(format!(
+                    "bob {}: its runs alone give k = {:.4} N/m against the joint {:.4} N/m (z = {:.2}): \
+                     one spring has one k, so this bob's own terms (mass, geometry, marker) or its runs \
+                     are in question",
+                    bob.bob,
+                    bob.k.as_ref().map_or(f64::NAN, |k| k.value),
+                    check.joint.value,
+                    bob.z.unwrap_or(f64::NAN)
+                ));
+            }
+        }
+    }
     if extras.profiles && summary.converged {
         observe(FitEvent::Profiling);
         let started = Instant::now();

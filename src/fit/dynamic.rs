@@ -44,6 +44,9 @@ pub struct Layout {
     pub latency: Vec<(usize, usize)>,
     /// Then the marker offset's column, when it is estimated.
     pub marker: Option<usize>,
+    /// Then per bob of [`FitSetup::bobs`]: its estimated own parameters
+    /// (index into `BobSet::params`, column), then its marker's column.
+    pub bobs: Vec<BobColumns>,
     /// Per run: first column of its block, free initial-state components, offset columns.
     pub runs: Vec<RunBlock>,
     /// Total number of decision variables.
@@ -57,6 +60,17 @@ pub struct RunBlock {
     pub initial: Vec<(usize, usize)>,
     /// Per channel: its offset column, when offsets are fitted.
     pub offsets: Vec<Option<usize>>,
+    /// Its camera scale's column, when estimated.
+    pub scale: Option<usize>,
+}
+
+/// A bob's columns in the decision vector.
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct BobColumns {
+    /// Its estimated own parameters: (index into `BobSet::params`, column).
+    pub params: Vec<(usize, usize)>,
+    /// Its marker offset's column, when estimated.
+    pub marker: Option<usize>,
 }
 
 impl Layout {
@@ -73,6 +87,25 @@ impl Layout {
             n += 1;
             n - 1
         });
+        let bobs = setup
+            .bobs
+            .iter()
+            .flat_map(|set| &set.bobs)
+            .map(|bob| {
+                let mut params = vec![];
+                for (j, &free) in bob.free.iter().enumerate() {
+                    if free {
+                        params.push((j, n));
+                        n += 1;
+                    }
+                }
+                let marker = bob.marker.as_ref().filter(|m| m.free).map(|_| {
+                    n += 1;
+                    n - 1
+                });
+                BobColumns { params, marker }
+            })
+            .collect();
         let runs = setup
             .runs
             .iter()
@@ -94,15 +127,51 @@ impl Layout {
                         })
                     })
                     .collect();
-                RunBlock { initial, offsets }
+                let scale = run.scale.as_ref().filter(|s| s.free).map(|_| {
+                    n += 1;
+                    n - 1
+                });
+                RunBlock {
+                    initial,
+                    offsets,
+                    scale,
+                }
             })
             .collect();
         Self {
             free: setup.free.clone(),
             latency,
             marker,
+            bobs,
             runs,
             n,
+        }
+    }
+}
+
+/// The bobs' own values and the runs' camera scales of a solution.
+pub struct SolutionTerms {
+    /// Per bob: its own parameter values and marker offset.
+    pub bobs: Vec<(Vec<f64>, Option<f64>)>,
+    /// Per run: its camera scale (1 without one).
+    pub scales: Vec<f64>,
+}
+
+impl SolutionTerms {
+    /// Put them into `setup` as its current values.
+    pub fn apply(self, setup: &mut FitSetup) {
+        if let Some(set) = setup.bobs.as_mut() {
+            for (bob, (values, marker)) in set.bobs.iter_mut().zip(self.bobs) {
+                bob.values = values;
+                if let (Some(m), Some(a)) = (bob.marker.as_mut(), marker) {
+                    m.value = a;
+                }
+            }
+        }
+        for (run, s) in setup.runs.iter_mut().zip(self.scales) {
+            if let Some(scale) = run.scale.as_mut() {
+                scale.value = s;
+            }
         }
     }
 }
@@ -145,7 +214,7 @@ impl<'a> DynamicProblem<'a> {
             .zip(&used)
             .map(|(r, &u)| u * r.channels.len())
             .collect();
-        let n_residuals = run_rows.iter().sum::<usize>() + setup.priors.len();
+        let n_residuals = run_rows.iter().sum::<usize>() + setup.n_prior_rows();
         let work = used.iter().map(|&u| AtomicUsize::new(u)).collect();
         Self {
             model,
@@ -176,9 +245,20 @@ impl<'a> DynamicProblem<'a> {
         if let (Some(c), Some(m)) = (self.layout.marker, &self.setup.marker) {
             v[c] = m.value;
         }
+        for (bob, cols) in self.bob_terms().zip(&self.layout.bobs) {
+            for &(j, c) in &cols.params {
+                v[c] = bob.values[j];
+            }
+            if let (Some(c), Some(m)) = (cols.marker, &bob.marker) {
+                v[c] = m.value;
+            }
+        }
         for (run, block) in self.setup.runs.iter().zip(&self.layout.runs) {
             for &(i, c) in &block.initial {
                 v[c] = run.initial[i];
+            }
+            if let (Some(c), Some(s)) = (block.scale, &run.scale) {
+                v[c] = s.value;
             }
             for (ci, c) in block.offsets.iter().enumerate() {
                 if let Some(c) = c {
@@ -210,6 +290,22 @@ impl<'a> DynamicProblem<'a> {
             lower[c] = m.lower;
             upper[c] = m.upper;
         }
+        for (bob, cols) in self.bob_terms().zip(&self.layout.bobs) {
+            for &(j, c) in &cols.params {
+                lower[c] = bob.lower[j];
+                upper[c] = bob.upper[j];
+            }
+            if let (Some(c), Some(m)) = (cols.marker, &bob.marker) {
+                lower[c] = m.lower;
+                upper[c] = m.upper;
+            }
+        }
+        for block in &self.layout.runs {
+            if let Some(c) = block.scale {
+                lower[c] = 1.0 - MAX_SCALE_ERROR;
+                upper[c] = 1.0 + MAX_SCALE_ERROR;
+            }
+        }
         Bounds { lower, upper }
     }
 
@@ -228,6 +324,51 @@ impl<'a> DynamicProblem<'a> {
             (Some(c), _) => v[c],
             (None, Some(m)) => m.value,
             (None, None) => 0.0,
+        }
+    }
+
+    /// The bobs of the setup (none without [`FitSetup::bobs`]).
+    fn bob_terms(&self) -> impl Iterator<Item = &BobTerms> {
+        self.setup.bobs.iter().flat_map(|set| &set.bobs)
+    }
+
+    /// Each bob's own parameter values and marker offset from a decision vector.
+    pub fn bob_values(&self, v: &DVector<f64>) -> Vec<(Vec<f64>, Option<f64>)> {
+        self.bob_terms()
+            .zip(&self.layout.bobs)
+            .map(|(bob, cols)| {
+                let mut values = bob.values.clone();
+                for &(j, c) in &cols.params {
+                    values[j] = v[c];
+                }
+                let marker = match (cols.marker, &bob.marker) {
+                    (Some(c), _) => Some(v[c]),
+                    (None, m) => m.as_ref().map(|m| m.value),
+                };
+                (values, marker)
+            })
+            .collect()
+    }
+
+    /// Each run's camera scale from a decision vector (1 when it has none).
+    pub fn scales(&self, v: &DVector<f64>) -> Vec<f64> {
+        self.setup
+            .runs
+            .iter()
+            .zip(&self.layout.runs)
+            .map(|(run, block)| match (block.scale, &run.scale) {
+                (Some(c), _) => v[c],
+                (None, Some(s)) => s.value,
+                (None, None) => 1.0,
+            })
+            .collect()
+    }
+
+    /// The bobs' values and the runs' scales of a decision vector.
+    pub fn solution_terms(&self, v: &DVector<f64>) -> SolutionTerms {
+        SolutionTerms {
+            bobs: self.bob_values(v),
+            scales: self.scales(v),
         }
     }
 
@@ -271,6 +412,19 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
         let (p, x0s, offs) = self.unpack(v);
         let delays = self.latencies(v);
         let marker = self.marker(v);
+        let scales = self.scales(v);
+        // Each bob's parameter vector: the shared values with its own put in.
+        let bob_values = self.bob_values(v);
+        let bob_params: Vec<Vec<f64>> = bob_values
+            .iter()
+            .map(|(values, _)| {
+                let mut q = p.clone();
+                for (&j, &val) in self.setup.bobs.iter().flat_map(|s| &s.params).zip(values) {
+                    q[j] = val;
+                }
+                q
+            })
+            .collect();
         let m = self.n_residuals;
         let mut residuals = DVector::zeros(m);
 
@@ -302,13 +456,16 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
                 let mut mine = vec![];
                 while let Some(&ri) = order.get(next.fetch_add(1, Ordering::Relaxed)) {
                     let res = lock(&res_parts[ri]).take().expect("each run is taken once");
+                    let bob = self.setup.runs[ri].bob;
+                    let run_p = bob.map_or(&p, |b| &bob_params[b]);
+                    let run_marker = bob.and_then(|b| bob_values[b].1).unwrap_or(marker);
                     let outcome = self
                         .evaluate_run(
                             ri,
-                            &p,
+                            run_p,
                             &x0s[ri],
                             &offs[ri],
-                            (&delays, marker),
+                            (&delays, run_marker, scales[ri]),
                             res,
                             want_jacobian,
                         )
@@ -328,12 +485,16 @@ impl LeastSquaresProblem for DynamicProblem<'_> {
             blocks.extend(outcome?);
         }
 
-        let prior_row0 = m - self.setup.priors.len();
+        let prior_row0 = m - self.setup.n_prior_rows();
         for (k, prior) in self.setup.priors.iter().enumerate() {
             residuals[prior_row0 + k] = prior.residual(&p);
         }
+        let scale_row0 = prior_row0 + self.setup.priors.len();
+        for (k, (ri, s)) in self.setup.scale_priors().enumerate() {
+            residuals[scale_row0 + k] = (scales[ri] - 1.0) / s.sd;
+        }
         let jacobian = want_jacobian.then(|| {
-            if !self.setup.priors.is_empty() {
+            if self.setup.n_prior_rows() > 0 {
                 blocks.push(self.prior_block());
             }
             Jacobian::RowBlocks {
@@ -467,8 +628,10 @@ pub fn fit_dynamic(
         let delays = problem.latencies(&solution);
         let marker = problem.marker(&solution);
         let layout = problem.layout().clone();
+        let terms = problem.solution_terms(&solution);
         drop(problem);
         current.params = p.clone();
+        terms.apply(&mut current);
         if let Some(m) = current.marker.as_mut() {
             m.value = marker;
         }

@@ -2,8 +2,11 @@
 //! physics, run the fitter, and gather the result in the JSON form of
 //! `fits/<dataset>/<model>.json`.
 
+mod bobs;
 mod prepare;
 
+pub use bobs::{base_param_name, is_labelled, per_bob_k, BobK, PerBobK, BOB_PARAMS, PER_BOB_LEVEL};
+use bobs::*;
 pub use prepare::*;
 
 use super::dynamic::{
@@ -11,7 +14,7 @@ use super::dynamic::{
     ParamLimit, Prior, RunData,
 };
 use super::{FitError, RobustLoss};
-use crate::data::{Channel, Dataset, Role, Run, RunKind};
+use crate::data::{Channel, Dataset, Role, Run, RunBob, RunKind};
 use crate::model::params::{check_names, rig_value};
 use crate::model::{Model, SpringPendulum};
 use crate::signal::median;
@@ -227,6 +230,10 @@ pub struct FitSummary {
     /// residuals are coloured (an inadequate model), where `std_err` does not.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub robust_std_err: BTreeMap<String, f64>,
+    /// Several bobs on one spring: k of each bob's runs fitted alone beside
+    /// the joint value, and which bobs disagree ([`per_bob_k`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub per_bob_k: Option<PerBobK>,
     /// Where the inputs came from.
     pub provenance: Provenance,
 }
@@ -440,6 +447,29 @@ pub fn summarise(
             },
         );
     }
+    let mut parameter_order: Vec<String> = specs.iter().map(|s| s.name.to_string()).collect();
+    // Several bobs: each bob's own terms beside the spring's, and the base
+    // slots (the rig's bob) said to stand for nothing when no run carried it.
+    let labelled = labelled_estimates(model, &prepared.setup, fit, &se, t);
+    if prepared.setup.runs.iter().all(|r| r.bob.is_some()) {
+        if let Some(set) = &prepared.setup.bobs {
+            for &j in &set.params {
+                if let Some(p) = parameters.get_mut(specs[j].name) {
+                    p.std_err = None;
+                    p.ci95 = None;
+                    p.free = Some(false);
+                    p.meaning = Some(format!(
+                        "not used: every run carried its own bob (see {}@<bob>)",
+                        specs[j].name
+                    ));
+                }
+            }
+        }
+    }
+    for (name, out) in labelled {
+        parameter_order.push(name.clone());
+        parameters.insert(name, out);
+    }
     let mut initial_states = BTreeMap::new();
     let mut offsets = BTreeMap::new();
     let mut noise_per_run = BTreeMap::new();
@@ -550,6 +580,9 @@ pub fn summarise(
         if fit.layout.marker == Some(c) {
             return MARKER.to_string();
         }
+        if let Some(name) = labelled_column_name(fit, model, c) {
+            return name;
+        }
         for (ri, block) in fit.layout.runs.iter().enumerate() {
             let run = &prepared.setup.runs[ri];
             if let Some((i, _)) = block.initial.iter().find(|(_, cc)| *cc == c) {
@@ -579,6 +612,7 @@ pub fn summarise(
                 .get(c)
                 .and_then(|&j| prepared.setup.limits.iter().find(|l| l.param == j))
                 .map(|l| format!(" (set by {})", l.source))
+                .or_else(|| bob_bound_source(fit, c))
                 .or_else(|| {
                     (fit.layout.marker == Some(c) && ds.bob.size_m.is_some()).then(|| {
                         " (the marker is on the bob: within [bob] size_m of the spring's end)"
@@ -637,7 +671,7 @@ pub fn summarise(
         model: model.name(),
         runs: prepared.setup.runs.iter().map(|r| r.name.clone()).collect(),
         parameters,
-        parameter_order: specs.iter().map(|s| s.name.to_string()).collect(),
+        parameter_order,
         initial_states,
         offsets,
         latency,
@@ -676,6 +710,7 @@ pub fn summarise(
         prefit: None,
         profiles: None,
         robust_std_err: robust_std_errors(req, prepared, fit),
+        per_bob_k: None,
         provenance: Provenance {
             toolkit_version: crate::io::toolkit_version(),
             input_sha256: ds.input_sha256.clone(),

@@ -95,6 +95,26 @@ pub fn column_names(model: &dyn Model, setup: &FitSetup) -> Vec<String> {
     for l in setup.latency.iter().filter(|l| l.free) {
         names.push(format!("latency of {}", l.channel));
     }
+    if setup.marker.as_ref().is_some_and(|m| m.free) {
+        names.push(crate::fit::identify::MARKER.to_string());
+    }
+    // Several bobs: each bob's own free terms and marker (the layout's order).
+    if let Some(set) = &setup.bobs {
+        for bob in &set.bobs {
+            for (j, _) in bob.free.iter().enumerate().filter(|(_, f)| **f) {
+                names.push(crate::fit::dynamic::bob_param_name(
+                    specs[set.params[j]].name,
+                    &bob.name,
+                ));
+            }
+            if bob.marker.as_ref().is_some_and(|m| m.free) {
+                names.push(crate::fit::dynamic::bob_param_name(
+                    crate::fit::identify::MARKER,
+                    &bob.name,
+                ));
+            }
+        }
+    }
     for run in &setup.runs {
         for (i, f) in run.initial_free.iter().enumerate() {
             if *f {
@@ -105,6 +125,9 @@ pub fn column_names(model: &dyn Model, setup: &FitSetup) -> Vec<String> {
             for ch in &run.channels {
                 names.push(format!("{}.offset_{}", run.name, ch.name));
             }
+        }
+        if run.scale.as_ref().is_some_and(|s| s.free) {
+            names.push(crate::fit::dynamic::scale_name(&run.name));
         }
     }
     names

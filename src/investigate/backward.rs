@@ -94,7 +94,10 @@ fn wald_p(ctx: &Context, r: Relaxation, scale: f64) -> Option<f64> {
             let reduced = model_of(&without_relaxation(ctx.spec, r));
             fit.parameter_order
                 .iter()
-                .filter(|n| reduced.param_index(n).is_none())
+                .filter(|n| {
+                    let base = crate::fit::identify::base_param_name(n);
+                    reduced.param_index(base).is_none() && base != "scale"
+                })
                 .map(|n| &fit.parameters[n])
                 .collect()
         }

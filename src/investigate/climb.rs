@@ -170,6 +170,7 @@ pub fn investigate(
         &estimation_runs,
     );
     let final_fit = final_fit::after_split(&climbed, &mut steps, opts, &mut notes);
+    per_bob_check(ds, &mut steps, &estimation_runs, fit_marker, opts, &mut notes);
     let chosen = chosen_step(&steps).map(|s| s.spec.label());
     let (conclusion, best_inadequate) = conclude(&steps, final_fit.as_ref());
     let audit = audit(&steps, pull_test.as_ref(), &decays, chosen.is_some());
@@ -207,4 +208,50 @@ pub fn investigate(
         decay_signals,
         directions,
     })
+}
+
+/// Several bobs on one spring: k of each bob's estimation runs fitted alone
+/// beside the joint value of the chosen model (else the last one fitted),
+/// with a note for each bob that disagrees (see `fit::identify::per_bob_k`).
+fn per_bob_check(
+    ds: &Dataset,
+    steps: &mut [ModelStep],
+    estimation_runs: &[String],
+    fit_marker: bool,
+    opts: &InvestigateOptions,
+    notes: &mut Vec<String>,
+) {
+    let Some(i) = steps
+        .iter()
+        .rposition(|s| s.adequate)
+        .or_else(|| steps.len().checked_sub(1))
+    else {
+        return;
+    };
+    let step = &mut steps[i];
+    let req = request(
+        &step.spec,
+        estimation_runs.to_vec(),
+        vec![],
+        None,
+        None,
+        fit_marker,
+        opts,
+    );
+    let Some(check) = crate::fit::identify::per_bob_k(ds, &req, &step.fit) else {
+        return;
+    };
+    for bob in check.bobs.iter().filter(|b| b.disagrees) {
+        notes.push(format!(
+            "bob {}: its runs alone give k = {:.4} N/m against the joint {:.4} N/m of {} (z = {:.2}, {}); \
+             one spring has one k, so this bob's own terms or runs are in question",
+            bob.bob,
+            bob.k.as_ref().map_or(f64::NAN, |k| k.value),
+            check.joint.value,
+            step.spec.label(),
+            bob.z.unwrap_or(f64::NAN),
+            check.test
+        ));
+    }
+    step.fit.per_bob_k = Some(check);
 }

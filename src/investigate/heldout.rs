@@ -43,7 +43,7 @@ pub fn whitened_residuals(
     let jac = eval.jacobian?.to_dense();
     let r = eval.residuals;
     // Prior rows (the pull test as pseudo-observations) are not data.
-    let m = r.len() - setup.priors.len();
+    let m = r.len() - setup.n_prior_rows();
     if jac.ncols() < n_theta {
         return None;
     }

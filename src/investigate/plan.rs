@@ -152,7 +152,10 @@ pub(super) fn request(
     // Seeds for terms this model does not have are simply not used.
     let values: Vec<(String, f64)> = values
         .into_iter()
-        .filter(|(n, _)| model.param_index(n).is_some() || n == MARKER)
+        .filter(|(n, _)| {
+            let base = crate::fit::identify::base_param_name(n);
+            model.param_index(base).is_some() || base == MARKER || n.starts_with("scale@")
+        })
         .collect();
     let latency = if spec.stretch_latency {
         vec![Latency {

@@ -419,6 +419,8 @@ impl<'a> PlanContext<'a> {
             initial: d.state(),
             initial_free: d.initial_free(),
             offsets: vec![0.0; n_ch],
+            bob: None,
+            scale: None,
         })
     }
 
@@ -438,6 +440,7 @@ impl<'a> PlanContext<'a> {
             latency: self.base.latency.clone(),
             marker: self.base.marker.clone(),
             limits: self.base.limits.clone(),
+            bobs: self.base.bobs.clone(),
         };
         let f = info::information(self.model, &setup, &self.tol).map_err(Infeasible::Simulation)?;
         Ok(info::marginal(&f, self.n_shared))

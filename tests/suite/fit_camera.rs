@@ -54,6 +54,8 @@ fn camera_run(model: &SpringPendulum, marker: f64) -> RunData {
         initial: x0.to_vec(),
         initial_free: vec![true; 4],
         offsets: vec![0.01, -0.02],
+        bob: None,
+        scale: None,
     }
 }
 
@@ -80,6 +82,7 @@ fn camera_jacobian_matches_central_differences() {
             upper: 0.1,
         }),
         limits: vec![],
+        bobs: None,
     };
     let tol = Tolerances {
         rtol: 1e-12,
@@ -148,6 +151,7 @@ fn a_noise_free_camera_track_is_fitted_back_to_its_truth() {
             upper: 0.1,
         }),
         limits: vec![],
+        bobs: None,
     };
     let fit = springid::fit::dynamic::fit_dynamic(
         &model,

@@ -35,6 +35,7 @@ mod hinged_bob;
 mod implausible_rigs;
 mod import_readers;
 mod import_real;
+mod independent_bobs;
 mod independent_climb;
 mod independent_recovery;
 mod investigate_craig;

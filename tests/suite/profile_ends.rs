@@ -91,12 +91,15 @@ fn setup(t: &[f64], y: &[f64], sigma: f64, a0: f64) -> FitSetup {
             initial: vec![y[0]],
             initial_free: vec![true],
             offsets: vec![0.0],
+            bob: None,
+            scale: None,
         }],
         offsets: false,
         priors: vec![],
         latency: vec![],
         marker: None,
         limits: vec![],
+        bobs: None,
     }
 }
 

@@ -89,7 +89,21 @@ pub(super) fn rig_info(
         marker_m: c.marker_m,
         pivot_x_m: c.pivot_x_m,
         pivot_y_m: c.pivot_y_m,
+        scale_sd: c.scale_sd,
     });
+    if camera
+        .scale_sd
+        .is_some_and(|v| !(v.is_finite() && v > 0.0 && v <= 0.2))
+    {
+        errors.push(DataError {
+            file: path.to_path_buf(),
+            line: None,
+            column: Some("camera.scale_sd".into()),
+            message: "must be a relative standard deviation in (0, 0.2] (e.g. 0.01: a 1 m \
+                      calibration stick read to 1 cm)"
+                .into(),
+        });
+    }
     for (key, v) in [
         ("camera.marker_m", camera.marker_m),
         ("camera.pivot_x_m", camera.pivot_x_m),

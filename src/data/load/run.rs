@@ -198,6 +198,8 @@ pub(super) fn load_run_into(
             ),
         ));
     }
+    // A run's own bob sets where its marker can be.
+    let reach = reach.map(|r| r.for_bob(meta.bob.as_ref()));
     if let (Some(x), Some(y), Some(reach)) = (&x_m, &y_m, reach) {
         if let Some(e) = reach.check(path, &lines, x, y) {
             ld.errors.push(e);
@@ -243,6 +245,26 @@ pub(super) struct MarkerReach {
 }
 
 impl MarkerReach {
+    /// The reach of a run that declares its own bob: its marker offset or
+    /// size in place of the rig's (the bob's own mass does not enter).
+    pub(super) fn for_bob(self, bob: Option<&RunBob>) -> Self {
+        let Some(bob) = bob.filter(|b| b.size_m.is_some() || b.marker_m.is_some()) else {
+            return self;
+        };
+        let rig = RigConstants {
+            unstretched_length_m: Some(self.l),
+            ..RigConstants::default()
+        };
+        let camera = Camera {
+            marker_m: bob.marker_m,
+            pivot_x_m: Some(self.pivot.0),
+            pivot_y_m: Some(self.pivot.1),
+            scale_sd: None,
+        };
+        let geometry = BobGeometry { size_m: bob.size_m };
+        marker_reach(&rig, &camera, &geometry).unwrap_or(self)
+    }
+
     /// The first impossible distance of a track, as an error.
     fn check(&self, path: &Path, lines: &[usize], x: &[f64], y: &[f64]) -> Option<DataError> {
         let (px, py) = self.pivot;
@@ -381,10 +403,105 @@ pub(super) fn load_run_meta(ld: &mut Loader, path: &Path) -> RunMeta {
         phi: i.phi,
         phi_dot: i.phi_dot,
     });
+    let bob = run_bob(ld, path, &text, f.mass_kg, f.bob);
     RunMeta {
         kind,
         description: f.description,
         role,
         initial: initial.unwrap_or_default(),
+        bob,
     }
+}
+
+/// The bob a run TOML declares: a `[bob]` table (mass, optional name, size
+/// and marker offset) or a top-level `mass_kg` (a bob known by its mass).
+fn run_bob(
+    ld: &mut Loader,
+    path: &Path,
+    text: &str,
+    mass_kg: Option<f64>,
+    table: Option<RunBobTable>,
+) -> Option<RunBob> {
+    let mut error = |table: &str, key: &str, message: String| {
+        ld.errors.push(DataError {
+            file: path.to_path_buf(),
+            line: key_line(text, table, key),
+            column: Some(if table.is_empty() {
+                key.to_string()
+            } else {
+                format!("{table}.{key}")
+            }),
+            message,
+        });
+    };
+    let (bob, where_mass) = match (mass_kg, table) {
+        (Some(_), Some(_)) => {
+            error(
+                "",
+                "mass_kg",
+                "give the bob's mass once: either mass_kg or [bob] mass_kg".into(),
+            );
+            return None;
+        }
+        (None, None) => return None,
+        (Some(m), None) => (
+            RunBob {
+                name: RunBob::default_name(m),
+                mass_kg: m,
+                size_m: None,
+                marker_m: None,
+            },
+            "",
+        ),
+        (None, Some(t)) => (
+            RunBob {
+                name: t.name.unwrap_or_else(|| RunBob::default_name(t.mass_kg)),
+                mass_kg: t.mass_kg,
+                size_m: t.size_m,
+                marker_m: t.marker_m,
+            },
+            "bob",
+        ),
+    };
+    let mut ok = true;
+    if !(bob.mass_kg.is_finite() && bob.mass_kg > 0.0) {
+        error(where_mass, "mass_kg", "must be a positive mass [kg]".into());
+        ok = false;
+    }
+    if bob.size_m.is_some_and(|v| !(v.is_finite() && v > 0.0)) {
+        error("bob", "size_m", "must be positive [m]".into());
+        ok = false;
+    }
+    if bob.marker_m.is_some_and(|v| !v.is_finite()) {
+        error("bob", "marker_m", "must be a finite number of metres".into());
+        ok = false;
+    }
+    if let (Some(a), Some(size)) = (bob.marker_m, bob.size_m) {
+        if a.abs() > size {
+            error(
+                "bob",
+                "marker_m",
+                format!("{a} m from the spring's end is beyond the bob (size_m = {size} m)"),
+            );
+            ok = false;
+        }
+    }
+    let name_ok = !bob.name.is_empty()
+        && bob
+            .name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.'));
+    if !name_ok {
+        error(
+            "bob",
+            "name",
+            format!(
+                "'{}' is not a bob label: use letters, digits, '-', '_' or '.' (it names the bob's \
+                 parameters, e.g. d_cm@{{name}})",
+                bob.name
+            ),
+        );
+        ok = false;
+    }
+    ok.then_some(bob)
 }

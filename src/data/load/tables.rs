@@ -29,6 +29,7 @@ pub(super) struct CameraTable {
     pub(super) marker_m: Option<f64>,
     pub(super) pivot_x_m: Option<f64>,
     pub(super) pivot_y_m: Option<f64>,
+    pub(super) scale_sd: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -87,6 +88,17 @@ pub(super) struct RunFile {
     pub(super) description: Option<String>,
     pub(super) role: Option<String>,
     pub(super) initial: Option<InitialTable>,
+    pub(super) mass_kg: Option<f64>,
+    pub(super) bob: Option<RunBobTable>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RunBobTable {
+    pub(super) name: Option<String>,
+    pub(super) mass_kg: f64,
+    pub(super) size_m: Option<f64>,
+    pub(super) marker_m: Option<f64>,
 }
 
 #[derive(Deserialize)]

@@ -19,9 +19,20 @@ impl DynamicProblem<'_> {
                     .filter_map(column_of)
             })
             .collect();
+        // One row per estimated camera scale, `(s - 1) / sd`.
+        let scale_rows: Vec<(usize, f64)> = self
+            .setup
+            .scale_priors()
+            .filter_map(|(ri, s)| self.layout.runs[ri].scale.map(|c| (c, s.sd)))
+            .collect();
+        columns.extend(scale_rows.iter().map(|&(c, _)| c));
         columns.sort_unstable();
         columns.dedup();
-        let mut values = DMatrix::zeros(self.setup.priors.len(), columns.len());
+        let mut values = DMatrix::zeros(self.setup.n_prior_rows(), columns.len());
+        for (k, &(c, sd)) in scale_rows.iter().enumerate() {
+            let local = columns.binary_search(&c).expect("listed above");
+            values[(self.setup.priors.len() + k, local)] = 1.0 / sd;
+        }
         for (k, prior) in self.setup.priors.iter().enumerate() {
             let terms = std::iter::once((prior.param, 1.0))
                 .chain(prior.given.iter().map(|c| (c.param, -c.slope)));
@@ -36,21 +47,48 @@ impl DynamicProblem<'_> {
     }
 
     /// The Jacobian columns run `ri`'s rows can be nonzero in, ascending: the
-    /// shared parameters and latencies, then the run's own initial state and offsets.
+    /// shared parameters and latencies, the marker (the shared one or its
+    /// bob's), its bob's own parameters, then the run's own initial state,
+    /// offsets and camera scale.
     pub(super) fn run_columns(&self, ri: usize) -> Vec<usize> {
         let block = &self.layout.runs[ri];
         let mut columns: Vec<usize> = (0..self.layout.free.len()).collect();
         columns.extend(self.layout.latency.iter().map(|&(_, c)| c));
-        columns.extend(self.layout.marker);
+        columns.extend(self.marker_column(ri));
+        if let Some(b) = self.setup.runs[ri].bob {
+            columns.extend(self.layout.bobs[b].params.iter().map(|&(_, c)| c));
+        }
         columns.extend(block.initial.iter().map(|&(_, c)| c));
         columns.extend(block.offsets.iter().flatten());
+        columns.extend(block.scale);
+        columns.sort_unstable();
+        columns.dedup();
         columns
+    }
+
+    /// The marker column run `ri` sees: its bob's when the bob has its own
+    /// marker, else the shared one.
+    fn marker_column(&self, ri: usize) -> Option<usize> {
+        match self.setup.runs[ri].bob {
+            Some(b) if self.bob_has_marker(b) => self.layout.bobs[b].marker,
+            _ => self.layout.marker,
+        }
+    }
+
+    /// Whether bob `b` carries its own marker offset.
+    pub(super) fn bob_has_marker(&self, b: usize) -> bool {
+        self.setup
+            .bobs
+            .as_ref()
+            .is_some_and(|set| set.bobs[b].marker.is_some())
     }
 
     /// Simulate run `ri`, write its weighted residuals into `res` and, when
     /// `want_jacobian`, return its block of the Jacobian. Returns also the
-    /// simulation's right-hand-side evaluations (its cost). `measurement` holds
-    /// the latencies of the setup's channels [s] and the marker offset [m].
+    /// simulation's right-hand-side evaluations (its cost). `p` is the run's
+    /// own parameter vector (its bob's values put in); `measurement` holds
+    /// the latencies of the setup's channels [s], the marker offset [m] and
+    /// the camera scale.
     #[allow(clippy::too_many_arguments)]
     pub(super) fn evaluate_run(
         &self,
@@ -58,7 +96,7 @@ impl DynamicProblem<'_> {
         p: &[f64],
         x0: &[f64],
         offsets: &[f64],
-        measurement: (&[f64], f64),
+        measurement: (&[f64], f64, f64),
         res: &mut [f64],
         want_jacobian: bool,
     ) -> Result<(usize, Option<RowBlock>), EvalFailure> {
@@ -79,10 +117,32 @@ impl DynamicProblem<'_> {
         let n_states = self.model.n_states();
         let n_p = p.len();
         let n_free = self.layout.free.len();
+        // Sensitivities to the shared free parameters, then to the run's bob's
+        // own (the same model slots, its values), then to the initial state.
+        let bob_cols: Vec<(usize, usize)> = match (run.bob, &self.setup.bobs) {
+            (Some(b), Some(set)) => self.layout.bobs[b]
+                .params
+                .iter()
+                .map(|&(j, c)| (set.params[j], c))
+                .collect(),
+            _ => vec![],
+        };
+        let mut sens_params = self.layout.free.clone();
+        sens_params.extend(bob_cols.iter().map(|&(slot, _)| slot));
+        let n_sens = sens_params.len();
         let spec = SensitivitySpec {
-            params: self.layout.free.clone(),
+            params: sens_params.clone(),
             initial_state: true,
         };
+        let marker_col = self.marker_column(ri);
+        // A shared column whose slot this run's bob overrides does not move
+        // this run (the bob's own value stands there).
+        let shared: Vec<usize> = (0..n_free)
+            .filter(|&c| {
+                let slot = self.layout.free[c];
+                run.bob.is_none() || !self.setup.bobs.iter().any(|set| set.params.contains(&slot))
+            })
+            .collect();
         let times = &run.time_s[..self.used[ri]];
         let tol = Tolerances {
             max_steps: self.tol.max_steps.min(crate::sim::step_budget(times.len())),
@@ -104,7 +164,7 @@ impl DynamicProblem<'_> {
         let mut f = vec![0.0; n_states];
         let mut fx = vec![0.0; n_states * n_states];
         let mut fp = vec![0.0; n_states * n_p];
-        let (delays, marker) = measurement;
+        let (delays, marker, scale) = measurement;
         for (ci, ch) in run.channels.iter().enumerate() {
             let w = 1.0 / ch.sigma;
             let s = match ch.observes {
@@ -131,29 +191,36 @@ impl DynamicProblem<'_> {
                                 ))
                             })?;
                         let h = if axis == 0 { pos.x_m } else { pos.y_m };
-                        res[row] = (ch.values[k] - h - offsets[ci]) * w;
+                        // The tracker's lengths are `scale` times the true ones.
+                        res[row] = (ch.values[k] - scale * h - offsets[ci]) * w;
                         if want_jacobian {
                             let hx = &dh_dx[axis * n_states..(axis + 1) * n_states];
                             let sens = |col: usize| -> f64 {
                                 let mut v: f64 = (0..n_states)
                                     .map(|i| hx[i] * traj.sensitivity(k, i, col))
                                     .sum();
-                                if col < n_free {
-                                    v += dh_dp[axis * n_p + self.layout.free[col]];
+                                if col < n_sens {
+                                    v += dh_dp[axis * n_p + sens_params[col]];
                                 }
-                                v
+                                scale * v
                             };
-                            for c in 0..n_free {
+                            for &c in &shared {
                                 cols[local[c]][row] = -w * sens(c);
                             }
+                            for (j, &(_, c)) in bob_cols.iter().enumerate() {
+                                cols[local[c]][row] = -w * sens(n_free + j);
+                            }
                             for &(i, c) in &block.initial {
-                                cols[local[c]][row] = -w * sens(n_free + i);
+                                cols[local[c]][row] = -w * sens(n_sens + i);
                             }
                             if let Some(c) = block.offsets[ci] {
                                 cols[local[c]][row] = -w;
                             }
-                            if let Some(c) = self.layout.marker {
-                                cols[local[c]][row] = -w * pos.d_marker[axis];
+                            if let Some(c) = marker_col {
+                                cols[local[c]][row] = -w * scale * pos.d_marker[axis];
+                            }
+                            if let Some(c) = block.scale {
+                                cols[local[c]][row] = -w * h;
                             }
                         }
                         row += 1;
@@ -195,18 +262,21 @@ impl DynamicProblem<'_> {
                             let mut fs: f64 = (0..n_states)
                                 .map(|i| fx[s * n_states + i] * traj.sensitivity(k, i, col))
                                 .sum();
-                            if col < n_free {
-                                fs += fp[s * n_p + self.layout.free[col]];
+                            if col < n_sens {
+                                fs += fp[s * n_p + sens_params[col]];
                             }
                             v -= d * fs;
                         }
                         v
                     };
-                    for c in 0..n_free {
+                    for &c in &shared {
                         cols[local[c]][row] = -w * sens(c);
                     }
+                    for (j, &(_, c)) in bob_cols.iter().enumerate() {
+                        cols[local[c]][row] = -w * sens(n_free + j);
+                    }
                     for &(i, c) in &block.initial {
-                        cols[local[c]][row] = -w * sens(n_free + i);
+                        cols[local[c]][row] = -w * sens(n_sens + i);
                     }
                     if let Some(c) = block.offsets[ci] {
                         cols[local[c]][row] = -w;

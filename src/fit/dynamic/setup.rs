@@ -43,6 +43,80 @@ pub struct RunData {
     pub initial_free: Vec<bool>,
     /// Sensor offset per channel (start value when fitted, held value otherwise).
     pub offsets: Vec<f64>,
+    /// The bob this run carried, an index into [`FitSetup::bobs`]; `None`:
+    /// the rig's bob (the model's own parameter values and shared marker).
+    pub bob: Option<usize>,
+    /// The camera's length scale of this run, when it is a nuisance
+    /// parameter (camera runs with rig.toml `[camera] scale_sd`).
+    pub scale: Option<CameraScale>,
+}
+
+/// A camera run's length-calibration scale `s`: the tracker reports `s`
+/// times the true lengths about its origin, so the predicted marker is
+/// `s h(x) + pivot` (MODEL.md "Camera tracking"). Estimated with the prior
+/// `s ~ N(1, sd)` (a residual `(s - 1) / sd`), which with the pull test and
+/// the weighed mass breaks its degeneracy with the lengths of the model.
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct CameraScale {
+    /// Start value when estimated, held value otherwise (1: a true calibration).
+    pub value: f64,
+    /// Whether it is estimated.
+    pub free: bool,
+    /// Standard deviation of its prior about 1 (relative).
+    pub sd: f64,
+}
+
+/// Largest relative calibration error a camera scale may take: a tracker
+/// calibrated 30 % wrong is a wrong calibration, not a nuisance to estimate.
+pub const MAX_SCALE_ERROR: f64 = 0.3;
+
+/// One of several bobs hung in turn on the spring: its own values of the
+/// model parameters listed in [`BobSet::params`] and its own marker offset.
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct BobTerms {
+    /// The bob's label (`d_cm@<name>` names its parameters).
+    pub name: String,
+    /// Value of each parameter of [`BobSet::params`] (start value when free).
+    pub values: Vec<f64>,
+    /// Whether each is estimated.
+    pub free: Vec<bool>,
+    /// Lower bound of each.
+    pub lower: Vec<f64>,
+    /// Upper bound of each.
+    pub upper: Vec<f64>,
+    /// Its camera marker offset (camera runs).
+    pub marker: Option<MarkerOffset>,
+}
+
+/// Several bobs on one spring: runs share the spring's parameters and each
+/// bob has its own values of `params` (its mass, d_cm, I_cm, ...).
+#[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
+pub struct BobSet {
+    /// Indices in the model's parameter vector that each bob has its own value of.
+    pub params: Vec<usize>,
+    /// The bobs.
+    pub bobs: Vec<BobTerms>,
+}
+
+impl BobSet {
+    /// The model's parameters with bob `b`'s own values put in.
+    pub fn params_of(&self, b: usize, shared: &[f64]) -> Vec<f64> {
+        let mut p = shared.to_vec();
+        for (&j, &v) in self.params.iter().zip(&self.bobs[b].values) {
+            p[j] = v;
+        }
+        p
+    }
+}
+
+/// The name of a bob's own parameter: `d_cm@700g`.
+pub fn bob_param_name(param: &str, bob: &str) -> String {
+    format!("{param}@{bob}")
+}
+
+/// The name of a run's camera scale: `scale@bob700-1`.
+pub fn scale_name(run: &str) -> String {
+    format!("scale@{run}")
 }
 
 /// A Gaussian prior on a parameter (e.g. the pull-test calibration of k and Ft),
@@ -175,6 +249,24 @@ pub struct FitSetup {
     /// Bounds tighter than the model's physical ranges, from measured facts
     /// (e.g. the bob's size bounds d_cm and I_cm).
     pub limits: Vec<ParamLimit>,
+    /// Several bobs on one spring (runs declaring their `[bob]`), if any.
+    pub bobs: Option<BobSet>,
+}
+
+impl FitSetup {
+    /// Rows of the problem that are priors, not data: the parameter priors
+    /// and one per estimated camera scale.
+    pub fn n_prior_rows(&self) -> usize {
+        self.priors.len() + self.scale_priors().count()
+    }
+
+    /// The runs whose camera scale is estimated (each has a prior row).
+    pub fn scale_priors(&self) -> impl Iterator<Item = (usize, &CameraScale)> {
+        self.runs
+            .iter()
+            .enumerate()
+            .filter_map(|(ri, r)| r.scale.as_ref().filter(|s| s.free).map(|s| (ri, s)))
+    }
 }
 
 /// The marker offset `marker_m` of camera-tracked runs [m] (MODEL.md "Camera tracking").

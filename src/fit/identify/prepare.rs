@@ -80,16 +80,23 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         .rev()
         .find(|(n, _)| n == MARKER)
         .map(|(_, v)| *v);
+    // So do a bob's and a run's own terms (`d_cm@700g`, `scale@run`).
     let values: Vec<(String, f64)> = req
         .values
         .iter()
-        .filter(|(n, _)| n != MARKER)
+        .filter(|(n, _)| n != MARKER && !is_labelled(n))
         .cloned()
         .collect();
-    let free_request: Option<Vec<String>> = req
-        .free
-        .as_ref()
-        .map(|f| f.iter().filter(|n| *n != MARKER).cloned().collect());
+    let free_request: Option<Vec<String>> = req.free.as_ref().map(|f| {
+        f.iter()
+            .filter(|n| *n != MARKER && !is_labelled(n))
+            .cloned()
+            .collect()
+    });
+    let asked = Asked {
+        values: &req.values,
+        free: req.free.as_deref(),
+    };
 
     let run_names = if req.runs.is_empty() {
         estimation_runs(ds)
@@ -109,6 +116,9 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
     if runs.is_empty() {
         return Err(IdentifyError::NoRuns("the dataset has none".into()));
     }
+    // Several bobs on one spring: each run's bob, in order of appearance.
+    let (bobs, run_bob) = bobs_of(&runs);
+    let every_run_has_a_bob = run_bob.iter().all(Option::is_some);
 
     check_names(
         model,
@@ -122,6 +132,10 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             .map(|s| s.name.to_string())
             .collect(),
     };
+    if every_run_has_a_bob {
+        // The rig's bob carried no run: its terms stand for nothing here.
+        free_names.retain(|n| !BOB_PARAMS.contains(&n.as_str()));
+    }
     if spring_mass_unknown && !free_names.iter().any(|n| n == "m_s") {
         free_names.push("m_s".into());
         warnings.push(
@@ -157,7 +171,15 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
                     .map(|(_, m, _)| *m)
             })
     };
-    let m = ds.rig.mass_kg.unwrap_or(0.0);
+    // The mass of the bob the spring's start values are read with: that of
+    // the first run (the rig's, unless the run declares its own bob).
+    let m = runs[0]
+        .meta
+        .bob
+        .as_ref()
+        .map(|b| b.mass_kg)
+        .or(ds.rig.mass_kg)
+        .unwrap_or(0.0);
     let ms = if model.has(crate::model::Feature::SpringMass) {
         ds.rig.spring_mass_kg.unwrap_or(0.0)
     } else {
@@ -170,7 +192,10 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
     let bob_start = (0.02, m * 0.01_f64.powi(2));
     // Camera: the marker offset (held from [camera] marker_m or a --fix/--start
     // value, else fitted) and the pivot's place in the tracker's frame.
-    let camera_runs = runs.iter().any(|r| r.is_camera());
+    let camera_runs = runs
+        .iter()
+        .zip(&run_bob)
+        .any(|(r, b)| r.is_camera() && b.is_none());
     let size = ds.bob.size_m;
     let marker = camera_runs.then(|| {
         let held = marker_given.or(ds.camera.marker_m);
@@ -191,13 +216,27 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         ds.camera.pivot_x_m.unwrap_or(0.0),
         ds.camera.pivot_y_m.unwrap_or(0.0),
     );
+    let filmed: Vec<bool> = (0..bobs.len())
+        .map(|b| {
+            runs.iter()
+                .zip(&run_bob)
+                .any(|(r, rb)| *rb == Some(b) && r.is_camera())
+        })
+        .collect();
+    let bob_terms = bob_set(model, ds, &bobs, &filmed, &asked);
     let marker_start = marker.as_ref().map_or(0.0, |m| m.value);
+    let marker_of = |ri: usize| {
+        run_bob[ri]
+            .and_then(|b| bob_terms.as_ref()?.bobs[b].marker.as_ref())
+            .map_or(marker_start, |m| m.value)
+    };
     // Per run, the stretch and angle it shows (for start values only; the fit
     // compares the model with what was measured).
     let polar: Vec<Option<(Vec<f64>, Vec<f64>)>> = runs
         .iter()
-        .map(|run| match (&run.x_m, &run.y_m) {
-            (Some(x), Some(y)) => Some(camera_polar(x, y, pivot, l + marker_start)),
+        .enumerate()
+        .map(|(ri, run)| match (&run.x_m, &run.y_m) {
+            (Some(x), Some(y)) => Some(camera_polar(x, y, pivot, l + marker_of(ri))),
             _ => run
                 .stretch_m
                 .clone()
@@ -290,7 +329,6 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         .iter()
         .map(|n| model.param_index(n).expect("checked above"))
         .collect();
-    let rs = model.static_stretch(&params);
 
     for l in &req.latency {
         if l.channel.is_camera() {
@@ -306,7 +344,8 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         }
     }
     let mut run_data = vec![];
-    for (run, pol) in runs.iter().zip(&polar) {
+    for (ri, (run, pol)) in runs.iter().zip(&polar).enumerate() {
+        let rs = model.static_stretch(&run_params(&params, bob_terms.as_ref(), run_bob[ri]));
         let mut channels = vec![];
         for name in run.channels() {
             let values = run.channel(name).expect("listed channel").to_vec();
@@ -426,6 +465,8 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             initial,
             initial_free,
             offsets,
+            bob: run_bob[ri],
+            scale: camera_scale(ds, run, &asked),
         });
     }
 
@@ -464,6 +505,7 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             latency: req.latency.clone(),
             marker,
             limits: geometry_limits(model, ds),
+            bobs: bob_terms,
         },
         free_names,
         warnings,

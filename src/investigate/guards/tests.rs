@@ -133,6 +133,7 @@ fn summary(
         prefit: None,
         profiles: None,
         robust_std_err: BTreeMap::new(),
+        per_bob_k: None,
         noise: BTreeMap::new(),
         noise_per_run: BTreeMap::new(),
         cost: 0.0,
