@@ -5,8 +5,8 @@
 mod bobs;
 mod prepare;
 
-pub use bobs::{base_param_name, is_labelled, per_bob_k, BobK, PerBobK, BOB_PARAMS, PER_BOB_LEVEL};
 use bobs::*;
+pub use bobs::{base_param_name, is_labelled, per_bob_k, BobK, PerBobK, BOB_PARAMS, PER_BOB_LEVEL};
 pub use prepare::*;
 
 use super::dynamic::{
@@ -451,6 +451,7 @@ pub fn summarise(
     // Several bobs: each bob's own terms beside the spring's, and the base
     // slots (the rig's bob) said to stand for nothing when no run carried it.
     let labelled = labelled_estimates(model, &prepared.setup, fit, &se, t);
+    let mut warnings_extra: Vec<String> = vec![];
     if prepared.setup.runs.iter().all(|r| r.bob.is_some()) {
         if let Some(set) = &prepared.setup.bobs {
             for &j in &set.params {
@@ -464,6 +465,11 @@ pub fn summarise(
                     ));
                 }
             }
+        }
+    }
+    for (name, out) in &labelled {
+        if let Some(sentence) = scale_sentence(name, out) {
+            warnings_extra.push(sentence);
         }
     }
     for (name, out) in labelled {
@@ -555,6 +561,7 @@ pub fn summarise(
         .collect();
 
     let mut warnings = prepared.warnings.clone();
+    warnings.extend(warnings_extra);
     let free_cols: Vec<usize> = (0..fit.layout.free.len()).collect();
     let correlation = r
         .uncertainty

@@ -170,7 +170,14 @@ pub fn investigate(
         &estimation_runs,
     );
     let final_fit = final_fit::after_split(&climbed, &mut steps, opts, &mut notes);
-    per_bob_check(ds, &mut steps, &estimation_runs, fit_marker, opts, &mut notes);
+    per_bob_check(
+        ds,
+        &mut steps,
+        &estimation_runs,
+        fit_marker,
+        opts,
+        &mut notes,
+    );
     let chosen = chosen_step(&steps).map(|s| s.spec.label());
     let (conclusion, best_inadequate) = conclude(&steps, final_fit.as_ref());
     let audit = audit(&steps, pull_test.as_ref(), &decays, chosen.is_some());

@@ -175,6 +175,14 @@ pub(super) fn request(
                 .filter(|s| !s.rig_constant && !spec.held.iter().any(|(n, _)| n == s.name))
                 .map(|s| s.name.to_string())
                 .chain(fit_marker.then(|| MARKER.to_string()))
+                // A spring mass fitted before (not weighed) is started from
+                // that fit and fitted again, not held at its start.
+                .chain(
+                    (model.param_index("m_s").is_some()
+                        && values.iter().any(|(n, _)| n == "m_s")
+                        && !spec.held.iter().any(|(n, _)| n == "m_s"))
+                    .then(|| "m_s".to_string()),
+                )
                 .collect(),
         )
     });

@@ -76,6 +76,9 @@ pub fn fit_table(s: &FitSummary) -> String {
             _ => format!("    marker_m = {:<12.6} (held) m\n", p.value),
         });
     }
+    if let Some(check) = &s.per_bob_k {
+        out.push_str(&per_bob_k_lines(check));
+    }
     for (run, offs) in &s.offsets {
         for (ch, v) in offs {
             if ch.is_camera() {
@@ -146,5 +149,44 @@ pub fn fit_table(s: &FitSummary) -> String {
     for w in &s.warnings {
         out.push_str(&format!("warning: {w}\n"));
     }
+    out
+}
+
+/// One spring, several bobs: each bob's k beside the joint one, the spread
+/// and the test's verdict per bob.
+pub fn per_bob_k_lines(check: &crate::fit::identify::PerBobK) -> String {
+    let se = |p: &crate::estimate::Estimate| {
+        p.std_err
+            .map_or("no interval".into(), |s| format!("{s:.3}"))
+    };
+    let mut out = format!(
+        "[[k per bob]] joint k = {:.4} +- {} N/m; spread of the per-bob k {} % of it\n",
+        check.joint.value,
+        se(&check.joint),
+        check
+            .spread_percent
+            .map_or("-".into(), |s| format!("{s:.2}"))
+    );
+    for b in &check.bobs {
+        out.push_str(&match &b.k {
+            Some(k) => format!(
+                "    {:<10} k = {:.4} +- {} N/m ({:+.2} %, z = {:+.2}, p = {:.3}){} runs {}\n",
+                b.bob,
+                k.value,
+                se(k),
+                b.difference_percent.unwrap_or(f64::NAN),
+                b.z.unwrap_or(f64::NAN),
+                b.p_value.unwrap_or(f64::NAN),
+                if b.disagrees { " DISAGREES" } else { "" },
+                b.runs.join(",")
+            ),
+            None => format!(
+                "    {:<10} no k: {}\n",
+                b.bob,
+                b.note.as_deref().unwrap_or("")
+            ),
+        });
+    }
+    out.push_str(&format!("    test: {}\n", check.test));
     out
 }

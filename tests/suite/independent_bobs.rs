@@ -68,8 +68,14 @@ fn jacobian_of_bob_terms_and_camera_scales_matches_central_differences() {
     }
     let set = setup.bobs.as_ref().expect("the runs declare their bobs");
     assert_eq!(set.bobs.len(), 3, "three bobs");
-    assert!(set.bobs.iter().all(|b| b.marker.as_ref().is_some_and(|m| m.free)));
-    assert!(setup.runs.iter().all(|r| r.scale.as_ref().is_some_and(|s| s.free)));
+    assert!(set
+        .bobs
+        .iter()
+        .all(|b| b.marker.as_ref().is_some_and(|m| m.free)));
+    assert!(setup
+        .runs
+        .iter()
+        .all(|r| r.scale.as_ref().is_some_and(|s| s.free)));
     let tol = Tolerances {
         rtol: 1e-12,
         atol: 1e-14,
@@ -105,7 +111,11 @@ fn jacobian_of_bob_terms_and_camera_scales_matches_central_differences() {
     // The scale priors are rows of their own: (s - 1) / sd.
     assert_eq!(
         problem.n_residuals(),
-        setup.runs.iter().map(|r| r.channels.len() * r.time_s.iter().take_while(|&&t| t <= 2.0).count()).sum::<usize>()
+        setup
+            .runs
+            .iter()
+            .map(|r| r.channels.len() * r.time_s.iter().take_while(|&&t| t <= 2.0).count())
+            .sum::<usize>()
             + setup.runs.len()
     );
 }
@@ -141,7 +151,11 @@ fn investigate(tmp: &Path) -> (Option<i32>, Value, String) {
     let path = tmp.join("fits").join(FOLDER).join("investigation.json");
     let text = std::fs::read_to_string(&path)
         .unwrap_or_else(|e| panic!("no {}: {e}\n{printed}", path.display()));
-    (run.status.code(), serde_json::from_str(&text).unwrap(), printed)
+    (
+        run.status.code(),
+        serde_json::from_str(&text).unwrap(),
+        printed,
+    )
 }
 
 fn est(fit: &Value, name: &str) -> Option<(f64, f64)> {
@@ -191,7 +205,10 @@ fn three_bobs_on_one_spring_give_one_k() {
     if check["bobs"].as_array().map_or(0, Vec::len) != 3 {
         failures.push(format!("bar 1: per-bob k for 3 bobs expected, got {check}"));
     }
-    if check["disagreeing"].as_array().is_some_and(|d| !d.is_empty()) {
+    if check["disagreeing"]
+        .as_array()
+        .is_some_and(|d| !d.is_empty())
+    {
         failures.push(format!("bar 1: bobs flagged: {}", check["disagreeing"]));
     }
 
@@ -203,7 +220,9 @@ fn three_bobs_on_one_spring_give_one_k() {
     );
     let (k, k_se) = est(fit, "k").unwrap_or((f64::NAN, f64::NAN));
     if !(lo <= k && k <= hi) {
-        failures.push(format!("bar 2: joint k = {k:.3} outside [{lo:.3}, {hi:.3}]"));
+        failures.push(format!(
+            "bar 2: joint k = {k:.3} outside [{lo:.3}, {hi:.3}]"
+        ));
     }
     let mut fits = String::new();
     for run in step["runs"].as_array().into_iter().flatten() {
@@ -211,10 +230,17 @@ fn three_bobs_on_one_spring_give_one_k() {
             continue;
         }
         for c in run["channels"].as_array().into_iter().flatten() {
-            let pct = c["assessment"]["fit_percent"].as_f64().unwrap_or(f64::NAN);
-            fits += &format!(" {}/{} {pct:.1} %;", run["run"].as_str().unwrap_or("?"), c["channel"].as_str().unwrap_or("?"));
+            let pct = c["assessment"]["statistics"]["fit_percent"].as_f64().unwrap_or(f64::NAN);
+            fits += &format!(
+                " {}/{} {pct:.1} %;",
+                run["run"].as_str().unwrap_or("?"),
+                c["channel"].as_str().unwrap_or("?")
+            );
             if !(pct >= 75.0) {
-                failures.push(format!("bar 2: held-out fit {pct:.1} % on {} {}", run["run"], c["channel"]));
+                failures.push(format!(
+                    "bar 2: held-out fit {pct:.1} % on {} {}",
+                    run["run"], c["channel"]
+                ));
             }
         }
     }
@@ -232,14 +258,26 @@ fn three_bobs_on_one_spring_give_one_k() {
         None => failures.push(format!("bar 3: no {name} with a standard error")),
     };
     for name in ["k", "Ft"] {
-        within(name, truth["parameters"][name].as_float().unwrap(), &mut failures);
+        within(
+            name,
+            truth["parameters"][name].as_float().unwrap(),
+            &mut failures,
+        );
     }
     for (bob, terms) in truth["bobs"].as_table().unwrap() {
-        within(&format!("d_cm@{bob}"), terms["d_cm"].as_float().unwrap(), &mut failures);
+        within(
+            &format!("d_cm@{bob}"),
+            terms["d_cm"].as_float().unwrap(),
+            &mut failures,
+        );
     }
     for (run, t) in truth["runs"].as_table().unwrap() {
         if t["role"].as_str() == Some("estimate") {
-            within(&format!("scale@{run}"), t["camera_scale"].as_float().unwrap(), &mut failures);
+            within(
+                &format!("scale@{run}"),
+                t["camera_scale"].as_float().unwrap(),
+                &mut failures,
+            );
         }
     }
     assert!(

@@ -473,7 +473,11 @@ fn run_bob(
         ok = false;
     }
     if bob.marker_m.is_some_and(|v| !v.is_finite()) {
-        error("bob", "marker_m", "must be a finite number of metres".into());
+        error(
+            "bob",
+            "marker_m",
+            "must be a finite number of metres".into(),
+        );
         ok = false;
     }
     if let (Some(a), Some(size)) = (bob.marker_m, bob.size_m) {

@@ -142,24 +142,30 @@ pub(super) fn bob_set(
 }
 
 /// A camera run's length scale when rig.toml gives `[camera] scale_sd`:
-/// estimated like the run's initial state (its own nuisance), unless the
-/// request holds `scale@<run>`.
+/// estimated like the run's initial state (its own nuisance); a
+/// `scale@<run>` value is its start.
 pub(super) fn camera_scale(ds: &Dataset, run: &Run, asked: &Asked) -> Option<CameraScale> {
     let sd = ds.camera.scale_sd?;
     if !run.is_camera() {
         return None;
     }
-    let held = asked.value(&crate::fit::dynamic::scale_name(&run.name));
+    // A value given is a start: the scale is the run's own nuisance, as its
+    // initial state is, and always estimated under its prior.
+    let start = asked.value(&crate::fit::dynamic::scale_name(&run.name));
     Some(CameraScale {
-        value: held.unwrap_or(1.0),
-        free: held.is_none(),
+        value: start.unwrap_or(1.0),
+        free: true,
         sd,
     })
 }
 
 /// The parameter vector of run `ri` at the setup's start: its bob's values
 /// put into the shared ones.
-pub(super) fn run_params(setup_params: &[f64], set: Option<&BobSet>, bob: Option<usize>) -> Vec<f64> {
+pub(super) fn run_params(
+    setup_params: &[f64],
+    set: Option<&BobSet>,
+    bob: Option<usize>,
+) -> Vec<f64> {
     match (set, bob) {
         (Some(set), Some(b)) => set.params_of(b, setup_params),
         _ => setup_params.to_vec(),
@@ -227,7 +233,11 @@ pub(super) fn labelled_estimates(
 }
 
 /// The name of a bob's or run's own column of the decision vector, if `c` is one.
-pub(super) fn labelled_column_name(fit: &DynamicFit, model: &SpringPendulum, c: usize) -> Option<String> {
+pub(super) fn labelled_column_name(
+    fit: &DynamicFit,
+    model: &SpringPendulum,
+    c: usize,
+) -> Option<String> {
     let specs = model.parameters();
     if let Some(set) = &fit.solved.bobs {
         for (b, cols) in fit.layout.bobs.iter().enumerate() {
@@ -272,8 +282,8 @@ pub struct BobK {
     pub k: Option<ParamOut>,
     /// (k_bob - k_joint) / sqrt(se_bob^2 - se_joint^2): the difference in
     /// standard errors of a difference between a subset's estimate and the
-    /// efficient joint one (Hausman 1978); se_bob alone when that is not
-    /// positive.
+    /// efficient joint one (Hausman 1978); over sqrt(se_bob^2 + se_joint^2)
+    /// when that difference of variances is not positive.
     pub z: Option<f64>,
     /// Its two-sided normal p-value.
     pub p_value: Option<f64>,
@@ -337,19 +347,32 @@ pub fn per_bob_k(ds: &Dataset, req: &IdentifyRequest, joint: &FitSummary) -> Opt
             .filter(|n| !n.starts_with("scale@"))
             .map(|n| (n.clone(), joint.parameters[n].value))
             .collect();
+        // k with every spring term that moves with it in one bob's runs
+        // (damping, k3, drag: holding a term correlated with k would give k
+        // a conditional, too small error), and this bob's own; m_s and Ft,
+        // which one bob cannot separate from k, stay at the joint values.
         let mut free = vec!["k".to_string()];
         free.extend(
             joint
                 .parameter_order
                 .iter()
-                .filter(|n| n.ends_with(&suffix) && joint.parameters[*n].is_free())
+                .filter(|n| joint.parameters[*n].is_free())
+                .filter(|n| {
+                    n.ends_with(&suffix)
+                        || (!is_labelled(n) && !["k", "m_s", "Ft"].contains(&n.as_str()))
+                })
                 .cloned(),
         );
         let sub = IdentifyRequest {
             runs: own.clone(),
             free: Some(free),
             values: held,
-            priors: req.priors.iter().filter(|(n, _, _)| n != "k").cloned().collect(),
+            priors: req
+                .priors
+                .iter()
+                .filter(|(n, _, _)| n != "k")
+                .cloned()
+                .collect(),
             ..req.clone()
         };
         let fitted = prepare(ds, &sub).and_then(|p| {
@@ -360,15 +383,27 @@ pub fn per_bob_k(ds: &Dataset, req: &IdentifyRequest, joint: &FitSummary) -> Opt
             Ok(s) if s.converged => (s.parameters.get("k").cloned(), None),
             Ok(s) => (
                 s.parameters.get("k").cloned(),
-                Some(format!("the fit of these runs alone did not converge ({})", s.termination.text())),
+                Some(format!(
+                    "the fit of these runs alone did not converge ({})",
+                    s.termination.text()
+                )),
             ),
-            Err(e) => (None, Some(format!("the fit of these runs alone failed: {e}"))),
+            Err(e) => (
+                None,
+                Some(format!("the fit of these runs alone failed: {e}")),
+            ),
         };
         let z = k.as_ref().and_then(|k| {
             let se_b = k.std_err?;
             let se_j = joint_k.std_err.unwrap_or(0.0);
             let var = se_b * se_b - se_j * se_j;
-            let sd = if var > 0.0 { var.sqrt() } else { se_b };
+            // Not positive (the subset's estimate no less precise than the
+            // joint one): the conservative sum of the variances.
+            let sd = if var > 0.0 {
+                var.sqrt()
+            } else {
+                (se_b * se_b + se_j * se_j).sqrt()
+            };
             Some((k.value - joint_k.value) / sd)
         });
         let p_value = z.map(|z| 2.0 * crate::dist::normal_sf(z.abs()));
@@ -385,25 +420,51 @@ pub fn per_bob_k(ds: &Dataset, req: &IdentifyRequest, joint: &FitSummary) -> Opt
             note,
         });
     }
-    let ks: Vec<f64> = out.iter().filter_map(|b| b.k.as_ref().map(|k| k.value)).collect();
+    let ks: Vec<f64> = out
+        .iter()
+        .filter_map(|b| b.k.as_ref().map(|k| k.value))
+        .collect();
     let spread_percent = (ks.len() >= 2).then(|| {
         let (lo, hi) = ks
             .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &k| (a.min(k), b.max(k)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &k| {
+                (a.min(k), b.max(k))
+            });
         100.0 * (hi - lo) / joint_k.value
     });
     Some(PerBobK {
-        disagreeing: out.iter().filter(|b| b.disagrees).map(|b| b.bob.clone()).collect(),
+        disagreeing: out
+            .iter()
+            .filter(|b| b.disagrees)
+            .map(|b| b.bob.clone())
+            .collect(),
         test: format!(
-            "each bob's runs fitted alone (k and the bob's own terms free, the spring's other \
-             parameters held at the joint values, no prior on k); a bob disagrees when \
-             |k_bob - k_joint| / sqrt(se_bob^2 - se_joint^2) exceeds {z_crit:.3} (two-sided normal \
-             test at {PER_BOB_LEVEL} over {} bobs, Bonferroni)",
+            "each bob's runs fitted alone (k, the spring's damping, cubic and drag terms and the \
+             bob's own terms free, m_s and Ft held at the joint values, no prior on k); a bob \
+             disagrees when |k_bob - k_joint| / sqrt(se_bob^2 - se_joint^2) (se_bob^2 + se_joint^2 \
+             when that difference is not positive) exceeds {z_crit:.3} (two-sided normal test at \
+             {PER_BOB_LEVEL} over {} bobs, Bonferroni)",
             bobs.len()
         ),
         level_per_bob: level,
         joint: joint_k,
         bobs: out,
         spread_percent,
+    })
+}
+
+/// Whether a run's camera scale matters, in a sentence: its estimate more
+/// than 2 standard errors from 1 (the lengths of that video are off by
+/// more than the fit can ignore), or consistent with 1.
+pub(super) fn scale_sentence(name: &str, out: &ParamOut) -> Option<String> {
+    let run = name.strip_prefix("scale@")?;
+    let se = out.std_err?;
+    let error = 100.0 * (out.value - 1.0);
+    ((out.value - 1.0).abs() > 2.0 * se).then(|| {
+        format!(
+            "camera scale of run {run}: {:.4} +- {se:.4}, the video's lengths are {error:+.2} % off: it matters \
+             (held at 1 it would bias the lengths and through them k, m_s and the bob's terms)",
+            out.value
+        )
     })
 }
