@@ -22,7 +22,7 @@ use serde_json::Value;
 use springid::fit::dynamic::DynamicOptions;
 use springid::fit::identify::{prepare, IdentifyRequest};
 use springid::fit::{fd, LeastSquaresProblem, RobustLoss};
-use springid::model::SpringPendulum;
+use springid::model::{Model, SpringPendulum};
 use springid::sim::Tolerances;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -230,7 +230,9 @@ fn three_bobs_on_one_spring_give_one_k() {
             continue;
         }
         for c in run["channels"].as_array().into_iter().flatten() {
-            let pct = c["assessment"]["statistics"]["fit_percent"].as_f64().unwrap_or(f64::NAN);
+            let pct = c["assessment"]["statistics"]["fit_percent"]
+                .as_f64()
+                .unwrap_or(f64::NAN);
             fits += &format!(
                 " {}/{} {pct:.1} %;",
                 run["run"].as_str().unwrap_or("?"),
