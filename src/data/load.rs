@@ -178,7 +178,7 @@ fn check_bobs_agree(runs: &[Run], errors: &mut Vec<DataError>) {
         let other = earlier.meta.bob.as_ref().expect("inserted with a bob");
         if other != bob {
             errors.push(DataError::file(
-                &run.path.with_extension("toml"),
+                run.path.with_extension("toml"),
                 format!(
                     "bob '{}' is declared differently here (mass {} kg, size {:?} m, marker {:?} m) than in run {} \
                      (mass {} kg, size {:?} m, marker {:?} m): one label, one bob",

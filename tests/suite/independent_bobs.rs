@@ -195,7 +195,7 @@ fn three_bobs_on_one_spring_give_one_k() {
             b["z"].as_f64().unwrap_or(f64::NAN)
         );
         let rel = 100.0 * (k - joint_k).abs() / joint_k;
-        if !(rel <= 3.0) {
+        if rel.is_nan() || rel > 3.0 {
             failures.push(format!(
                 "bar 1: bob {} k = {k:.3} is {rel:.2} % from the joint {joint_k:.3}",
                 b["bob"]
@@ -238,7 +238,7 @@ fn three_bobs_on_one_spring_give_one_k() {
                 run["run"].as_str().unwrap_or("?"),
                 c["channel"].as_str().unwrap_or("?")
             );
-            if !(pct >= 75.0) {
+            if pct.is_nan() || pct < 75.0 {
                 failures.push(format!(
                     "bar 2: held-out fit {pct:.1} % on {} {}",
                     run["run"], c["channel"]
