@@ -2,9 +2,12 @@
 //! physics, run the fitter, and gather the result in the JSON form of
 //! `fits/<dataset>/<model>.json`.
 
+mod bobs;
 mod prepare;
 mod starts;
 
+use bobs::*;
+pub use bobs::{base_param_name, is_labelled, per_bob_k, BobK, PerBobK, BOB_PARAMS, PER_BOB_LEVEL};
 pub use prepare::*;
 
 use super::dynamic::{
@@ -12,7 +15,7 @@ use super::dynamic::{
     ParamLimit, Prior, RunData,
 };
 use super::{FitError, RobustLoss};
-use crate::data::{Channel, Dataset, Role, Run, RunKind};
+use crate::data::{Channel, Dataset, Role, Run, RunBob, RunKind};
 use crate::model::params::{check_names, rig_value};
 use crate::model::{Model, SpringPendulum};
 use crate::signal::median;
@@ -236,6 +239,10 @@ pub struct FitSummary {
     /// cycle, restarts when it did not follow it, how many agreed.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub multistart: Option<super::dynamic::MultiStart>,
+    /// Several bobs on one spring: k of each bob's runs fitted alone beside
+    /// the joint value, and which bobs disagree ([`per_bob_k`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub per_bob_k: Option<PerBobK>,
     /// Where the inputs came from.
     pub provenance: Provenance,
 }
@@ -449,6 +456,35 @@ pub fn summarise(
             },
         );
     }
+    let mut parameter_order: Vec<String> = specs.iter().map(|s| s.name.to_string()).collect();
+    // Several bobs: each bob's own terms beside the spring's, and the base
+    // slots (the rig's bob) said to stand for nothing when no run carried it.
+    let labelled = labelled_estimates(model, &prepared.setup, fit, &se, t);
+    let mut warnings_extra: Vec<String> = vec![];
+    if prepared.setup.runs.iter().all(|r| r.bob.is_some()) {
+        if let Some(set) = &prepared.setup.bobs {
+            for &j in &set.params {
+                if let Some(p) = parameters.get_mut(specs[j].name) {
+                    p.std_err = None;
+                    p.ci95 = None;
+                    p.free = Some(false);
+                    p.meaning = Some(format!(
+                        "not used: every run carried its own bob (see {}@<bob>)",
+                        specs[j].name
+                    ));
+                }
+            }
+        }
+    }
+    for (name, out) in &labelled {
+        if let Some(sentence) = scale_sentence(name, out) {
+            warnings_extra.push(sentence);
+        }
+    }
+    for (name, out) in labelled {
+        parameter_order.push(name.clone());
+        parameters.insert(name, out);
+    }
     let mut initial_states = BTreeMap::new();
     let mut offsets = BTreeMap::new();
     let mut noise_per_run = BTreeMap::new();
@@ -534,6 +570,7 @@ pub fn summarise(
         .collect();
 
     let mut warnings = prepared.warnings.clone();
+    warnings.extend(warnings_extra);
     let free_cols: Vec<usize> = (0..fit.layout.free.len()).collect();
     let correlation = r
         .uncertainty
@@ -558,6 +595,9 @@ pub fn summarise(
         }
         if fit.layout.marker == Some(c) {
             return MARKER.to_string();
+        }
+        if let Some(name) = labelled_column_name(fit, model, c) {
+            return name;
         }
         for (ri, block) in fit.layout.runs.iter().enumerate() {
             let run = &prepared.setup.runs[ri];
@@ -588,6 +628,7 @@ pub fn summarise(
                 .get(c)
                 .and_then(|&j| prepared.setup.limits.iter().find(|l| l.param == j))
                 .map(|l| format!(" (set by {})", l.source))
+                .or_else(|| bob_bound_source(fit, c))
                 .or_else(|| {
                     (fit.layout.marker == Some(c) && ds.bob.size_m.is_some()).then(|| {
                         " (the marker is on the bob: within [bob] size_m of the spring's end)"
@@ -646,7 +687,7 @@ pub fn summarise(
         model: model.name(),
         runs: prepared.setup.runs.iter().map(|r| r.name.clone()).collect(),
         parameters,
-        parameter_order: specs.iter().map(|s| s.name.to_string()).collect(),
+        parameter_order,
         initial_states,
         offsets,
         latency,
@@ -692,6 +733,7 @@ pub fn summarise(
             .cloned()
             .collect(),
         multistart: fit.multistart.clone(),
+        per_bob_k: None,
         provenance: Provenance {
             toolkit_version: crate::io::toolkit_version(),
             input_sha256: ds.input_sha256.clone(),

@@ -165,7 +165,10 @@ pub(super) fn request(
     // Seeds for terms this model does not have are simply not used.
     let values: Vec<(String, f64)> = values
         .into_iter()
-        .filter(|(n, _)| model.param_index(n).is_some() || n == MARKER)
+        .filter(|(n, _)| {
+            let base = crate::fit::identify::base_param_name(n);
+            model.param_index(base).is_some() || base == MARKER || n.starts_with("scale@")
+        })
         .collect();
     let latency = if spec.stretch_latency {
         vec![Latency {
@@ -185,6 +188,14 @@ pub(super) fn request(
                 .filter(|s| !s.rig_constant && !spec.held.iter().any(|(n, _)| n == s.name))
                 .map(|s| s.name.to_string())
                 .chain(fit_marker.then(|| MARKER.to_string()))
+                // A spring mass fitted before (not weighed) is started from
+                // that fit and fitted again, not held at its start.
+                .chain(
+                    (model.param_index("m_s").is_some()
+                        && values.iter().any(|(n, _)| n == "m_s")
+                        && !spec.held.iter().any(|(n, _)| n == "m_s"))
+                    .then(|| "m_s".to_string()),
+                )
                 .collect(),
         )
     });

@@ -39,6 +39,7 @@ mod hinged_climb;
 mod implausible_rigs;
 mod import_readers;
 mod import_real;
+mod independent_bobs;
 mod independent_climb;
 mod independent_recovery;
 mod investigate_craig;

@@ -135,6 +135,7 @@ fn summary(
         robust_std_err: BTreeMap::new(),
         hand_held_start: vec![],
         multistart: None,
+        per_bob_k: None,
         noise: BTreeMap::new(),
         noise_per_run: BTreeMap::new(),
         cost: 0.0,
