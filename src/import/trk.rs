@@ -405,7 +405,7 @@ pub fn read(path: &Path, opts: &Options) -> Result<Imported, Vec<DataError>> {
     let mut channels = BTreeMap::new();
     channels.insert(Target::X, xs);
     channels.insert(Target::Y, ys);
-    let columns = column_sources(&name, &unit);
+    let columns = column_sources(name, &unit);
     let imp = Imported {
         time_s,
         channels,

@@ -96,7 +96,7 @@ pub fn investigate(
     per_bob_check(
         ds,
         &mut steps,
-        &estimation_runs,
+        estimation_runs,
         fit_marker,
         opts,
         &mut notes,
