@@ -9,8 +9,10 @@
 //! quadratic over a 0.2 s window (at least 7 frames), and the free-motion
 //! equations linearised in their parameters,
 //!
-//!     rho'' - rho theta'^2 + g (1 - cos theta) = a0 + a1 rho          (bounce)
-//!     theta''                             = b0 sin theta + b1 rho' theta' / rho   (swing)
+//! ```text
+//! rho'' - rho theta'^2 + g (1 - cos theta) = a0 + a1 rho          (bounce)
+//! theta''                             = b0 sin theta + b1 rho' theta' / rho   (swing)
+//! ```
 //!
 //! are fitted by least squares to the record after its first tenth (one
 //! pass dropping residuals beyond 5 robust sigmas, so tracker jumps do not
