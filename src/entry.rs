@@ -538,12 +538,12 @@ pub enum WriteError {
 pub fn write_investigation(
     output: &InvestigationOutput,
     fits: &std::path::Path,
+    reports: &std::path::Path,
     force: bool,
 ) -> Result<(), WriteError> {
-    if fits.is_dir() {
-        crate::staged::recover(fits).map_err(crate::staged::CommitError::from)?;
-    }
-    crate::staged::commit_all(&output.files, force, fits, INVESTIGATION_MANIFEST)?;
+    // The one commit path of `springid investigate`: both folders whole.
+    let roots = [fits.to_path_buf(), reports.to_path_buf()];
+    crate::staged::commit_dirs(&output.files, force, &roots, INVESTIGATION_MANIFEST)?;
     Ok(())
 }
 

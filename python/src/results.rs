@@ -592,23 +592,26 @@ impl PyInvestigation {
         force: bool,
     ) -> PyResult<Vec<String>> {
         let fits = fits_dir.join(&self.folder);
+        let reports = reports_dir.join(&self.folder);
         let output = springid::entry::investigation_output(
             &self.dataset,
             &self.inner,
             &fits,
-            &reports_dir.join(&self.folder),
+            &reports,
             &self.made_from,
         )
         .map_err(|e| crate::errors::analysis_error(py, e))?;
         if let Some(why) = &output.resonance_left_out {
             crate::values::warn_all(py, &[format!("resonance section left out: {why}")])?;
         }
-        springid::entry::write_investigation(&output, &fits, force).map_err(|e| match e {
-            springid::entry::WriteError::Commit(springid::staged::CommitError::WouldReplace(_)) => {
-                crate::errors::input_error(py, None, e)
-            }
-            other => crate::errors::analysis_error(py, other),
-        })?;
+        springid::entry::write_investigation(&output, &fits, &reports, force).map_err(
+            |e| match e {
+                springid::entry::WriteError::Commit(
+                    springid::staged::CommitError::WouldReplace(_),
+                ) => crate::errors::input_error(py, None, e),
+                other => crate::errors::analysis_error(py, other),
+            },
+        )?;
         Ok(output
             .files
             .iter()

@@ -138,13 +138,14 @@ def test_investigate_matches_cli(cli, repo, tmp_path, monkeypatch):
 
     py_out = tmp_path / "py"
     written = inv.write(py_out / "fits", py_out / "reports")
-    manifest = pathlib.Path("fits") / "craig-2017" / ".springid-manifest-investigate.json"
+    manifests = [pathlib.Path(d) / "craig-2017" / ".springid-manifest-investigate.json" for d in ("fits", "reports")]
     cli_files = sorted(p.relative_to(cli_out) for p in cli_out.rglob("*") if p.is_file())
-    assert manifest in cli_files
-    assert sorted(pathlib.Path(p).relative_to(py_out) for p in written) == [f for f in cli_files if f != manifest]
+    assert all(m in cli_files for m in manifests)
+    assert sorted(pathlib.Path(p).relative_to(py_out) for p in written) == [f for f in cli_files if f not in manifests]
     for rel in cli_files:
-        if rel == manifest:
-            listed = lambda root: sorted(pathlib.Path(f).relative_to(root.resolve()) for f in json.loads((root / rel).read_text())["files"])
+        if rel in manifests:
+            name = lambda root, f: pathlib.Path(f).relative_to(root.resolve()) if pathlib.Path(f).is_absolute() else pathlib.Path(f)
+            listed = lambda root: sorted(name(root, f) for f in json.loads((root / rel).read_text())["files"])
             assert listed(py_out) == listed(cli_out)
             continue
         assert (py_out / rel).read_bytes() == (cli_out / rel).read_bytes(), rel
