@@ -1,10 +1,7 @@
 use super::fit::dataset_dir_name;
 use super::BadInput;
 use springid::data::{load_dataset, load_run, Dataset, Run, Sensors};
-use springid::decay::{
-    analyse_run, choose_channel, render_text, Coordinate, DecayOptions, DecayRig,
-};
-use springid::investigate::refine::{refine, DecayReport, RefineError, RefineOptions};
+use springid::decay::{render_text, Coordinate};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -59,15 +56,6 @@ fn dataset_root(csv: &Path) -> Option<PathBuf> {
     }
     let root = runs.parent()?;
     root.join("rig.toml").is_file().then(|| root.to_path_buf())
-}
-
-fn refine_with_progress(
-    ds: &Dataset,
-    run: &Run,
-    result: &springid::decay::DecayResult,
-) -> Result<springid::investigate::refine::Refined, RefineError> {
-    super::progress::step("ODE refinement of the damping law");
-    refine(ds, run, result, &RefineOptions::default())
 }
 
 pub fn run(a: &DecayArgs) -> anyhow::Result<()> {
@@ -137,56 +125,24 @@ pub fn run(a: &DecayArgs) -> anyhow::Result<()> {
     ];
     let made_from = super::outputs::fingerprint("decay", &options, &hashes);
     super::outputs::refuse_before_work(&path, &made_from, a.force)?;
-    let opts = DecayOptions {
-        rig: ds
-            .as_ref()
-            .map(|d| DecayRig::from_dataset(&d.rig, &d.nominal)),
-        ..DecayOptions::default()
-    };
-    let bad = |e: springid::decay::DecayError| BadInput(format!("{}: {e}", csv.display()));
-    let (channel, why) = match a.channel {
-        Some(ChannelArg::Stretch) => (Coordinate::Stretch, "given with --channel".to_string()),
-        Some(ChannelArg::Angle) => (Coordinate::Angle, "given with --channel".to_string()),
-        None => choose_channel(&run, &opts).map_err(bad)?,
-    };
-    super::progress::step(&format!(
-        "decay analysis of {} ({})",
-        run.name,
-        channel.as_str()
-    ));
-    let mut result = analyse_run(&run, Some(channel), &opts).map_err(bad)?;
-    let mut prediction = None;
-    let mut report = DecayReport {
-        dataset: dataset.clone(),
-        run: run.name.clone(),
-        channel_choice: format!("{} ({why})", channel.as_str()),
-        toolkit_version: springid::io::toolkit_version(),
-        input_sha256: hashes,
-        decay: result.clone(),
-        refinement_case: None,
-        refinement_skipped: None,
-        refinement_fit: None,
-    };
-    match (&ds, a.no_refine) {
-        (_, true) => report.refinement_skipped = Some("--no-refine given".into()),
-        (None, false) => {
-            report.refinement_skipped =
-                Some("bare run CSV: no rig constants, normalised results only".into())
-        }
-        (Some(ds), false) => match refine_with_progress(ds, &run, &result) {
-            Ok(r) => {
-                result.refinement = Some(r.refinement);
-                report.refinement_case = Some(r.case);
-                report.refinement_fit = Some(r.summary);
-                prediction = r.prediction;
+    let channel = a.channel.map(|c| match c {
+        ChannelArg::Stretch => Coordinate::Stretch,
+        ChannelArg::Angle => Coordinate::Angle,
+    });
+    super::progress::step(&format!("decay analysis of {}", run.name));
+    // The library's one decay call (the Python binding makes the same one);
+    // the CLI adds only where the results go and what it prints.
+    let springid::entry::DecayOutcome {
+        report,
+        channel,
+        prediction,
+    } = springid::entry::decay(ds.as_ref(), &run, channel, !a.no_refine, &dataset, hashes)
+        .map_err(|e| match e {
+            springid::entry::CallError::Decay(e) => {
+                anyhow::Error::from(BadInput(format!("{}: {e}", csv.display())))
             }
-            Err(e @ RefineError::MissingRig(_)) => {
-                report.refinement_skipped = Some(format!("{e}; normalised results only"))
-            }
-            Err(e) => report.refinement_skipped = Some(e.to_string()),
-        },
-    }
-    report.decay = result;
+            e => anyhow::Error::from(e),
+        })?;
     let json = springid::estimate::Document::new(springid::estimate::DocumentKind::Decay, &report)
         .made_from(&made_from)
         .to_json()?;

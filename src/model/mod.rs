@@ -148,13 +148,26 @@ pub fn fd_jacobians<M: Model + ?Sized>(
     dfdx: &mut [f64],
     dfdp: &mut [f64],
 ) {
+    fd_jacobians_with_step(model, 1e-6, x, p, dfdx, dfdp)
+}
+
+/// [`fd_jacobians`] with the relative step `rel`: `h_j = rel max(|v_j|, 1e-3)`
+/// (a test of a stiff term may want a larger step than the default's).
+pub fn fd_jacobians_with_step<M: Model + ?Sized>(
+    model: &M,
+    rel: f64,
+    x: &[f64],
+    p: &[f64],
+    dfdx: &mut [f64],
+    dfdp: &mut [f64],
+) {
     let n = x.len();
     let np = p.len();
     let mut fp = vec![0.0; n];
     let mut fm = vec![0.0; n];
     let mut xs = x.to_vec();
     for j in 0..n {
-        let h = 1e-6 * x[j].abs().max(1e-3);
+        let h = rel * x[j].abs().max(1e-3);
         xs[j] = x[j] + h;
         model.rhs(&xs, p, &mut fp);
         xs[j] = x[j] - h;
@@ -166,7 +179,7 @@ pub fn fd_jacobians<M: Model + ?Sized>(
     }
     let mut ps = p.to_vec();
     for j in 0..np {
-        let h = 1e-6 * p[j].abs().max(1e-3);
+        let h = rel * p[j].abs().max(1e-3);
         ps[j] = p[j] + h;
         model.rhs(x, &ps, &mut fp);
         ps[j] = p[j] - h;

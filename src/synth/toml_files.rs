@@ -27,14 +27,15 @@ pub(super) fn rig_toml(r: &Recipe) -> String {
         "description = {}\n\n[rig]\n",
         toml_str(&r.description)
     ));
-    for (key, v) in [
-        ("mass_kg", r.rig.mass_kg),
-        ("spring_mass_kg", r.rig.spring_mass_kg),
-        ("unstretched_length_m", r.rig.unstretched_length_m),
-        ("gravity_m_s2", r.rig.gravity_m_s2),
-    ] {
-        s.push_str(&format!("{key} = {}\n", toml_f64(v)));
-    }
+    key_values(
+        &mut s,
+        &[
+            ("mass_kg", r.rig.mass_kg),
+            ("spring_mass_kg", r.rig.spring_mass_kg),
+            ("unstretched_length_m", r.rig.unstretched_length_m),
+            ("gravity_m_s2", r.rig.gravity_m_s2),
+        ],
+    );
     let nominal: Vec<String> = [
         ("k_N_per_m", r.nominal.k_N_per_m),
         ("pretension_N", r.nominal.pretension_N),
@@ -131,13 +132,7 @@ fn camera_truth_toml(
     let rs = model.static_stretch(&p);
     let (omega_r, omega_theta) = model.linear_frequencies(&p);
     let mut s = String::new();
-    s.push_str(&format!(
-        "# The true values behind the SYNTHETIC dataset {}.\n",
-        toml_str(&r.name)
-    ));
-    s.push_str("# Written by `springid synth`; the toolkit never reads this file (tests do).\n");
-    s.push_str(&format!("dataset = {}\n", toml_str(&r.name)));
-    s.push_str(&format!("seed = {}\n\n", r.seed));
+    truth_header(&mut s, r);
     s.push_str("[model]\n");
     s.push_str(&format!("name = {}\n", toml_str(&model.name())));
     if r.hinged_bob.is_some() {
@@ -145,12 +140,7 @@ fn camera_truth_toml(
     } else {
         s.push_str("equations = \"MODEL.md 'Real rigs': extended bob (d_cm, I_cm) with spring mass, quadratic air drag c_d |v| v, spring force Ft + k r + k3 r^3, viscous and Coulomb friction; see docs/MODEL.md\"\n");
     }
-    s.push_str(&format!(
-        "coulomb_smoothing_rad_s = {}\n",
-        toml_f64(COULOMB_SMOOTHING_RAD_S)
-    ));
-    s.push_str(&format!("rtol = {}\n", toml_f64(t.rtol)));
-    s.push_str(&format!("atol = {}\n\n", toml_f64(t.atol)));
+    integration_keys(&mut s, t);
     s.push_str("[parameters]\n");
     for (key, v) in [
         ("k_N_per_m", t.k_N_per_m),
@@ -175,14 +165,15 @@ fn camera_truth_toml(
         }
     }
     s.push_str("\n[rig]\n");
-    for (key, v) in [
-        ("mass_kg", r.rig.mass_kg),
-        ("spring_mass_kg", r.rig.spring_mass_kg),
-        ("unstretched_length_m", r.rig.unstretched_length_m),
-        ("gravity_m_s2", r.rig.gravity_m_s2),
-    ] {
-        s.push_str(&format!("{key} = {}\n", toml_f64(v)));
-    }
+    key_values(
+        &mut s,
+        &[
+            ("mass_kg", r.rig.mass_kg),
+            ("spring_mass_kg", r.rig.spring_mass_kg),
+            ("unstretched_length_m", r.rig.unstretched_length_m),
+            ("gravity_m_s2", r.rig.gravity_m_s2),
+        ],
+    );
     s.push_str("\n[camera]\n");
     s.push_str(&format!("marker_m = {}\n", toml_f64(c.marker_m)));
     s.push_str(&format!("pivot_x_m = {}\n", toml_f64(c.pivot_x_m)));
@@ -265,23 +256,12 @@ fn sensor_truth_toml(r: &Recipe, runs: &[RunTruth]) -> String {
     let omega_theta =
         (mu * r.rig.gravity_m_s2 / (big_m * (r.rig.unstretched_length_m + rs))).sqrt();
     let mut s = String::new();
-    s.push_str(&format!(
-        "# The true values behind the SYNTHETIC dataset {}.\n",
-        toml_str(&r.name)
-    ));
-    s.push_str("# Written by `springid synth`; the toolkit never reads this file (tests do).\n");
-    s.push_str(&format!("dataset = {}\n", toml_str(&r.name)));
-    s.push_str(&format!("seed = {}\n\n", r.seed));
+    truth_header(&mut s, r);
 
     s.push_str("[model]\n");
     s.push_str("name = \"truth+stiffening\"\n");
     s.push_str("equations = \"MODEL.md truth model (spring mass, c_r, c_theta, tau_c) with spring force Ft + k r + k3 r^3\"\n");
-    s.push_str(&format!(
-        "coulomb_smoothing_rad_s = {}\n",
-        toml_f64(COULOMB_SMOOTHING_RAD_S)
-    ));
-    s.push_str(&format!("rtol = {}\n", toml_f64(t.rtol)));
-    s.push_str(&format!("atol = {}\n\n", toml_f64(t.atol)));
+    integration_keys(&mut s, t);
 
     s.push_str("[parameters]\n");
     for (key, v) in [
@@ -295,14 +275,15 @@ fn sensor_truth_toml(r: &Recipe, runs: &[RunTruth]) -> String {
         s.push_str(&format!("{key} = {}\n", toml_f64(v)));
     }
     s.push_str("\n[rig]\n");
-    for (key, v) in [
-        ("mass_kg", r.rig.mass_kg),
-        ("spring_mass_kg", r.rig.spring_mass_kg),
-        ("unstretched_length_m", r.rig.unstretched_length_m),
-        ("gravity_m_s2", r.rig.gravity_m_s2),
-    ] {
-        s.push_str(&format!("{key} = {}\n", toml_f64(v)));
-    }
+    key_values(
+        &mut s,
+        &[
+            ("mass_kg", r.rig.mass_kg),
+            ("spring_mass_kg", r.rig.spring_mass_kg),
+            ("unstretched_length_m", r.rig.unstretched_length_m),
+            ("gravity_m_s2", r.rig.gravity_m_s2),
+        ],
+    );
     s.push_str("\n[derived]\n");
     s.push_str(
         "# M = m + m_s/3, mu = m + m_s/2; linearised with the tangent stiffness k + 3 k3 rs^2.\n",
@@ -417,4 +398,32 @@ fn sensor_truth_toml(r: &Recipe, runs: &[RunTruth]) -> String {
         ));
     }
     s
+}
+
+/// The opening lines of every TRUTH.toml: what it is, the dataset, the seed.
+fn truth_header(s: &mut String, r: &Recipe) {
+    s.push_str(&format!(
+        "# The true values behind the SYNTHETIC dataset {}.\n",
+        toml_str(&r.name)
+    ));
+    s.push_str("# Written by `springid synth`; the toolkit never reads this file (tests do).\n");
+    s.push_str(&format!("dataset = {}\n", toml_str(&r.name)));
+    s.push_str(&format!("seed = {}\n\n", r.seed));
+}
+
+/// The integration's settings, closing the `[model]` table.
+fn integration_keys(s: &mut String, t: &super::recipe::TruthRecipe) {
+    s.push_str(&format!(
+        "coulomb_smoothing_rad_s = {}\n",
+        toml_f64(COULOMB_SMOOTHING_RAD_S)
+    ));
+    s.push_str(&format!("rtol = {}\n", toml_f64(t.rtol)));
+    s.push_str(&format!("atol = {}\n\n", toml_f64(t.atol)));
+}
+
+/// `key = value` lines, one per pair, in the order given.
+fn key_values(s: &mut String, pairs: &[(&str, f64)]) {
+    for (key, v) in pairs {
+        s.push_str(&format!("{key} = {}\n", toml_f64(*v)));
+    }
 }

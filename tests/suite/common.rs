@@ -242,3 +242,44 @@ pub fn grid(duration: f64, rate: f64) -> Vec<f64> {
         .map(|i| i as f64 / rate)
         .collect()
 }
+
+/// Copy `tests/data/independent/<folder>` to `tmp` without its TRUTH.toml
+/// (springid must not need it) and run `investigate` there, every output in
+/// `tmp`; returns the exit code, investigation.json and both printed streams.
+pub fn investigate_independent(folder: &str, tmp: &Path) -> (Option<i32>, Value, String) {
+    let src = root().join("tests/data/independent").join(folder);
+    let ds = tmp.join(folder);
+    std::fs::create_dir_all(ds.join("runs")).unwrap();
+    for sub in ["", "runs"] {
+        for entry in std::fs::read_dir(src.join(sub)).unwrap() {
+            let entry = entry.unwrap();
+            if entry.file_type().unwrap().is_file() && entry.file_name() != "TRUTH.toml" {
+                std::fs::copy(entry.path(), ds.join(sub).join(entry.file_name())).unwrap();
+            }
+        }
+    }
+    let run = Command::new(env!("CARGO_BIN_EXE_springid"))
+        .arg("investigate")
+        .arg(&ds)
+        .arg("--fits-dir")
+        .arg(tmp.join("fits"))
+        .arg("--reports-dir")
+        .arg(tmp.join("reports"))
+        .arg("--quiet")
+        .current_dir(tmp)
+        .output()
+        .expect("springid runs");
+    let printed = format!(
+        "{}{}",
+        String::from_utf8_lossy(&run.stdout),
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let path = tmp.join("fits").join(folder).join("investigation.json");
+    let text = std::fs::read_to_string(&path)
+        .unwrap_or_else(|e| panic!("{folder}: no {}: {e}\n{printed}", path.display()));
+    (
+        run.status.code(),
+        serde_json::from_str(&text).unwrap(),
+        printed,
+    )
+}

@@ -25,8 +25,7 @@ use springid::fit::{fd, LeastSquaresProblem, RobustLoss};
 use springid::model::{Model, SpringPendulum};
 use springid::sim::Tolerances;
 use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::PathBuf;
 
 const FOLDER: &str = "three-bobs";
 const MODEL: &str = "design+spring-mass+radial-damping+pivot-viscous+extended-bob";
@@ -120,44 +119,6 @@ fn jacobian_of_bob_terms_and_camera_scales_matches_central_differences() {
     );
 }
 
-/// Copy the dataset (without TRUTH.toml) to `tmp` and run `investigate`.
-fn investigate(tmp: &Path) -> (Option<i32>, Value, String) {
-    let ds = tmp.join(FOLDER);
-    std::fs::create_dir_all(ds.join("runs")).unwrap();
-    for sub in ["", "runs"] {
-        for entry in std::fs::read_dir(folder().join(sub)).unwrap() {
-            let entry = entry.unwrap();
-            if entry.file_type().unwrap().is_file() && entry.file_name() != "TRUTH.toml" {
-                std::fs::copy(entry.path(), ds.join(sub).join(entry.file_name())).unwrap();
-            }
-        }
-    }
-    let run = Command::new(env!("CARGO_BIN_EXE_springid"))
-        .arg("investigate")
-        .arg(&ds)
-        .arg("--fits-dir")
-        .arg(tmp.join("fits"))
-        .arg("--reports-dir")
-        .arg(tmp.join("reports"))
-        .arg("--quiet")
-        .current_dir(tmp)
-        .output()
-        .expect("springid runs");
-    let printed = format!(
-        "{}{}",
-        String::from_utf8_lossy(&run.stdout),
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let path = tmp.join("fits").join(FOLDER).join("investigation.json");
-    let text = std::fs::read_to_string(&path)
-        .unwrap_or_else(|e| panic!("no {}: {e}\n{printed}", path.display()));
-    (
-        run.status.code(),
-        serde_json::from_str(&text).unwrap(),
-        printed,
-    )
-}
-
 fn est(fit: &Value, name: &str) -> Option<(f64, f64)> {
     let p = &fit["parameters"][name];
     Some((p["value"].as_f64()?, p["std_err"].as_f64()?))
@@ -166,7 +127,7 @@ fn est(fit: &Value, name: &str) -> Option<(f64, f64)> {
 #[test]
 fn three_bobs_on_one_spring_give_one_k() {
     let tmp = tempfile::tempdir().unwrap();
-    let (code, inv, printed) = investigate(tmp.path());
+    let (code, inv, printed) = crate::common::investigate_independent(FOLDER, tmp.path());
     let truth = truth();
     let mut failures: Vec<String> = vec![];
     if code != Some(0) {

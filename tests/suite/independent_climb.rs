@@ -29,7 +29,6 @@
 use serde_json::Value;
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::process::Command;
 
 /// What gen.py simulated: TRUTH.toml's `effects` and `[parameters]`.
 struct Truth {
@@ -81,53 +80,6 @@ fn effects_of(model: &str) -> Vec<String> {
     out.sort();
     out.dedup();
     out
-}
-
-/// Copy the folder to a temporary directory and run `investigate` on it;
-/// returns the exit code, investigation.json and the printed report.
-fn investigate(folder: &str, tmp: &Path) -> (Option<i32>, Value, String) {
-    let src = crate::common::root()
-        .join("tests/data/independent")
-        .join(folder);
-    let ds = tmp.join(folder);
-    std::fs::create_dir_all(ds.join("runs")).unwrap();
-    for entry in std::fs::read_dir(&src).unwrap() {
-        let entry = entry.unwrap();
-        if entry.file_type().unwrap().is_file() {
-            std::fs::copy(entry.path(), ds.join(entry.file_name())).unwrap();
-        }
-    }
-    for entry in std::fs::read_dir(src.join("runs")).unwrap() {
-        let entry = entry.unwrap();
-        std::fs::copy(entry.path(), ds.join("runs").join(entry.file_name())).unwrap();
-    }
-    // TRUTH.toml travels in the folder as gen.py wrote it; springid must not
-    // need it, so the copy leaves it out.
-    let _ = std::fs::remove_file(ds.join("TRUTH.toml"));
-    let run = Command::new(env!("CARGO_BIN_EXE_springid"))
-        .arg("investigate")
-        .arg(&ds)
-        .arg("--fits-dir")
-        .arg(tmp.join("fits"))
-        .arg("--reports-dir")
-        .arg(tmp.join("reports"))
-        .arg("--quiet")
-        .current_dir(tmp)
-        .output()
-        .expect("springid runs");
-    let printed = format!(
-        "{}{}",
-        String::from_utf8_lossy(&run.stdout),
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let path = tmp.join("fits").join(folder).join("investigation.json");
-    let text = std::fs::read_to_string(&path)
-        .unwrap_or_else(|e| panic!("{folder}: no {}: {e}\n{printed}", path.display()));
-    (
-        run.status.code(),
-        serde_json::from_str(&text).unwrap(),
-        printed,
-    )
 }
 
 /// The trail in a few lines: each step's model, AIC and verdict, each
@@ -206,7 +158,7 @@ const DAMPING: [&str; 4] = ["c_r", "c_theta", "tau_c", "c_d"];
 fn climb_bars(folder: &str, must_have: &[&str], must_lack: &[&str], also: &[&str]) {
     let tmp = tempfile::tempdir().unwrap();
     let truth = truth(folder);
-    let (code, inv, printed) = investigate(folder, tmp.path());
+    let (code, inv, printed) = crate::common::investigate_independent(folder, tmp.path());
     let mut failed: Vec<String> = vec![];
     let mut report: Vec<String> = vec![];
 

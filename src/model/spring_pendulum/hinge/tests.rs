@@ -65,46 +65,12 @@ const STATES: [[f64; 6]; 4] = [
     [0.2, 0.3, 0.0, 0.0, 0.1, 0.0],
 ];
 
-fn central_differences(
-    model: &dyn Model,
-    x: &[f64],
-    p: &[f64],
-    dfdx: &mut [f64],
-    dfdp: &mut [f64],
-) {
-    let (n, np) = (x.len(), p.len());
-    let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
-    let mut xs = x.to_vec();
-    for j in 0..n {
-        let h = 1e-4 * x[j].abs().max(1e-3);
-        xs[j] = x[j] + h;
-        model.rhs(&xs, p, &mut fp);
-        xs[j] = x[j] - h;
-        model.rhs(&xs, p, &mut fm);
-        xs[j] = x[j];
-        for i in 0..n {
-            dfdx[i * n + j] = (fp[i] - fm[i]) / (2.0 * h);
-        }
-    }
-    let mut ps = p.to_vec();
-    for j in 0..np {
-        let h = 1e-4 * p[j].abs().max(1e-3);
-        ps[j] = p[j] + h;
-        model.rhs(x, &ps, &mut fp);
-        ps[j] = p[j] - h;
-        model.rhs(x, &ps, &mut fm);
-        ps[j] = p[j];
-        for i in 0..n {
-            dfdp[i * np + j] = (fp[i] - fm[i]) / (2.0 * h);
-        }
-    }
-}
-
 fn assert_close_jacobians(model: &dyn Model, x: &[f64], p: &[f64], exact: (&[f64], &[f64])) {
     let (n, np) = (x.len(), p.len());
     let mut nx = vec![0.0; n * n];
     let mut nfp = vec![0.0; n * np];
-    central_differences(model, x, p, &mut nx, &mut nfp);
+    // Relative step 1e-4: the step this test's tolerance is set for.
+    crate::model::fd_jacobians_with_step(model, 1e-4, x, p, &mut nx, &mut nfp);
     let pairs = exact.0.iter().zip(&nx).chain(exact.1.iter().zip(&nfp));
     for (i, (a, c)) in pairs.enumerate() {
         assert!(
