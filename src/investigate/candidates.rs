@@ -305,12 +305,16 @@ fn fit_candidate(ctx: &Context, r: Relaxation, screened: Option<&ScreenedStart>)
     let screened = screened.filter(|s| s.reference.is_some() || !nested(r));
     let first = fit_from(ctx, r, &next, cal.as_ref(), screened);
     let mut fits = 1;
-    let (solved, reference) = if first.breaks_nesting() {
+    let (mut solved, reference) = if first.breaks_nesting() {
         fits += 1;
         fit_from(ctx, r, &next, cal.as_ref(), None).into_parts()
     } else {
         first.into_parts()
     };
+    if above_parent(ctx, r, &solved) {
+        fits += 1;
+        solved = lower_of(solved, fit_from_seeds(ctx, &next, cal.as_ref()));
+    }
     let next_model = model_of(&next);
     let new_on_bound: Vec<(String, f64)> = solved
         .as_ref()
@@ -355,6 +359,51 @@ fn fit_candidate(ctx: &Context, r: Relaxation, screened: Option<&ScreenedStart>)
         result: solved,
         fits: fits + 1,
         reference,
+    }
+}
+
+/// Whether a relaxation that is not nested by a parameter value (the
+/// weighed spring's mass, the hinge) ended above the model it relaxes. Started
+/// from that model's solution its fit can stay in the basin of a compromise
+/// the model made for the missing term (the design model's frequencies bent
+/// to fit a decaying record, say), so it is fitted again from the physical
+/// seeds before its score is believed.
+fn above_parent(ctx: &Context, r: Relaxation, solved: &Result<Solved, InvestigateError>) -> bool {
+    !nested(r)
+        && solved
+            .as_ref()
+            .is_ok_and(|s| s.summary.objective > ctx.scored.summary.objective + NESTING_SLACK)
+}
+
+/// `spec` fitted from the physical seeds (decay runs, pull test), not from
+/// the current model's solution.
+fn fit_from_seeds(
+    ctx: &Context,
+    spec: &ModelSpec,
+    cal: Option<&Calibration>,
+) -> Result<Solved, InvestigateError> {
+    let mut req = request(
+        spec,
+        ctx.estimation_runs.to_vec(),
+        start_values(None, ctx.seed_values),
+        None,
+        None,
+        ctx.fit_marker,
+        ctx.opts,
+    );
+    Precision::Ranking.apply(&mut req);
+    fit_and_predict_from(ctx.ds, &req, cal, None)
+}
+
+/// The fit with the lower objective (a failed one loses).
+fn lower_of(
+    a: Result<Solved, InvestigateError>,
+    b: Result<Solved, InvestigateError>,
+) -> Result<Solved, InvestigateError> {
+    match (&a, &b) {
+        (Ok(x), Ok(y)) if y.summary.objective < x.summary.objective => b,
+        (Err(_), Ok(_)) => b,
+        _ => a,
     }
 }
 

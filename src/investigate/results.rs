@@ -102,6 +102,11 @@ pub struct Candidate {
     /// AIC change against the current model (negative is better), both at
     /// the candidate's precision and prior (its nested start).
     pub delta_aic: f64,
+    /// Whether it is nested in the current model by a parameter value (its
+    /// new parameters at zero reproduce it), so that its fit cannot end above
+    /// it. The weighed spring's mass and the hinge are not: they may end
+    /// above it as evidence, not as a failed fit (`worse-not-nested`).
+    pub nested: bool,
     /// Why the climb may not take it (empty: it may): objections its fit
     /// raises that the current model's did not.
     pub refused: Vec<Objection>,

@@ -86,6 +86,11 @@ pub enum CandidateOutcome {
     FailedFit,
     /// Screened only (its AIC an upper bound); others were fitted in full.
     ScreenedOnly,
+    /// Not nested in the model it relaxes by a parameter value (the weighed
+    /// spring's mass, the hinge), fitted from that model's solution and from
+    /// the physical seeds, and worse than that model: evidence against it
+    /// here, not a failed fit.
+    WorseNotNested,
 }
 
 impl CandidateOutcome {
@@ -98,6 +103,9 @@ impl CandidateOutcome {
             CandidateOutcome::Refused => "refused",
             CandidateOutcome::FailedFit => "failed fit (ended above its parent)",
             CandidateOutcome::ScreenedOnly => "screened only",
+            CandidateOutcome::WorseNotNested => {
+                "worse than the model it relaxes (not nested in it: a measured constant, not a parameter at zero)"
+            }
         }
     }
 }
@@ -185,6 +193,7 @@ pub(super) fn try_relaxations(
                 aic,
                 fitted: false,
                 delta_aic: aic - ctx.scored.summary.aic,
+                nested: candidates::nested(r),
                 refused: vec![],
                 test: None,
                 outcome: CandidateOutcome::ScreenedOnly,
@@ -270,8 +279,11 @@ fn assess(
     // current model's own fit.
     let reference = t.reference.unwrap_or(parent.objective);
     let test = RatioTest::of(reference, &s.summary, parent.n_estimated);
+    let nested = candidates::nested(t.relaxation);
     let outcome = if t.reference.is_some() && test.gain < -candidates::NESTING_SLACK {
         CandidateOutcome::FailedFit
+    } else if !nested && test.gain < -candidates::NESTING_SLACK {
+        CandidateOutcome::WorseNotNested
     } else if !refused.is_empty() {
         CandidateOutcome::Refused
     } else if test.passes(level) {
@@ -286,6 +298,7 @@ fn assess(
         aic: s.summary.aic,
         fitted: true,
         delta_aic: s.summary.aic - reference_aic,
+        nested,
         refused,
         test: Some(test),
         outcome,

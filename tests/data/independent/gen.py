@@ -168,11 +168,11 @@ def pull_test(root, k, ft, forces, seed):
 
 def write_rig(folder, spec):
     """A dataset of the general form; `spec` says everything that differs."""
-    root = HERE / folder
+    root = HERE / folder  # an absolute `folder` (study.py) stays itself
     (root / "runs").mkdir(parents=True, exist_ok=True)
     rig = spec["rig"]
     lines = [
-        f'name = "{folder}"',
+        f'name = "{root.name}"',
         f'description = "{spec["description"]} (made by tests/data/independent/gen.py: SciPy solve_ivp of the MODEL.md equations)"',
         "",
         "[rig]",
