@@ -13,6 +13,10 @@ use std::time::Instant;
 /// The bar of issue 17 on `investigate datasets/craig-2017` [s].
 pub const INVESTIGATE_BAR_S: f64 = 5.0;
 
+/// The bar of issue 24: the whole investigation (both directions of the
+/// search included) within this many single fits of the model it chose.
+pub const SINGLE_FITS_BAR: f64 = 15.0;
+
 /// Timings of the investigation of one dataset.
 #[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct InvestigateBench {
@@ -40,6 +44,15 @@ pub struct InvestigateBench {
     /// sides times components), the same on every repeat and on any machine
     /// load: the figure to compare versions by where wall times are noisy.
     pub integrator_work: u64,
+    /// Median wall time of one fit of the chosen model from the physical
+    /// seeds, judged on the held-out runs as the climb judges
+    /// (`investigate::judge::held_out_verdict`, the groundwork included) [s].
+    pub final_model_fit_s: Option<f64>,
+    /// `median_s` in units of `final_model_fit_s`: the investigation's cost in
+    /// single fits of its own answer, a ratio that machine load cancels from.
+    pub single_fits: Option<f64>,
+    /// The bar on `single_fits`.
+    pub single_fits_bar: f64,
 }
 
 /// Investigate `ds` `repeats` times with the default options.
@@ -73,6 +86,7 @@ pub fn investigate_bench(
     }
     let inv = last.expect("at least one repeat");
     let median_s = median(&total_t);
+    let final_model_fit_s = time_final_fit(ds, &inv, &opts, repeats);
     Ok(InvestigateBench {
         dataset: ds.name.clone(),
         repeats,
@@ -88,5 +102,26 @@ pub fn investigate_bench(
         steps: inv.steps.len(),
         work: inv.work,
         integrator_work: work,
+        final_model_fit_s,
+        single_fits: final_model_fit_s.map(|f| median_s / f),
+        single_fits_bar: SINGLE_FITS_BAR,
     })
+}
+
+/// Median time of one judged fit of the chosen model (`None`: none chosen,
+/// or its fit failed).
+fn time_final_fit(
+    ds: &Dataset,
+    inv: &crate::investigate::Investigation,
+    opts: &InvestigateOptions,
+    repeats: usize,
+) -> Option<f64> {
+    let spec = &inv.chosen_step()?.spec;
+    let mut times = vec![];
+    for _ in 0..repeats {
+        let t0 = Instant::now();
+        crate::investigate::judge::held_out_verdict(ds, spec, &[], opts).ok()?;
+        times.push(t0.elapsed().as_secs_f64());
+    }
+    Some(median(&times))
 }

@@ -96,6 +96,13 @@ impl BenchReport {
                 i.work.candidate_fits,
                 i.integrator_work as f64,
             ));
+            if let (Some(f), Some(n)) = (i.final_model_fit_s, i.single_fits) {
+                out.push_str(&format!(
+                    "  one judged fit of the chosen model from the seeds: {f:.2} s median; the investigation costs {n:.1} of them; bar {}: {}\n",
+                    i.single_fits_bar,
+                    if n <= i.single_fits_bar { "met" } else { "NOT met" },
+                ));
+            }
         }
         out
     }

@@ -172,6 +172,10 @@ fn climb(
     let mut added: Option<String> = None;
     let mut removed: Option<String> = None;
     let mut current: Option<Solved> = None;
+    // Stand-ins dropped from an inadequate model where the climb was stuck
+    // (see below): never offered again, so the climb cannot cycle.
+    let mut dropped: Vec<Relaxation> = vec![];
+    let mut stuck_drop = false;
     // Fits of models the climb passes by need only rank them: they are solved
     // at `Precision::Ranking`. A model judged adequate on a ranking fit is
     // fitted to convergence and judged again (`converging`).
@@ -215,7 +219,7 @@ fn climb(
         let model = model_of(&spec);
         let remaining: Vec<Relaxation> = Relaxation::for_dataset(ds)
             .into_iter()
-            .filter(|r| !has(&spec, *r))
+            .filter(|r| !has(&spec, *r) && !dropped.contains(r))
             .collect();
         let keep = opts.fit_best_candidates.unwrap_or(remaining.len());
         let ctx = candidates::Context {
@@ -430,11 +434,12 @@ fn climb(
             converging = true;
             continue;
         }
-        if adequate || steps.last().is_some_and(|s| s.removed.is_some()) {
+        if adequate || (steps.last().is_some_and(|s| s.removed.is_some()) && !stuck_drop) {
             // A model without an unneeded term that is not adequate: the
             // adequate one before it stays chosen (adequacy before parsimony).
             break;
         }
+        stuck_drop = false;
         match accepted {
             Some(a) => {
                 because = reasons_for(&a, &symptoms, &spec, steps.last(), refused_better);
@@ -450,6 +455,34 @@ fn climb(
                         .iter()
                         .map(|w| format!("{}: {w}", spec.label())),
                 );
+                // Stuck at an inadequate model: a term the data do not need
+                // by the same test is a stand-in taken before the term that
+                // explains the data (air drag for the pivot's damping); the
+                // climb goes on from the model without it.
+                let (checks, u) = backward::check(&ctx, opts.selection_level);
+                let refits = backward::STARTS_PER_REFIT
+                    * checks.iter().filter(|c| c.by == "likelihood-ratio").count();
+                log.work.fits += refits;
+                log.work.warm_started += refits;
+                if let Some(u) = u {
+                    because = vec![format!(
+                        "no relaxation of {} passes, and it does not need \"{}\" ({}): without it the likelihood-ratio test gives p = {:.2} at the {} level, a stand-in; the climb goes on without it",
+                        spec.label(),
+                        u.relaxation.assumption(),
+                        u.relaxation.name(),
+                        u.p_value,
+                        opts.selection_level
+                    )];
+                    log.notes.push(because[0].clone());
+                    dropped.push(u.relaxation);
+                    added = None;
+                    removed = Some(u.relaxation.name().to_string());
+                    spec = u.spec;
+                    current = Some(u.solved);
+                    converging = false;
+                    stuck_drop = true;
+                    continue;
+                }
                 log.notes.push(format!(
                     "no relaxation of {} passes the likelihood-ratio test at the {} level without objections: the climb stops",
                     spec.label(),
