@@ -67,6 +67,10 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
         &ds,
         &ds.runs.iter().map(|r| r.name.clone()).collect::<Vec<_>>(),
     )?;
+    if let Some(v) = &a.validate {
+        springid::investigate::check_validation_runs(&ds, v)
+            .map_err(|e| BadInput(e.to_string()))?;
+    }
     let mut opts = InvestigateOptions {
         validate: a.validate.clone(),
         ..InvestigateOptions::default()

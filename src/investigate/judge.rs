@@ -86,11 +86,7 @@ pub(super) fn footing(
             .map(|s| vec![s.to_string()])
             .unwrap_or_default(),
     };
-    for v in &validation_runs {
-        if !ds.runs.iter().any(|r| &r.name == v) {
-            return Err(InvestigateInputError::NoSuchValidationRun(v.clone()).into());
-        }
-    }
+    check_validation_runs(ds, &validation_runs)?;
     let estimation_runs: Vec<String> = {
         let declared: Vec<String> = declared(Role::Estimate)
             .into_iter()
@@ -441,4 +437,24 @@ pub fn held_out_verdict(
         estimation_runs: footing.estimation_runs,
         validation_runs: footing.validation_runs,
     })
+}
+
+/// That every run named for validation is in `ds`; the error names the first
+/// that is not, with the runs there are. The command line asks before any
+/// other work, so a typo is told first.
+pub fn check_validation_runs(ds: &Dataset, names: &[String]) -> Result<(), InvestigateInputError> {
+    match names
+        .iter()
+        .find(|v| !ds.runs.iter().any(|r| &r.name == *v))
+    {
+        Some(v) => Err(InvestigateInputError::NoSuchValidationRun(
+            v.clone(),
+            ds.runs
+                .iter()
+                .map(|r| r.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+        )),
+        None => Ok(()),
+    }
 }

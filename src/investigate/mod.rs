@@ -63,7 +63,7 @@ use audit::*;
 pub use candidates::{ClimbWork, RANKING_OFFSET_TOL, RANKING_RTOL};
 pub use climb::*;
 use groundwork::*;
-pub use judge::{held_out_verdict, HeldOutVerdict, StepVerdict};
+pub use judge::{check_validation_runs, held_out_verdict, HeldOutVerdict, StepVerdict};
 use plan::*;
 pub use relaxation::*;
 pub use results::*;

@@ -57,8 +57,8 @@ const TABLE: &[(&[&str], i32, &str)] = &[
     (&["resonance", "{ds}", "--model", "truth", "--fits-dir", "{tmp}/f"], 2, "run `springid fit"),
     (&["investigate", "/no/such/dataset"], 2, "/no/such"),
     (&["investigate", "{ds}", "--thresholds", "/no/such/t.toml"], 2, "/no/such"),
-    // An input error of the investigation itself (its type, not its words, gives exit 2).
-    (&["investigate", "{ds}", "--validate", "free9", "--fits-dir", "{tmp}/f", "--reports-dir", "{tmp}/r"], 2, "no run 'free9' to validate on"),
+    // An unknown validation run: told before any work, with the runs there are.
+    (&["investigate", "{ds}", "--validate", "free9", "--fits-dir", "{tmp}/f", "--reports-dir", "{tmp}/r"], 2, "no run 'free9' to validate on (the dataset has bounce-decay, free-1, free-2, free-3, swing-decay)"),
     (&["linearize", "--rig", "/no/such/rig.toml"], 2, "/no/such"),
     (&["linearize", "--rig", "{ds}/rig.toml", "--set", "zeta=1"], 2, "zeta"),
     (&["simulate", "--rig", "/no/such/rig.toml"], 2, "/no/such"),
