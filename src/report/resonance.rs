@@ -164,12 +164,12 @@ pub fn text(r: &ResonanceReport) -> String {
             edge(&b.lo),
             if b.slack_limited { " slack" } else { "" }
         );
-        let damped = b
-            .damped
-            .map_or("none".to_string(), |d| format!("{}-{}", kg(d.lo), kg(d.hi)));
+        let damped = b.damped.map_or(DAMPED_NONE_SHORT.to_string(), |d| {
+            format!("{}-{}", kg(d.lo), kg(d.hi))
+        });
         let (classic, off) = b
             .classic
-            .map_or(("none".to_string(), "-".to_string()), |c| {
+            .map_or(("no band".to_string(), "-".to_string()), |c| {
                 (
                     format!("{}-{}", kg(c.lo), kg(c.hi)),
                     format!("{}/{}", opt(c.lo_off_percent, 2), opt(c.hi_off_percent, 2)),
@@ -227,13 +227,23 @@ pub fn text(r: &ResonanceReport) -> String {
                     format!("{:+.3}/{:+.3}", v.negative, v.positive)
                 })
             };
+            // A run without exchange has no exchange period to print.
+            let (predicted, measured, classic) = if run.exchange {
+                (
+                    e(&p.predicted),
+                    e(&p.measured),
+                    opt(p.classic_small_seed, 3),
+                )
+            } else {
+                ("-".into(), "-".into(), "-".into())
+            };
             s.push_str(&format!(
                 "  {:<14} {:>8}  {:>16}  {:>16}  {:>9}  {:>15}  {:>15}\n",
                 run.run,
                 if run.exchange { "yes" } else { "no" },
-                e(&p.predicted),
-                e(&p.measured),
-                opt(p.classic_small_seed, 3),
+                predicted,
+                measured,
+                classic,
                 sw(run.max_swing_rad.predicted),
                 sw(run.max_swing_rad.measured),
             ));
@@ -251,6 +261,12 @@ pub fn text(r: &ResonanceReport) -> String {
     s
 }
 
+/// A mass band with the pivot damping that holds no mass: at this amplitude
+/// the damping keeps the swing of every bob mass from growing.
+const DAMPED_NONE: &str = "no mass: the damping keeps every swing from growing";
+/// The same in the terminal's narrow column.
+const DAMPED_NONE_SHORT: &str = "all stable";
+
 /// A Markdown section for a report: the two sentences and the band table.
 pub fn markdown_section(r: &ResonanceReport) -> String {
     let mut s = String::from("## Why the energy moves between bounce and swing\n\n");
@@ -264,13 +280,14 @@ pub fn markdown_section(r: &ResonanceReport) -> String {
                 kg(hi.value),
                 if b.slack_limited { " (slack)" } else { "" }
             ),
-            _ => "none".into(),
+            _ => "no mass: this bounce pumps no swing".into(),
         };
         s.push_str(&format!(
             "| {} | {range} | {} | {} |\n",
             fmt_sig(b.amplitude_m * 1000.0, 3),
-            b.damped
-                .map_or("none".into(), |d| format!("{} to {}", kg(d.lo), kg(d.hi))),
+            b.damped.map_or(DAMPED_NONE.into(), |d| {
+                format!("{} to {}", kg(d.lo), kg(d.hi))
+            }),
             if b.rig_mass_inside { "yes" } else { "no" }
         ));
     }
@@ -299,14 +316,15 @@ pub fn band_table(r: &ResonanceReport) -> Table {
                     ""
                 }
             ),
-            _ => "none".into(),
+            _ => "no mass: this bounce pumps no swing".into(),
         };
         t.push_row([
             fmt_sig(b.amplitude_m * 1000.0, 3),
             range,
-            b.damped
-                .map_or("none".into(), |d| format!("{} to {}", kg(d.lo), kg(d.hi))),
-            b.classic.map_or("none".into(), |c| {
+            b.damped.map_or(DAMPED_NONE.into(), |d| {
+                format!("{} to {}", kg(d.lo), kg(d.hi))
+            }),
+            b.classic.map_or("no band".into(), |c| {
                 format!(
                     "{} to {} ({} % / {} %)",
                     kg(c.lo),
@@ -340,12 +358,14 @@ pub fn runs_table(r: &ResonanceReport) -> Table {
     };
     for run in &r.runs {
         let p = &run.exchange_period_s;
+        // A run without exchange has no exchange period to show.
+        let period = |v: String| if run.exchange { v } else { "-".into() };
         t.push_row([
             run.run.clone(),
             if run.exchange { "yes" } else { "no" }.into(),
-            e(&p.predicted),
-            e(&p.measured),
-            opt(p.classic_small_seed, 3),
+            period(e(&p.predicted)),
+            period(e(&p.measured)),
+            period(opt(p.classic_small_seed, 3)),
             sw(run.max_swing_rad.predicted),
             sw(run.max_swing_rad.measured),
         ]);
@@ -357,7 +377,7 @@ pub fn runs_table(r: &ResonanceReport) -> Table {
 pub fn lead_energy_figure(res: &Resonance) -> Option<(String, FigureSet)> {
     let run = lead_run(&res.report)?;
     let tr = res.traces.iter().find(|t| t.run == run.run)?;
-    energy_figure(tr).map(|f| (run.run.clone(), f))
+    energy_figure(tr, run.exchange).map(|f| (run.run.clone(), f))
 }
 
 /// At most `max` evenly spaced points of a series (figures do not need every sample).
@@ -501,8 +521,10 @@ pub fn tongue_figure(res: &Resonance) -> FigureSet {
     FigureSet::single(panel).with_size(1000, 620)
 }
 
-/// Bounce and swing energy against time for one run: measured above, predicted below.
-pub fn energy_figure(tr: &RunTraces) -> Option<FigureSet> {
+/// Bounce and swing energy against time for one run: measured above,
+/// predicted below; the titles give the exchange period only for a run that
+/// `exchanges` (the spacing of a still swing's maxima is no period of anything).
+pub fn energy_figure(tr: &RunTraces, exchanges: bool) -> Option<FigureSet> {
     let mut panels = vec![];
     let mut y_max: f64 = 0.0;
     for (label, trace) in [("measured", &tr.measured), ("predicted", &tr.predicted)] {
@@ -511,10 +533,13 @@ pub fn energy_figure(tr: &RunTraces) -> Option<FigureSet> {
             &format!(
                 "Run {}, {label}: slow energy envelopes (one-swing-period averages){}",
                 tr.run,
-                trace.period.map_or(String::new(), |(p, _, _)| format!(
-                    ", exchange period {} s",
-                    fmt_sig(p, 3)
-                ))
+                trace
+                    .period
+                    .filter(|_| exchanges)
+                    .map_or(String::new(), |(p, _, _)| format!(
+                        ", exchange period {} s",
+                        fmt_sig(p, 3)
+                    ))
             ),
             "time t [s]",
             "energy [J]",
@@ -574,7 +599,12 @@ pub fn figures(res: &Resonance) -> Vec<(String, FigureSet)> {
         out.push(("resonance-tongue".to_string(), tongue_figure(res)));
     }
     for tr in &res.traces {
-        if let Some(f) = energy_figure(tr) {
+        let exchanges = res
+            .report
+            .runs
+            .iter()
+            .any(|r| r.run == tr.run && r.exchange);
+        if let Some(f) = energy_figure(tr, exchanges) {
             out.push((format!("resonance-energy-{}", tr.run), f));
         }
     }
