@@ -481,3 +481,18 @@ pub struct Dataset {
     /// that was not asked for).
     pub hand_starts: Vec<super::hand::HandStart>,
 }
+
+impl Dataset {
+    /// The name of the folder it was loaded from (what a user typed and where
+    /// fits/ and reports/ put its outputs); rig.toml's `name` when the folder
+    /// has none (a root path).
+    pub fn folder_name(&self) -> String {
+        let root = self
+            .root
+            .canonicalize()
+            .unwrap_or_else(|_| self.root.clone());
+        root.file_name()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_else(|| self.name.clone())
+    }
+}

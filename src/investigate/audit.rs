@@ -59,8 +59,14 @@ pub(super) fn conclude(
                 // The report's one number style (uncertainty by the PDG rule, the
                 // value to its place): a fixed two decimals printed "30.60 +- 0.00".
                 use crate::numfmt::fmt_value_unc;
+                // Which of the pull test's readings, so its k is defined where it first appears.
+                let law = s
+                    .calibration
+                    .as_ref()
+                    .map(|c| format!(" (the k of {})", c.law.words()))
+                    .unwrap_or_default();
                 format!(
-                    " Its dynamic k = {} beside the pull test's {}: {:+.2} % ({:.1} combined standard errors).",
+                    " Its dynamic k = {} beside the pull test's {}{law}: {:+.2} % ({:.1} combined standard errors).",
                     fmt_value_unc(b.dynamic_value.0, b.dynamic_value.1.unwrap_or(f64::NAN), "N/m"),
                     fmt_value_unc(b.static_value.0, b.static_value.1, "N/m"),
                     100.0 * b.relative_difference,

@@ -108,6 +108,8 @@ pub fn investigate(
     let audit = audit(&steps, pull_test.as_ref(), &decays, chosen.is_some());
     let mut provenance = BTreeMap::new();
     provenance.insert("toolkit_version".into(), crate::io::toolkit_version());
+    // The report is titled with the folder; rig.toml's own name stays on record.
+    provenance.insert("rig_name".into(), ds.name.clone());
     provenance.insert("loss".into(), format!("{:?}", opts.loss));
     provenance.insert("dropout_sigmas".into(), opts.dropout_sigmas.to_string());
     provenance.insert("selection_level".into(), opts.selection_level.to_string());
@@ -116,7 +118,7 @@ pub fn investigate(
         provenance.insert("split_fraction".into(), opts.split_fraction.to_string());
     }
     Ok(Investigation {
-        dataset: ds.name.clone(),
+        dataset: ds.folder_name(),
         description: ds.description.clone(),
         estimation_runs: estimation_runs.clone(),
         validation_runs: validation_runs.clone(),

@@ -36,6 +36,20 @@ pub enum CalibrationLaw {
     },
 }
 
+impl CalibrationLaw {
+    /// The law in words: which reading of the pull test.
+    pub fn words(&self) -> String {
+        match self {
+            CalibrationLaw::Linear => "the pull test's linear law".to_string(),
+            CalibrationLaw::Cubic => "the pull test's cubic law".to_string(),
+            CalibrationLaw::TangentAtStaticStretch { static_stretch_m } => format!(
+                "the tangent of the pull test's cubic law at the static stretch {:.4} m",
+                static_stretch_m
+            ),
+        }
+    }
+}
+
 /// The pull test read as an independent measurement of a model's spring parameters.
 #[derive(Debug, Clone, PartialEq, Serialize, schemars::JsonSchema)]
 pub struct Calibration {
@@ -118,14 +132,7 @@ impl Calibration {
 
     /// What was carried, in words (`Ft = ... +- ..., k = ...`).
     pub fn describe(&self) -> String {
-        let law = match self.law {
-            CalibrationLaw::Linear => "the pull test's linear law".to_string(),
-            CalibrationLaw::Cubic => "the pull test's cubic law".to_string(),
-            CalibrationLaw::TangentAtStaticStretch { static_stretch_m } => format!(
-                "the tangent of the pull test's cubic law at the static stretch {:.4} m",
-                static_stretch_m
-            ),
-        };
+        let law = self.law.words();
         let values: Vec<String> = self
             .parameters
             .iter()

@@ -284,7 +284,7 @@ pub struct SeriesChannel {
 /// The whole decision trail.
 #[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
 pub struct Investigation {
-    /// Dataset name.
+    /// Dataset: the name of its folder (rig.toml's `name` is `provenance.rig_name`).
     pub dataset: String,
     /// Dataset description.
     pub description: String,
@@ -380,9 +380,10 @@ pub enum InvestigateInputError {
     /// The verdict thresholds are out of range.
     #[error("verdict thresholds: {0}")]
     Thresholds(String),
-    /// A validation run named that the dataset does not have.
-    #[error("no run '{0}' to validate on")]
-    NoSuchValidationRun(String),
+    /// A validation run named that the dataset does not have: its name, and
+    /// the runs the dataset has (comma-separated).
+    #[error("no run '{0}' to validate on (the dataset has {1})")]
+    NoSuchValidationRun(String, String),
     /// One recording only, and it cannot be split in time.
     #[error("no other run to estimate from, and the validation run cannot be split in time: {0}")]
     CannotSplit(String),
@@ -452,7 +453,7 @@ mod error_kind_tests {
     fn input_errors_are_bad_input_and_failures_are_no_result() {
         let bad = [
             InvestigateError::from(InvestigateInputError::NoEstimationRun),
-            InvestigateInputError::NoSuchValidationRun("free9".into()).into(),
+            InvestigateInputError::NoSuchValidationRun("free9".into(), "free-1".into()).into(),
             InvestigateError::Identify(IdentifyError::NoRuns("none".into())),
         ];
         for e in bad {

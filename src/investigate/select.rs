@@ -89,15 +89,29 @@ pub enum CandidateOutcome {
 }
 
 impl CandidateOutcome {
-    /// The trail's column, in words.
-    pub fn words(self) -> &'static str {
+    /// The trail's column, in words. `delta_aic` is the candidate's change
+    /// in AIC against the model it relaxes: a screened-only candidate is
+    /// either worse than that model or merely ranked below the best. A
+    /// refused one's reasons (its objections) follow the words.
+    pub fn words(self, delta_aic: f64) -> &'static str {
         match self {
-            CandidateOutcome::Chosen => "chosen",
-            CandidateOutcome::Beaten => "significant, beaten by a larger gain",
-            CandidateOutcome::NotSignificant => "gain not significant",
+            CandidateOutcome::Chosen => "chosen: the lowest AIC of the significant gains",
+            CandidateOutcome::Beaten => {
+                "not chosen: significant, but another relaxation lowered the AIC more"
+            }
+            CandidateOutcome::NotSignificant => {
+                "not chosen: its gain is within what noise gives a term the data do not need"
+            }
             CandidateOutcome::Refused => "refused",
-            CandidateOutcome::FailedFit => "failed fit (ended above its parent)",
-            CandidateOutcome::ScreenedOnly => "screened only",
+            CandidateOutcome::FailedFit => {
+                "not judged: its fit ended above the model it relaxes (a failed fit, not evidence)"
+            }
+            CandidateOutcome::ScreenedOnly if delta_aic > 0.0 => {
+                "worse: its screening fit raised the AIC, so it was not fitted in full"
+            }
+            CandidateOutcome::ScreenedOnly => {
+                "not fitted in full: its screening gain ranked below the ones fitted"
+            }
         }
     }
 }

@@ -68,6 +68,8 @@ h1 { font-size: 1.8rem; margin: 0 0 1rem; border-bottom: 2px solid var(--accent)
 h2 { font-size: 1.4rem; margin: 2.2rem 0 .6rem; border-bottom: 1px solid var(--rule); padding-bottom: .2rem; }
 h3 { font-size: 1.15rem; margin: 1.6rem 0 .5rem; }
 h4 { font-size: 1rem; margin: 1.2rem 0 .4rem; }
+/* Model names are long words joined by + and -: a title wraps inside them on a phone. */
+h1, h2, h3, h4, nav.toc a { overflow-wrap: anywhere; }
 p, ul { margin: .5rem 0 .9rem; }
 nav.toc { border: 1px solid var(--rule); padding: .5rem 1rem; margin: 1rem 0 1.5rem; background: #fbfbfb; }
 nav.toc ul { margin: .2rem 0; padding-left: 1.2rem; }
@@ -97,6 +99,14 @@ code { font-family: "DejaVu Sans Mono", Menlo, Consolas, monospace; }
 .callout.warn { border-color: #e69f00; background: #fdf6e6; }
 .callout.fail { border-color: #d55e00; background: #fbeee6; }
 footer { color: var(--muted); font-size: .85rem; border-top: 1px solid var(--rule); margin-top: 3rem; padding-top: .5rem; }
+/* A phone: narrower margins and cells, so tables scroll less. */
+@media (max-width: 600px) {
+  body { margin: 1rem auto; padding: 0 .8rem; }
+  th, td { padding: .25rem .4rem; }
+  /* Numbers may wrap at their spaces, and no column shrinks to a word a line. */
+  td.num { white-space: normal; }
+  td { min-width: 5.5rem; }
+}
 @media print {
   body { max-width: none; margin: 0; font-size: 11pt; }
   nav.toc { display: none; }

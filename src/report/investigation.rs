@@ -19,6 +19,8 @@ use crate::fit::identify::FitSummary;
 use crate::investigate::{Investigation, ModelStep, RunSeries};
 
 mod final_fit;
+mod names;
+mod pull;
 mod tables;
 use final_fit::{basis_paragraph, on_bound_sentence, reported, segment_and_whole};
 use tables::{calibration_table, comparison_table, correlation_table, parameter_rows, run_table};
@@ -260,6 +262,22 @@ pub fn render_with(
         }
     }
     doc.md.bold_lead("Conclusion.", &inv.conclusion);
+    // The conclusion is where a reader first meets model names.
+    let labels: Vec<String> = inv
+        .steps
+        .iter()
+        .map(|s| s.spec.label())
+        .chain(inv.final_fit.iter().map(|f| f.model.clone()))
+        .chain(
+            inv.steps
+                .iter()
+                .flat_map(|s| s.candidates.iter().map(|c| c.relaxation.clone())),
+        )
+        .collect();
+    if let Some(t) = names::model_names_table(labels.iter().map(String::as_str)) {
+        doc.paragraph(names::INTRO);
+        doc.table(&t);
+    }
     doc.paragraph(&format!(
         "Estimation runs: {}. Validation (held-out) runs: {}. Held-out runs are re-simulated with the physical parameters fixed at the estimates; only their initial state is fitted.",
         inv.estimation_runs.join(", "),
@@ -349,6 +367,8 @@ pub fn render_with(
     doc.paragraph("A model must meet the rule on every channel of every validation run. Samples that leave the signal's own course by more than 8 noise sigmas (judged from the data alone, so every model sees the same list) are counted as sensor drop-outs and left out of the statistics; they stay in the record, in the fits (where the robust loss down-weights them) and in the figures.");
 
     doc.section("Decision trail");
+    doc.paragraph("Each step fits the current model, judges it on the held-out runs, and tries every relaxation not yet made: each is scored by its AIC (lower is better), the most promising fitted in full and tested against the current model by the likelihood ratio. The table of a step says what became of each.");
+    let mut carried: Option<String> = None;
     for (i, s) in inv.steps.iter().enumerate() {
         doc.subsection(&format!("Step {i}: {}", s.spec.label()));
         if let Some(a) = &s.added {
@@ -358,6 +378,16 @@ pub fn render_with(
             doc.paragraph(
                 "The design model of the source documents: every simplifying assumption in place.",
             );
+        }
+        // The pull test's reading this model carries, where it first changes:
+        // its numbers appear in the verdict's objections.
+        let reading = s.calibration.as_ref().map(|c| c.describe());
+        if reading.is_some() && reading != carried {
+            doc.paragraph(&format!(
+                "Carried as a prior, and compared with: {}.",
+                reading.as_deref().unwrap_or_default()
+            ));
+            carried = reading;
         }
         doc.paragraph(&format!("Verdict: {}", s.verdict));
         for o in &s.overreach {
@@ -374,36 +404,7 @@ pub fn render_with(
             doc.list(&s.diagnoses);
         }
         if !s.candidates.is_empty() {
-            let mut t = Table::new([
-                "relaxation tried",
-                "AIC",
-                "change in AIC",
-                "likelihood-ratio p",
-                "outcome",
-            ]);
-            for c in &s.candidates {
-                t.push_row([
-                    c.relaxation.clone(),
-                    format!("{:.0}", c.aic),
-                    format!("{:+.0}", c.delta_aic),
-                    c.test
-                        .map_or("-".to_string(), |t| format!("{:.1e}", t.p_value)),
-                    if c.refused.is_empty() {
-                        c.outcome.words().to_string()
-                    } else {
-                        format!(
-                            "{}: {}",
-                            c.outcome.words(),
-                            c.refused
-                                .iter()
-                                .map(|o| o.sentence())
-                                .collect::<Vec<_>>()
-                                .join("; ")
-                        )
-                    },
-                ]);
-            }
-            doc.table(&t);
+            doc.table(&tables::candidates_table(&s.candidates));
         }
     }
 
@@ -472,87 +473,7 @@ pub fn render_with(
         }
     }
 
-    doc.section("Static calibration: the pull test");
-    match &inv.pull_test {
-        Some(p) => {
-            let mut t = Table::new([
-                "quantity",
-                "least squares (physics-constrained)",
-                "Huber-robust",
-            ]);
-            let r = inv.pull_test_robust.as_ref();
-            let est = |e: &crate::calib::stats::Estimate, unit: &str| {
-                fmt_value_unc(e.value, e.std_error, unit)
-            };
-            t.push_row([
-                "k".to_string(),
-                est(&p.k, "N/m"),
-                r.map(|r| est(&r.k, "N/m")).unwrap_or_default(),
-            ]);
-            t.push_row([
-                "Ft".to_string(),
-                est(&p.ft, "N"),
-                r.map(|r| est(&r.ft, "N")).unwrap_or_default(),
-            ]);
-            if let Some(rs) = &p.static_stretch_m {
-                t.push_row(["static stretch rs".to_string(), est(rs, "m"), String::new()]);
-            }
-            t.push_row([
-                "residual SD".to_string(),
-                format!("{} N", fmt_sig(p.residual_sd_n, 3)),
-                String::new(),
-            ]);
-            t.push_row([
-                "R^2".to_string(),
-                format!("{:.6}", p.r_squared),
-                String::new(),
-            ]);
-            doc.table(&t);
-            let mut notes = vec![];
-            if let Some(l) = &p.linearity {
-                notes.push(format!("Linearity: {}", l.verdict));
-            }
-            if let Some(c) = &p.cubic {
-                notes.push(format!(
-                    "Cubic law F = Ft + k x + k3 x^3 (the spring-cubic switch): k {} {}, Ft {} {}, k3 {}{}",
-                    fmt_value_unc(c.k.value, c.k.std_error, "N/m"),
-                    fmt_ci(c.k.ci_low, c.k.ci_high, "N/m"),
-                    fmt_value_unc(c.ft.value, c.ft.std_error, "N"),
-                    fmt_ci(c.ft.ci_low, c.ft.ci_high, "N"),
-                    fmt_value_unc(c.k3.value, c.k3.std_error, "N/m^3"),
-                    if c.significant { " (k3 significant)" } else { " (k3 not significant)" }
-                ));
-            }
-            if let Some(b) = &p.branches {
-                notes.push(format!(
-                    "Load and unload branches: k {} (load) and {} (unload); hysteresis loop area {} J; F = {:.2}, p = {}: {}",
-                    fmt_value_unc(b.load.k.value, b.load.k.std_error, "N/m"),
-                    fmt_value_unc(b.unload.k.value, b.unload.k.std_error, "N/m"),
-                    fmt_sig(b.loop_area_j, 3),
-                    b.f_statistic,
-                    fmt_p_value(b.p_value),
-                    if b.branches_differ { "the branches differ significantly" } else { "the branches do not differ significantly" }
-                ));
-            }
-            if p.ft_at_bound {
-                notes.push(format!(
-                    "Ft sits on its lower bound {} N set by the points at zero extension (the spring had not opened).",
-                    fmt_sig(p.ft_lower_bound_n, 5)
-                ));
-            }
-            if !p.outlier_lines.is_empty() {
-                notes.push(format!(
-                    "Flagged points (|studentised residual| > 3): lines {:?}",
-                    p.outlier_lines
-                ));
-            }
-            doc.list(&notes);
-            doc.paragraph("A linear fit to a stiffening spring returns a secant slope over the tested range, and the dynamic fits see the stiffness around the operating point; with the cubic term the static and dynamic k, Ft and k3 describe the same spring.");
-            let fig = super::views::pull_test_figure(p, &inv.dataset);
-            doc.figure(&fig, "pull-test", "Pull test: force against extension with the fitted line (points at zero extension bound Ft from above) and the residuals.")?;
-        }
-        None => doc.paragraph("The dataset has no pull test."),
-    }
+    pull::pull_test_section(&mut doc, inv)?;
 
     doc.section("Sensor calibration");
     if inv.sensors.is_empty() {

@@ -215,3 +215,35 @@ pub(super) fn run_table(step: &ModelStep) -> Table {
     }
     t
 }
+
+/// The relaxations a step tried: what became of each, in words, the change
+/// in AIC against the model they relax (negative is better), the
+/// likelihood-ratio test of the ones fitted in full, and the AIC.
+pub(super) fn candidates_table(candidates: &[crate::investigate::Candidate]) -> Table {
+    // The outcome beside the name: on a phone the table's right side scrolls.
+    let mut t = Table::new([
+        "relaxation tried",
+        "outcome",
+        "change in AIC (negative: better)",
+        "likelihood-ratio p",
+        "AIC",
+    ]);
+    for c in candidates {
+        let words = c.outcome.words(c.delta_aic);
+        let outcome = if c.refused.is_empty() {
+            words.to_string()
+        } else {
+            let why: Vec<String> = c.refused.iter().map(|o| o.sentence()).collect();
+            format!("{words} because {}", why.join("; "))
+        };
+        t.push_row([
+            c.relaxation.clone(),
+            outcome,
+            format!("{:+.0}", c.delta_aic),
+            c.test
+                .map_or("-".to_string(), |t| format!("{:.1e}", t.p_value)),
+            format!("{:.0}", c.aic),
+        ]);
+    }
+    t
+}
