@@ -48,6 +48,6 @@ def test_example_notebook_runs_and_its_outputs_hold(repo, tmp_path):
     assert ">k<" in shown[0]["data"]["text/html"]
 
     # The figure is written into the folder the notebook names, not the root.
-    png = tmp_path / "springid-notebook" / "free-3.png"
+    png = tmp_path / "springid-notebook" / "free-1.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert not (tmp_path / "free-3.png").exists()
+    assert not (tmp_path / "free-1.png").exists()
