@@ -167,8 +167,10 @@ def step_effects(step):
 
 
 def chosen_fit(inv):
-    if isinstance(inv.get("final_fit"), dict):
-        return inv["final_fit"]
+    final = inv.get("final_fit")
+    if isinstance(final, dict):
+        # The whole-recording refit after a split: its fit summary.
+        return final.get("fit", final)
     chosen = effects_of(inv["chosen"])
     for step in reversed(inv["steps"]):
         if step_effects(step) == chosen:
@@ -187,12 +189,14 @@ ABSENT_IS_ZERO = ("c_r", "c_theta", "tau_c", "c_d", "k3", "d_cm", "I_cm")
 def judge(inv, code, spec):
     """One realisation's figures."""
     out = {"exit": code, "chosen": inv.get("chosen"), "covered": [], "missed": [],
-           "above_parent": 0}
+           "above_parent": 0, "worse_not_nested": 0}
     for step in inv.get("steps", []):
         for c in step.get("candidates") or []:
             d = c.get("delta_aic")
             if c.get("fitted") and (d is None or d > 6.0):
-                out["above_parent"] += 1
+                # A nested candidate cannot end above its parent; one that is
+                # not nested (the weighed spring mass, the hinge) may.
+                out["above_parent" if c.get("nested", True) else "worse_not_nested"] += 1
     if not inv.get("chosen"):
         out["ok"] = False
         return out
@@ -267,7 +271,7 @@ def main():
             results.append(r)
             print(f"{name}: exit {r['exit']} chosen {r['chosen']} ok {r['ok']} "
                   f"covered {len(r['covered'])}/{len(r['covered']) + len(r['missed'])} "
-                  f"above-parent {r['above_parent']} {seconds:.0f} s", flush=True)
+                  f"above-parent {r['above_parent']} (not nested: {r['worse_not_nested']}) {seconds:.0f} s", flush=True)
             for miss in r["missed"]:
                 print(f"    missed: {miss}", flush=True)
     n_ok = sum(r["ok"] for r in results)
@@ -276,11 +280,13 @@ def main():
     summary = {"realisations": len(results), "adequate_with_every_true_effect": n_ok,
                "parameters": n_par, "covered": n_cov,
                "candidates_above_parent": sum(r["above_parent"] for r in results),
+               "not_nested_worse": sum(r["worse_not_nested"] for r in results),
                "results": results}
     (out / "study.json").write_text(json.dumps(summary, indent=1))
     print(f"adequate with every true effect: {n_ok}/{len(results)}; "
           f"true value inside the reported 95 % interval: {n_cov}/{n_par}; "
-          f"fitted candidates > 6 AIC above their parent: {summary['candidates_above_parent']}")
+          f"nested candidates > 6 AIC above their parent: {summary['candidates_above_parent']} "
+          f"(not nested and worse: {summary['not_nested_worse']})")
 
 
 if __name__ == "__main__":
