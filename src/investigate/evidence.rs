@@ -61,6 +61,9 @@ pub struct Calibration {
     pub values: Vec<f64>,
     /// Their covariance (products of the parameters' units).
     pub covariance: Vec<Vec<f64>>,
+    /// Degrees of freedom of the pull test's residual scale: its standard
+    /// errors are estimated from that many residuals, not known.
+    pub dof: usize,
 }
 
 impl Calibration {
@@ -78,6 +81,7 @@ impl Calibration {
             parameters: vec!["Ft".into(), "k".into()],
             values: vec![pull.ft.value, pull.k.value],
             covariance: pull.covariance.iter().map(|r| r.to_vec()).collect(),
+            dof: pull.dof,
         };
         let cal = match (&pull.cubic, model.has(Feature::SpringCubic)) {
             (Some(c), true) => Calibration {
@@ -85,9 +89,14 @@ impl Calibration {
                 parameters: vec!["Ft".into(), "k".into(), "k3".into()],
                 values: vec![c.ft.value, c.k.value, c.k3.value],
                 covariance: c.covariance.iter().map(|r| r.to_vec()).collect(),
+                dof: pull.dof.saturating_sub(1),
             },
             (Some(c), false) if c.significant => match gravity_force_n {
                 Some(w) => tangent([c.ft.value, c.k.value, c.k3.value], &c.covariance, w)
+                    .map(|t| Calibration {
+                        dof: pull.dof.saturating_sub(1),
+                        ..t
+                    })
                     .unwrap_or_else(linear),
                 None => linear(),
             },
@@ -197,6 +206,8 @@ fn tangent(law: [f64; 3], covariance: &[[f64; 3]; 3], w: f64) -> Option<Calibrat
         parameters: vec!["Ft".into(), "k".into()],
         values: vec![ft - 2.0 * k3 * rs.powi(3), stiffness],
         covariance: cov,
+        // The caller knows the pull test's degrees of freedom.
+        dof: 0,
     })
 }
 
@@ -211,6 +222,14 @@ pub struct StaticBesideDynamic {
     pub dynamic_value: (f64, Option<f64>),
     /// `(dynamic - static) / sqrt(se_static^2 + se_dynamic^2)`.
     pub z: f64,
+    /// `z` as the normal quantile of the same two-sided p-value once the
+    /// pull test's standard error is read as estimated, not known: `z` is
+    /// then Student-t with the Welch-Satterthwaite degrees of freedom
+    /// `(se_s^2 + se_d^2)^2 / (se_s^4 / dof)` (the dynamic fit's thousands of
+    /// residuals count as infinitely many). The guards compare this one with
+    /// their thresholds: a pull test of 18 points whose residual scale came
+    /// out small by chance must not make a true model contradict it.
+    pub z_normal: f64,
     /// `(dynamic - static) / static` (dimensionless).
     pub relative_difference: f64,
 }
@@ -229,21 +248,66 @@ pub fn beside(
                 return None;
             }
             let se_static = cal.covariance[i][i].sqrt();
-            let combined = (se_static.powi(2) + p.std_err.unwrap_or(0.0).powi(2)).sqrt();
+            let se_dynamic = p.std_err.unwrap_or(0.0);
+            let combined = (se_static.powi(2) + se_dynamic.powi(2)).sqrt();
+            let z = (p.value - cal.values[i]) / combined;
             Some(StaticBesideDynamic {
                 parameter: name.clone(),
                 static_value: (cal.values[i], se_static),
                 dynamic_value: (p.value, p.std_err),
-                z: (p.value - cal.values[i]) / combined,
+                z,
+                z_normal: normal_equivalent(z, se_static, se_dynamic, cal.dof),
                 relative_difference: (p.value - cal.values[i]) / cal.values[i],
             })
         })
         .collect()
 }
 
+/// A Student-t statistic as the normal quantile of the same two-sided
+/// p-value; `se_static` is estimated with `dof` degrees of freedom,
+/// `se_dynamic` taken as known (see [`StaticBesideDynamic::z_normal`]).
+fn normal_equivalent(z: f64, se_static: f64, se_dynamic: f64, dof: usize) -> f64 {
+    if !z.is_finite() || dof == 0 || se_static <= 0.0 {
+        return z;
+    }
+    let total = se_static.powi(2) + se_dynamic.powi(2);
+    let welch = total.powi(2) / (se_static.powi(4) / dof as f64);
+    // Beyond a few hundred degrees of freedom t is normal to the digits used.
+    if welch > 1e4 {
+        return z;
+    }
+    let p = crate::dist::t_two_sided_p(z, welch.floor().max(1.0) as usize);
+    if p <= 0.0 {
+        return z;
+    }
+    z.signum() * crate::dist::normal_quantile(1.0 - p / 2.0)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_tension_against_an_estimated_scale_is_read_as_student_t() {
+        // SciPy 1.17: 2 t.sf(t, dof) and norm.isf(p / 2), the dynamic error
+        // negligible so the Welch-Satterthwaite dof is the pull test's own.
+        for (t, dof, z) in [
+            (3.0, 16, 2.6323558631883603),
+            (-4.3, 16, -3.454819780468411),
+            (3.0, 5, 2.1687818754192185),
+        ] {
+            let got = normal_equivalent(t, 1.0, 1e-9, dof);
+            assert!(
+                (got - z).abs() < 1e-6,
+                "t {t} dof {dof}: {got} vs SciPy {z}"
+            );
+        }
+        // A dynamic error as large as the static one doubles the dof (Welch).
+        let even = normal_equivalent(3.0, 1.0, 1.0, 8);
+        assert!((even - normal_equivalent(3.0, 1.0, 1e-9, 32)).abs() < 1e-9);
+        // A well-determined scale leaves z as it is.
+        assert_eq!(normal_equivalent(3.0, 1.0, 0.0, 1_000_000), 3.0);
+    }
 
     #[test]
     fn tangent_of_a_cubic_law_matches_finite_differences_of_the_force() {

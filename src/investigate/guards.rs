@@ -366,7 +366,7 @@ pub fn non_physical(fit: &FitSummary) -> Vec<Objection> {
 pub fn contradictions(cal: &Calibration, fit: &FitSummary) -> Vec<Objection> {
     beside(cal, fit)
         .into_iter()
-        .filter(|b| b.z.abs() > MAX_CALIBRATION_Z)
+        .filter(|b| b.z_normal.abs() > MAX_CALIBRATION_Z)
         .map(|b| Objection::ContradictsCalibration {
             parameter: b.parameter,
             estimate: b.dynamic_value.0,

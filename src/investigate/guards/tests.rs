@@ -167,13 +167,15 @@ fn summary(
     }
 }
 
-/// A pull test of k = 100 +- 1 N/m, Ft = 5 +- 0.1 N (uncorrelated).
+/// A pull test of k = 100 +- 1 N/m, Ft = 5 +- 0.1 N (uncorrelated), from so
+/// many points that its scale is as good as known (z is normal).
 fn pull_test() -> Calibration {
     Calibration {
         law: super::super::evidence::CalibrationLaw::Linear,
         parameters: vec!["Ft".into(), "k".into()],
         values: vec![5.0, 100.0],
         covariance: vec![vec![0.01, 0.0], vec![0.0, 1.0]],
+        dof: 1_000_000,
     }
 }
 
