@@ -681,6 +681,7 @@ pub fn run_benchmarks(options: &BenchOptions) -> Result<BenchReport, Integration
                     replicates: options.bootstrap,
                     seed: options.seed,
                     block: 25,
+                    budget: None,
                 },
             )
             .expect("the fitted prediction evaluates");

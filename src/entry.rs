@@ -355,6 +355,9 @@ pub enum CallError {
     /// The bootstrap failed.
     #[error("bootstrap: {0}")]
     Bootstrap(String),
+    /// A loop would run, or ran, past its wall-clock budget.
+    #[error(transparent)]
+    OverBudget(#[from] crate::budget::OverBudget),
     /// The decay analysis refused the run.
     #[error("{0}")]
     Decay(#[from] DecayError),

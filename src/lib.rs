@@ -13,6 +13,7 @@
 pub mod adequacy;
 pub mod api;
 pub mod bench;
+pub mod budget;
 pub mod calib;
 pub mod data;
 pub(crate) mod dd;

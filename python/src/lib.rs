@@ -292,6 +292,7 @@ fn fit(
         replicates: bootstrap,
         seed,
         block: 50,
+        budget: None,
     };
     let outcome = py
         .detach(|| springid::entry::fit(&ds, &req, Some(&boot)))

@@ -487,6 +487,7 @@ impl RequestBuilder {
                         replicates,
                         seed,
                         block: 50,
+                        budget: None,
                     },
                 ),
             profiles: self.profiles,

@@ -87,6 +87,11 @@ pub struct FitArgs {
     /// experimenter's hand is fitted from its release; `check` lists such runs).
     #[arg(long)]
     keep_start: bool,
+    /// Wall-clock budget of the command [s] for its long loops (--bootstrap):
+    /// a loop projected past it is refused after its first batch, one that
+    /// overruns is stopped (exit 2, nothing written); raise it to go on.
+    #[arg(long, default_value_t = super::limits::DEFAULT_TIME_BUDGET_S)]
+    time_budget: f64,
 }
 
 /// `huber`, `huber:2.5`, `cauchy`, `cauchy:3`.
@@ -212,6 +217,72 @@ pub fn require_rig_keys(
     .into())
 }
 
+/// A fit whose size (samples x variables) makes it far longer than the time
+/// budget is refused before work, saying how long it would take.
+fn refuse_long_fit(
+    ds: &springid::data::Dataset,
+    runs: &[String],
+    req: &IdentifyRequest,
+    profiles: bool,
+    budget: &springid::budget::Budget,
+) -> anyhow::Result<()> {
+    let fitted = ds.runs.iter().filter(|r| runs.contains(&r.name));
+    let (samples, states): (usize, usize) = fitted.fold((0, 0), |(s, n), r| {
+        (s + r.time_s.len() * r.channels().len(), n + 4)
+    });
+    let variables = springid::model::Model::parameters(&req.model).len() + states;
+    let seconds = springid::budget::fit_seconds(samples, variables, profiles);
+    let what = format!(
+        "the fit of {samples} samples and about {variables} variables{}",
+        if profiles {
+            " with its profile intervals (--no-profile skips them)"
+        } else {
+            ""
+        }
+    );
+    budget
+        .refuse_projection(&what, 1, seconds, 1)
+        .map_err(|o| super::limits::over_budget(&o))
+}
+
+/// Whether the written fit can be trusted: exit 1 when it did not converge,
+/// when a prior conflicts with the data, or when the model does not explain
+/// the runs it fitted.
+fn trusted(document: &springid::entry::FitDocument) -> anyhow::Result<()> {
+    let converged = document.summary.converged;
+    if !converged {
+        return Err(super::NoTrustworthyResult(format!(
+            "the fit did not converge ({}); the result written is not trustworthy",
+            document.summary.termination
+        ))
+        .into());
+    }
+    // A prior the data contradict puts every estimate it pulled in question.
+    if let Some(t) = document.summary.prior_tension.iter().find(|t| t.conflicts) {
+        return Err(super::NoTrustworthyResult(format!(
+            "the prior on {} conflicts with the data ({:.1} standard errors; see prior_tension); \
+             the result written is not trustworthy",
+            t.parameter,
+            t.tension.unwrap_or(f64::NAN)
+        ))
+        .into());
+    }
+    // A fit of a model that does not explain the data finished without a
+    // result to trust (exit 1), as `investigate` without an adequate model.
+    if let Some(v) = document.adequacy.as_ref().filter(|v| !v.adequate()) {
+        return Err(super::NoTrustworthyResult(format!(
+            "{} ({})",
+            springid::entry::NOT_ADEQUATE,
+            v.reasons
+                .first()
+                .map(String::as_str)
+                .unwrap_or("see [[Adequacy]]")
+        ))
+        .into());
+    }
+    Ok(())
+}
+
 /// Unit slips stop `fit` and `investigate` (exit 2) unless accepted.
 pub fn stop_on_unit_slips(ds: &springid::data::Dataset, accept: bool) -> anyhow::Result<()> {
     let slips = springid::data::unit_slips(ds);
@@ -256,6 +327,7 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
     let latency = options::parse_latency(&a.latency)?;
     let loss = parse_loss(a.robust.as_deref())?;
     options::check_bootstrap(a.bootstrap)?;
+    let budget = super::limits::time_budget(a.time_budget)?;
     if a.max_iter == Some(0) {
         return Err(BadInput("--max-iter must be at least 1".into()).into());
     }
@@ -330,10 +402,12 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
         req.runs.clone()
     };
     refuse_uninformative(&ds, &run_names)?;
+    refuse_long_fit(&ds, &run_names, &req, !a.no_profile, &budget)?;
     let boot = (a.bootstrap > 0).then_some(BootstrapOptions {
         replicates: a.bootstrap,
         seed: a.seed,
         block: 50,
+        budget: Some(budget),
     });
     let mut extras = FitExtras::default();
     extras.profiles = !a.no_profile;
@@ -392,9 +466,9 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
         // library error's own, as before.
         Err(CallError::Identify(e)) => return Err(e.into()),
         Err(CallError::NotIdentifiable(why)) => anyhow::bail!("{why}"),
+        Err(CallError::OverBudget(o)) => return Err(super::limits::over_budget(&o)),
         Err(e) => return Err(e.into()),
     };
-    let converged = summary.converged;
     let document = springid::entry::FitDocument {
         summary,
         adequacy: outcome_adequacy,
@@ -412,25 +486,5 @@ pub fn run(a: &FitArgs) -> anyhow::Result<()> {
         super::emit(&text)?;
     }
     super::outputs::print_written(&[&path]);
-    if !converged {
-        return Err(super::NoTrustworthyResult(format!(
-            "the fit did not converge ({}); the result written is not trustworthy",
-            document.summary.termination
-        ))
-        .into());
-    }
-    // A fit of a model that does not explain the data finished without a
-    // result to trust (exit 1), as `investigate` without an adequate model.
-    if let Some(v) = document.adequacy.as_ref().filter(|v| !v.adequate()) {
-        return Err(super::NoTrustworthyResult(format!(
-            "{} ({})",
-            springid::entry::NOT_ADEQUATE,
-            v.reasons
-                .first()
-                .map(String::as_str)
-                .unwrap_or("see [[Adequacy]]")
-        ))
-        .into());
-    }
-    Ok(())
+    trusted(&document)
 }

@@ -17,10 +17,23 @@ pub fn within(
         return Ok(());
     }
     Err(BadInput(format!(
-        "{option} {value}: out of range; allowed {min} to {max}{unit}{}",
+        "{option} {}: out of range; allowed {} to {}{unit}{}",
+        as_written(value),
+        as_written(min),
+        as_written(max),
         advice(further)
     ))
     .into())
+}
+
+/// A number as a user would write it: plain, but 1e-300 rather than 300
+/// zeros (and 1e20 rather than 21 digits).
+fn as_written(x: f64) -> String {
+    if x != 0.0 && x.is_finite() && !(1e-4..1e15).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
 }
 
 /// A count option `option n` must lie in `[min, max]`.
@@ -41,4 +54,36 @@ fn advice(further: &str) -> String {
     } else {
         format!(" ({further})")
     }
+}
+
+/// The default wall-clock budget of a command's long loops [s]: a command
+/// answers within half a minute unless asked for more (`--time-budget`).
+pub const DEFAULT_TIME_BUDGET_S: f64 = 30.0;
+
+/// The range of `--time-budget` [s] (one second to a day).
+pub const TIME_BUDGET_S: (f64, f64) = (1.0, 86_400.0);
+
+/// `--time-budget s`, checked, as a budget counted from the command's start.
+pub fn time_budget(seconds: f64) -> anyhow::Result<springid::budget::Budget> {
+    within("--time-budget", seconds, TIME_BUDGET_S, " s", "")?;
+    Ok(springid::budget::Budget::since(super::started(), seconds))
+}
+
+/// A loop refused or stopped by its budget: bad input (exit 2), saying how
+/// long it would take and the option that lets it run.
+pub fn over_budget(o: &springid::budget::OverBudget) -> anyhow::Error {
+    let when = if o.done == 0 {
+        "refused before it started".to_string()
+    } else {
+        format!("stopped after {} of {}", o.done, o.total)
+    };
+    BadInput(format!(
+        "{} would take about {:.0} s from the start of the command, over its time budget of {:.0} s ({when}; nothing written): \
+         give --time-budget {:.0} to let it run, or ask for fewer",
+        o.what,
+        o.projected_s,
+        o.budget_s,
+        o.suggested_budget_s()
+    ))
+    .into()
 }

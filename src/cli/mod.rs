@@ -87,6 +87,7 @@ enum Command {
 
 /// Run a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
+    started();
     progress::init(cli.quiet);
     let result = match cli.command {
         Command::Check(a) => check::run(&a),
@@ -120,6 +121,12 @@ pub struct BadInput(pub String);
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct NoTrustworthyResult(pub String);
+
+/// When the command started: the origin of its time budget (`--time-budget`).
+pub fn started() -> std::time::Instant {
+    static STARTED: std::sync::OnceLock<std::time::Instant> = std::sync::OnceLock::new();
+    *STARTED.get_or_init(std::time::Instant::now)
+}
 
 /// Whether an error is bad input (exit code 2) rather than a failure of the tool.
 pub fn is_bad_input(err: &anyhow::Error) -> bool {

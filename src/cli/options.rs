@@ -23,7 +23,11 @@ fn check_channel(option: &str, name: &str) -> anyhow::Result<Channel> {
     }
 }
 
-/// `--noise stretch_m=3e-4,angle_rad=2e-3`: known channels, positive finite values.
+/// The range of a `--noise` standard deviation in its channel's SI unit
+/// (m, rad, rad/s).
+pub const NOISE_RANGE: (f64, f64) = (1e-9, 10.0);
+
+/// `--noise stretch_m=3e-4,angle_rad=2e-3`: known channels, values in [`NOISE_RANGE`].
 pub fn parse_noise(text: &str) -> anyhow::Result<BTreeMap<Channel, f64>> {
     let mut out = BTreeMap::new();
     for (name, sigma) in parse_assignments(text).map_err(|e| BadInput(format!("--noise: {e}")))? {
@@ -34,6 +38,15 @@ pub fn parse_noise(text: &str) -> anyhow::Result<BTreeMap<Channel, f64>> {
             ))
             .into());
         }
+        // Far below any sensor's noise the weights overflow the fitter's
+        // arithmetic (a chi-square beyond 1e300) instead of meaning anything.
+        super::limits::within(
+            &format!("--noise {name}"),
+            sigma,
+            NOISE_RANGE,
+            &format!(" {}", channel.unit()),
+            "a noise below a nanometre or nanoradian is no sensor's; leave --noise out to estimate it",
+        )?;
         out.insert(channel, sigma);
     }
     Ok(out)

@@ -94,6 +94,11 @@ pub struct PlanArgs {
     /// Print the JSON to stdout.
     #[arg(long)]
     json: bool,
+    /// Wall-clock budget of the command [s] for its long loops (--verify):
+    /// a check projected past it is refused after its first batch, one that
+    /// overruns is stopped (exit 2, nothing written); raise it to go on.
+    #[arg(long, default_value_t = super::limits::DEFAULT_TIME_BUDGET_S)]
+    time_budget: f64,
 }
 
 fn parse_candidate(
@@ -178,6 +183,13 @@ fn check_ranges(a: &PlanArgs) -> anyhow::Result<()> {
     let further = "run plan again with another --seed for more";
     count("--verify", a.verify as u64, (0, PLAN_MAX_VERIFY), further)?;
     count("--top", a.top as u64, (1, 100), "")?;
+    within(
+        "--time-budget",
+        a.time_budget,
+        super::limits::TIME_BUDGET_S,
+        " s",
+        "",
+    )?;
     count("--refine", a.refine as u64, (0, 100), "")?;
     count("--refine-budget", a.refine_budget as u64, (1, 10_000), "")
 }
@@ -352,15 +364,7 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
         "none" => springid::fit::RobustLoss::Squared,
         other => parse_loss(Some(other))?,
     };
-    let noise: BTreeMap<Channel, f64> = parse_assignments(&a.noise)?
-        .into_iter()
-        .map(|(name, sigma)| {
-            let channel = name
-                .parse::<Channel>()
-                .map_err(|e| BadInput(format!("--noise: {e}")))?;
-            Ok((channel, sigma))
-        })
-        .collect::<anyhow::Result<_>>()?;
+    let noise: BTreeMap<Channel, f64> = super::options::parse_noise(&a.noise)?;
     let options = DynamicOptions::default();
     let req = IdentifyRequest {
         model: model.clone(),
@@ -389,6 +393,14 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
         options: options.clone(),
     };
     super::fit::require_rig_keys(&ds, &super::fit::FIT_RIG_KEYS, "plan")?;
+    // Runs without motion above their noise carry no information to plan
+    // from: the same refusal as `fit` (exit 1), not confident percentages.
+    let run_names = if req.runs.is_empty() {
+        springid::fit::identify::estimation_runs(&ds)
+    } else {
+        req.runs.clone()
+    };
+    super::fit::refuse_uninformative(&ds, &run_names)?;
     // An unknown run is bad input (exit 2), listed with the runs there are.
     let prepared = prepare(&ds, &req).map_err(|e| match e {
         springid::fit::identify::IdentifyError::NoSuchRun(..) => {
@@ -397,7 +409,9 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
         other => other.into(),
     })?;
     super::progress::step(&format!("fit of {} to the runs so far", model.name()));
+    let fit_started = Instant::now();
     let fit = solve(&req.model, &prepared, &req)?;
+    let fit_seconds = fit_started.elapsed().as_secs_f64();
     let started = Instant::now();
     let mut ctx = PlanContext::new(
         &model,
@@ -452,6 +466,29 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
         candidates,
     };
     check_work(&search_options)?;
+    // Each Monte-Carlo refit fits the runs so far and the planned run from
+    // the values simulated with, the whole record at once: at least the fit
+    // to the runs so far, and at least what its size implies. A check that
+    // cannot end within the budget is refused before the search.
+    let budget = super::limits::time_budget(a.time_budget)?;
+    let refits = a.verify * (1 + search_options.candidates.len());
+    let (samples, variables) = ctx.base.runs.iter().fold((0, 0), |(s, v), r| {
+        (s + r.time_s.len() * r.channels.len(), v + 4)
+    });
+    let runs_so_far = ctx.base.runs.len().max(1);
+    let per_refit = fit_seconds.max(springid::budget::fit_seconds(
+        samples + samples / runs_so_far,
+        variables + 4 + ctx.base.free.len(),
+        false,
+    ));
+    budget
+        .refuse_projection(
+            &format!("the Monte-Carlo check ({refits} refits)"),
+            refits,
+            per_refit,
+            rayon::current_num_threads(),
+        )
+        .map_err(|o| super::limits::over_budget(&o))?;
     super::progress::step("search of candidate runs");
     let outcome = plan::search(&ctx, &search_options);
     let remedies = plan::remedies(&ctx, &search_options, &outcome);
@@ -462,6 +499,40 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
         );
     }
 
+    // The Monte-Carlo checks run before anything is written, so a check
+    // refused or stopped by the time budget leaves no half of a plan.
+    let verify = |design: &plan::Design| -> anyhow::Result<plan::verify::Verification> {
+        plan::verify::verify(
+            &ctx,
+            Some(design),
+            a.verify,
+            a.seed,
+            &options,
+            Some(&budget),
+        )
+        .map_err(|e| match e {
+            plan::PlanError::OverBudget(o) => super::limits::over_budget(&o),
+            e => e.into(),
+        })
+    };
+    let verification = if a.verify > 0 {
+        super::progress::step(&format!(
+            "Monte-Carlo check of the best proposal ({} refits)",
+            a.verify
+        ));
+        Some(verify(&outcome.proposals[0].design)?)
+    } else {
+        None
+    };
+    let mut candidate_checks = vec![];
+    for e in &outcome.user {
+        candidate_checks.push(if a.verify > 0 && e.outcome.is_ok() {
+            super::progress::step("Monte-Carlo check of a --candidate");
+            Some(verify(&e.design)?)
+        } else {
+            None
+        });
+    }
     let dir = a.out.join(dataset_dir_name(&a.dataset));
     let label = criterion.label(&ctx.names);
     let mut run_tomls = vec![];
@@ -479,21 +550,6 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
         springid::io::write_output(&path, text.as_bytes(), a.force)?;
         run_tomls.push(Some(path.display().to_string()));
     }
-    let verification = if a.verify > 0 {
-        super::progress::step(&format!(
-            "Monte-Carlo check of the best proposal ({} refits)",
-            a.verify
-        ));
-        Some(plan::verify::verify(
-            &ctx,
-            Some(&outcome.proposals[0].design),
-            a.verify,
-            a.seed,
-            &options,
-        )?)
-    } else {
-        None
-    };
     let mut report = ctx.report(
         &ds.name,
         &criterion,
@@ -503,19 +559,8 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
         verification,
         elapsed,
     );
-    if a.verify > 0 {
-        for (c, e) in report.candidates.iter_mut().zip(&outcome.user) {
-            if e.outcome.is_ok() {
-                super::progress::step("Monte-Carlo check of a --candidate");
-                c.verification = Some(plan::verify::verify(
-                    &ctx,
-                    Some(&e.design),
-                    a.verify,
-                    a.seed,
-                    &options,
-                )?);
-            }
-        }
+    for (c, v) in report.candidates.iter_mut().zip(candidate_checks) {
+        c.verification = v;
     }
     let mut stored = report.clone();
     stored.search.elapsed_s = None;

@@ -47,6 +47,11 @@ pub struct SimulateArgs {
     /// --camera; default: `[camera] marker_m` of rig.toml, else 0).
     #[arg(long, allow_hyphen_values = true)]
     marker_m: Option<f64>,
+    /// Write the run even where the spring goes slack (stretch below zero:
+    /// a real coil spring cannot push) or the bob rises above the pivot
+    /// (|theta| > pi/2); without it such a run is refused (exit 2).
+    #[arg(long)]
+    allow_unphysical: bool,
 }
 
 #[derive(Debug, clap::Args)]
@@ -213,7 +218,16 @@ pub fn run(a: &SimulateArgs) -> anyhow::Result<()> {
     } else {
         None
     };
+    if !a.allow_unphysical {
+        beyond_the_rig("--initial", 0.0, x0[0], x0[1])?;
+    }
     let traj = simulate(&model, &p, &x0, 0.0, &times, &tol, None)?;
+    if !a.allow_unphysical {
+        let (r, theta) = (traj.series(0), traj.series(1));
+        for (k, &t) in times.iter().enumerate() {
+            beyond_the_rig("the simulated run", t, r[k], theta[k])?;
+        }
+    }
     let (mut csv, mut series) = match &camera {
         None => (
             run_csv(&times, Some(&traj.series(0)), Some(&traj.series(1))),
@@ -268,6 +282,28 @@ pub fn run(a: &SimulateArgs) -> anyhow::Result<()> {
         super::emit(&csv)?;
     }
     Ok(())
+}
+
+/// A state the rig cannot take: a slack spring (a coil spring pulls, it
+/// cannot push: the model's force law would not hold) or the bob above the
+/// pivot's level. Refused naming the time and the way past it.
+fn beyond_the_rig(what: &str, t: f64, r: f64, theta: f64) -> anyhow::Result<()> {
+    let why = if r < 0.0 {
+        format!("the stretch is {r:.4} m: the spring would go slack (a coil spring cannot be shorter than unstretched)")
+    } else if theta.abs() > std::f64::consts::FRAC_PI_2 {
+        format!("theta is {theta:.4} rad: the bob would rise above the pivot, where the spring would have to push")
+    } else {
+        return Ok(());
+    };
+    let when = if what == "--initial" {
+        String::new()
+    } else {
+        format!(" at t = {t:.3} s")
+    };
+    Err(BadInput(format!(
+        "{what}{when}: {why}; nothing written (a smaller release stays on the rig; --allow-unphysical writes it anyway)"
+    ))
+    .into())
 }
 
 /// Where a camera sees the bob: the marker offset along the spring axis and

@@ -29,6 +29,11 @@ pub struct VerdictCheckArgs {
     /// Print the result as JSON.
     #[arg(long)]
     json: bool,
+    /// Wall-clock budget of the command [s]: refused up front when the
+    /// realisations' estimated cost exceeds it, stopped when it is spent
+    /// (exit 2); raise it to go on (a realisation takes about a minute).
+    #[arg(long, default_value_t = super::limits::DEFAULT_TIME_BUDGET_S)]
+    time_budget: f64,
 }
 
 pub fn run(a: &VerdictCheckArgs) -> anyhow::Result<()> {
@@ -39,6 +44,7 @@ pub fn run(a: &VerdictCheckArgs) -> anyhow::Result<()> {
         (1, MAX_REALISATIONS),
         "run again with --seed <seed + n> and add up the counts",
     )?;
+    let budget = super::limits::time_budget(a.time_budget)?;
     let text = std::fs::read_to_string(&a.recipe)
         .map_err(|e| BadInput(format!("{}: cannot read: {e}", a.recipe.display())))?;
     let recipe =
@@ -73,8 +79,14 @@ pub fn run(a: &VerdictCheckArgs) -> anyhow::Result<()> {
         a.seed,
         &InvestigateOptions::default(),
         Some(&progress),
+        Some(&budget),
     )
-    .map_err(|e| anyhow::anyhow!("verdict check: {e}"))?;
+    .map_err(|e| match e {
+        springid::study::verdict_check::VerdictCheckError::OverBudget(o) => {
+            super::limits::over_budget(&o)
+        }
+        e => anyhow::anyhow!("verdict check: {e}"),
+    })?;
     if a.json {
         let doc = springid::estimate::Document::new(
             springid::estimate::DocumentKind::VerdictCheck,

@@ -491,11 +491,104 @@ pub fn check_run(run: &Run, ctx: &RigContext, texts: &TomlTexts) -> Findings {
         }
     }
 
-    // Information: a run whose every channel is noise says nothing about the dynamics.
+    information_findings(run, &mut f);
+    rates_beyond_the_record(run, &init_error, &mut f);
+    f
+}
+
+/// What a run's channels can tell: a run whose every channel is noise says
+/// nothing about the dynamics; a channel on a grid cannot show noise below
+/// its rounding.
+fn information_findings(run: &Run, f: &mut Findings) {
+    let path = &run.path;
     if let Some(why) = no_motion(run) {
         f.warnings.push(format!("{}: {why}", path.display()));
     }
-    f
+    for name in run.channels() {
+        if let Some(why) = run
+            .channel(name)
+            .and_then(|v| rounding_above_noise(name, v))
+        {
+            f.warnings.push(format!("{}: {why}", path.display()));
+        }
+    }
+}
+
+/// A declared initial rate (`r_dot`, `theta_dot`) far beyond any rate the
+/// record shows: more than [`RATE_MARGIN`] times the 99th percentile of the
+/// changes between neighbouring samples per sample interval (noise only
+/// widens that bound).
+/// Such a start makes a motion the record does not have (a fit from it
+/// integrates a blow-up instead of the run).
+fn rates_beyond_the_record(
+    run: &Run,
+    init_error: &dyn Fn(&str, String) -> DataError,
+    f: &mut Findings,
+) {
+    let dt = run.median_interval_s();
+    if !(dt.is_finite() && dt > 0.0) {
+        return;
+    }
+    let init = &run.meta.initial;
+    for (key, declared, channel, unit) in [
+        ("r_dot", init.r_dot, run.stretch_m.as_deref(), "m/s"),
+        (
+            "theta_dot",
+            init.theta_dot,
+            run.angle_rad.as_deref(),
+            "rad/s",
+        ),
+    ] {
+        let (Some(v0), Some(values)) = (declared, channel) else {
+            continue;
+        };
+        // The 99th percentile of the changes: a drop-out's jump is no rate.
+        let mut changes: Vec<f64> = values.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+        if changes.is_empty() {
+            continue;
+        }
+        let k = (changes.len() * 99 / 100).min(changes.len() - 1);
+        let fastest = *changes.select_nth_unstable_by(k, f64::total_cmp).1 / dt;
+        if v0.is_finite() && v0.abs() > RATE_MARGIN * fastest.max(RATE_FLOOR) {
+            f.errors.push(init_error(
+                key,
+                format!(
+                    "{key} = {v0} {unit} is beyond any rate the record shows (its samples change at up to {fastest:.3} {unit}): the run would start moving {:.0} times faster than it does",
+                    v0.abs() / fastest.max(RATE_FLOOR)
+                ),
+            ));
+        }
+    }
+}
+
+/// How many times the record's fastest sample-to-sample rate a declared
+/// initial rate may reach.
+const RATE_MARGIN: f64 = 3.0;
+/// A rate every record allows (m/s or rad/s), so a record at rest may still
+/// declare a small start.
+const RATE_FLOOR: f64 = 0.05;
+
+/// A channel on a grid whose rounding (`step / sqrt(12)`) exceeds the noise
+/// its third differences show: the sentence `check` and the fit's warnings
+/// carry (the fit takes that rounding as the channel's noise floor).
+pub fn rounding_above_noise(name: Channel, values: &[f64]) -> Option<String> {
+    use crate::numfmt::fmt_sig;
+    let step = crate::signal::grid::grid_step(values)?;
+    let floor = crate::signal::grid::rounding_sd(step);
+    let estimated = crate::signal::noise_floor(&[], values);
+    if estimated.is_some_and(|e| e >= floor) {
+        return None;
+    }
+    let unit = name.unit();
+    Some(format!(
+        "{name} sits on a grid of {} {unit} (values rounded to that step, a quantised reading): its noise floor is at least step/sqrt(12) = {} {unit}, {}; fit weights it so",
+        fmt_sig(step, 3),
+        fmt_sig(floor, 3),
+        match estimated {
+            Some(e) => format!("above the {} {unit} its differences show", fmt_sig(e, 3)),
+            None => "where its differences show none".into(),
+        }
+    ))
 }
 
 /// The recorded range widened by its own span on each side (at least 1e-3).

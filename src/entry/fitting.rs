@@ -260,8 +260,14 @@ pub fn fit_observed(
             replicates: boot.replicates,
         });
         summary.bootstrap = Some(
-            bootstrap(&req.model, &prepared.setup, &fitted, &req.options, boot)
-                .map_err(|e| CallError::Bootstrap(e.reason))?,
+            bootstrap(&req.model, &prepared.setup, &fitted, &req.options, boot).map_err(
+                |e| match e {
+                    crate::fit::bootstrap::BootstrapError::OverBudget(o) => {
+                        CallError::OverBudget(o)
+                    }
+                    e => CallError::Bootstrap(e.to_string()),
+                },
+            )?,
         );
         summary.refresh_interval_warnings();
         summary.provenance.options.insert(

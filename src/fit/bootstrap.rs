@@ -24,6 +24,21 @@ pub struct BootstrapOptions {
     pub seed: u64,
     /// Block length [samples].
     pub block: usize,
+    /// Wall-clock budget of the replicates ([`crate::budget`]): refused when
+    /// the first batch projects past it, stopped once it is spent. `None`:
+    /// no limit.
+    pub budget: Option<crate::budget::Budget>,
+}
+
+/// Why a bootstrap gave no intervals.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum BootstrapError {
+    /// The solution could not be re-simulated for the resampled data.
+    #[error("{}", .0.reason)]
+    Eval(super::EvalFailure),
+    /// The replicates would run, or ran, past the time budget.
+    #[error(transparent)]
+    OverBudget(#[from] crate::budget::OverBudget),
 }
 
 /// Bootstrap percentile interval of one parameter.
@@ -71,8 +86,8 @@ pub fn bootstrap(
     fit: &DynamicFit,
     options: &DynamicOptions,
     boot: &BootstrapOptions,
-) -> Result<BootstrapSummary, super::EvalFailure> {
-    let fitted = predictions(model, &fit.solved, &options.tol)?;
+) -> Result<BootstrapSummary, BootstrapError> {
+    let fitted = predictions(model, &fit.solved, &options.tol).map_err(BootstrapError::Eval)?;
     let residuals: Vec<Vec<Vec<f64>>> = setup
         .runs
         .iter()
@@ -92,30 +107,38 @@ pub fn bootstrap(
     };
     let base = fit.solved.clone();
     let block = boot.block.max(1);
-    let replicates: Vec<Option<Vec<f64>>> = (0..boot.replicates)
-        .into_par_iter()
-        .map(|b| {
-            let mut rng = ChaCha8Rng::seed_from_u64(boot.seed);
-            rng.set_stream(b as u64 + 1);
-            let mut data = base.clone();
-            for (ri, run) in data.runs.iter_mut().enumerate() {
-                for (ci, ch) in run.channels.iter_mut().enumerate() {
-                    let e = &residuals[ri][ci];
-                    let n = e.len();
-                    let mut k = 0;
-                    while k < n {
-                        let start = rng.gen_range(0..n.saturating_sub(block).max(1));
-                        for j in 0..block.min(n - k) {
-                            ch.values[k + j] = fitted[ri][ci][k + j] + e[(start + j).min(n - 1)];
-                        }
-                        k += block;
+    let replicate = |b: usize| {
+        let mut rng = ChaCha8Rng::seed_from_u64(boot.seed);
+        rng.set_stream(b as u64 + 1);
+        let mut data = base.clone();
+        for (ri, run) in data.runs.iter_mut().enumerate() {
+            for (ci, ch) in run.channels.iter_mut().enumerate() {
+                let e = &residuals[ri][ci];
+                let n = e.len();
+                let mut k = 0;
+                while k < n {
+                    let start = rng.gen_range(0..n.saturating_sub(block).max(1));
+                    for j in 0..block.min(n - k) {
+                        ch.values[k + j] = fitted[ri][ci][k + j] + e[(start + j).min(n - 1)];
                     }
+                    k += block;
                 }
             }
-            let refit = fit_dynamic(model, &data, &refit_options).ok()?;
-            refit.result.converged.then_some(refit.params)
-        })
-        .collect();
+        }
+        let refit = fit_dynamic(model, &data, &refit_options).ok()?;
+        refit.result.converged.then_some(refit.params)
+    };
+    let replicates: Vec<Option<Vec<f64>>> = match &boot.budget {
+        Some(budget) => budget.par_map(
+            &format!("{} bootstrap refits", boot.replicates),
+            boot.replicates,
+            replicate,
+        )?,
+        None => (0..boot.replicates)
+            .into_par_iter()
+            .map(replicate)
+            .collect(),
+    };
     let ok: Vec<&Vec<f64>> = replicates.iter().flatten().collect();
     let specs = model.parameters();
     let mut intervals = BTreeMap::new();

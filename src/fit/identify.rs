@@ -243,6 +243,15 @@ pub struct FitSummary {
     /// the joint value, and which bobs disagree ([`per_bob_k`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub per_bob_k: Option<PerBobK>,
+    /// Each prior against the data: its tension in standard errors
+    /// ([`super::prior_tension`]); a conflicting one puts the estimates in
+    /// question.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub prior_tension: Vec<super::prior_tension::PriorTension>,
+    /// Channels on a grid whose rounding set their noise floor
+    /// (`step / sqrt(12)`, above what their differences show).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub quantised: Vec<QuantisedChannel>,
     /// Where the inputs came from.
     pub provenance: Provenance,
 }
@@ -657,6 +666,9 @@ pub fn summarise(
             "no standard errors or intervals are given: the Jacobian at the solution could not be computed ({why}); the values are the fit's estimate without uncertainty."
         ));
     }
+    let prior_tension =
+        super::prior_tension::prior_tensions(&prepared.setup, fit, &|j| specs[j].name.to_string());
+    warnings.extend(prior_tension.iter().filter_map(|t| t.sentence()));
     let p = n_params as f64;
     let n_data_rows = n_samples;
     let inlier_chi: Vec<f64> = r
@@ -734,6 +746,8 @@ pub fn summarise(
             .collect(),
         multistart: fit.multistart.clone(),
         per_bob_k: None,
+        prior_tension,
+        quantised: prepared.quantised.clone(),
         provenance: Provenance {
             toolkit_version: crate::io::toolkit_version(),
             input_sha256: ds.input_sha256.clone(),

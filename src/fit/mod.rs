@@ -17,6 +17,7 @@ pub mod lm;
 pub mod nist;
 pub mod observe;
 pub mod prefit;
+pub mod prior_tension;
 pub mod profile;
 pub mod sandwich;
 

@@ -15,8 +15,11 @@ use crate::data::DataError;
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
-/// Largest member of a zip read (an export set of hours at 500 Hz is ~100 MB).
-const MAX_MEMBER_BYTES: u64 = 512 << 20;
+/// Largest member of a zip read: 32 MB, an export set of about an hour at
+/// 100 Hz with every sensor column (~75 bytes a row), read and checked in
+/// seconds; a larger one is refused before it is read (parsing runs at a few
+/// MB/s with its separator and decimal variants).
+const MAX_MEMBER_BYTES: u64 = 32 << 20;
 
 pub fn read(path: &Path, opts: &Options) -> Result<Imported, Vec<DataError>> {
     let bytes = crate::io::read_regular(path)
@@ -230,17 +233,28 @@ fn read_zip(path: &Path, bytes: &[u8], opts: &Options) -> Result<Imported, Vec<D
         if !name.to_lowercase().ends_with(".csv") {
             continue;
         }
-        if f.size() > MAX_MEMBER_BYTES {
-            return Err(vec![DataError::file(
+        let too_large = |size: u64| {
+            vec![DataError::file(
                 path,
                 format!(
-                    "member '{name}' is {} bytes: larger than springid reads",
-                    f.size()
+                    "member '{name}' is {size} bytes, over the {} MB springid imports from a zip: export a shorter stretch of the experiment or a lower rate",
+                    MAX_MEMBER_BYTES >> 20
                 ),
-            )]);
+            )]
+        };
+        if f.size() > MAX_MEMBER_BYTES {
+            return Err(too_large(f.size()));
         }
         let mut text = String::new();
-        f.read_to_string(&mut text).map_err(|e| {
+        // The declared size can lie: never read past the limit.
+        let declared = f.size();
+        let read = (&mut f)
+            .take(MAX_MEMBER_BYTES + 1)
+            .read_to_string(&mut text);
+        if text.len() as u64 > MAX_MEMBER_BYTES {
+            return Err(too_large(declared.max(text.len() as u64)));
+        }
+        read.map_err(|e| {
             vec![DataError::file(
                 path,
                 format!("member '{name}': cannot read as UTF-8 text: {e}"),

@@ -39,6 +39,9 @@ pub enum PlanError {
     /// A target or channel name is wrong.
     #[error("{0}")]
     BadRequest(String),
+    /// The Monte-Carlo check would run, or ran, past its time budget.
+    #[error(transparent)]
+    OverBudget(#[from] crate::budget::OverBudget),
 }
 
 /// A candidate run: how to release the rig and what to record.

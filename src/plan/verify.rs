@@ -54,6 +54,7 @@ pub fn verify(
     replicates: usize,
     seed: u64,
     options: &DynamicOptions,
+    budget: Option<&crate::budget::Budget>,
 ) -> Result<Verification, PlanError> {
     let mut setup = ctx.base.clone();
     let mut extra = None;
@@ -81,31 +82,36 @@ pub fn verify(
         first_window_s: None,
         ..options.clone()
     };
-    let estimates: Vec<Option<Vec<f64>>> = (0..replicates)
-        .into_par_iter()
-        .map(|b| {
-            let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            rng.set_stream(b as u64 + 1);
-            let mut data = setup.clone();
-            for (ri, run) in data.runs.iter_mut().enumerate() {
-                for (ci, ch) in run.channels.iter_mut().enumerate() {
-                    let noise = Normal::new(0.0, ch.sigma).expect("sigma is finite and positive");
-                    for (v, y) in ch.values.iter_mut().zip(&truth[ri][ci]) {
-                        *v = y + noise.sample(&mut rng);
-                    }
+    let replicate = |b: usize| {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        rng.set_stream(b as u64 + 1);
+        let mut data = setup.clone();
+        for (ri, run) in data.runs.iter_mut().enumerate() {
+            for (ci, ch) in run.channels.iter_mut().enumerate() {
+                let noise = Normal::new(0.0, ch.sigma).expect("sigma is finite and positive");
+                for (v, y) in ch.values.iter_mut().zip(&truth[ri][ci]) {
+                    *v = y + noise.sample(&mut rng);
                 }
             }
-            for prior in &mut data.priors {
-                let spread = Normal::new(0.0, prior.sd).expect("prior sd is positive");
-                prior.mean = setup.params[prior.param] + spread.sample(&mut rng);
-            }
-            let refit = fit_dynamic(ctx.model, &data, &refit_options).ok()?;
-            refit
-                .result
-                .converged
-                .then(|| setup.free.iter().map(|&j| refit.params[j]).collect())
-        })
-        .collect();
+        }
+        for prior in &mut data.priors {
+            let spread = Normal::new(0.0, prior.sd).expect("prior sd is positive");
+            prior.mean = setup.params[prior.param] + spread.sample(&mut rng);
+        }
+        let refit = fit_dynamic(ctx.model, &data, &refit_options).ok()?;
+        refit
+            .result
+            .converged
+            .then(|| setup.free.iter().map(|&j| refit.params[j]).collect())
+    };
+    let estimates: Vec<Option<Vec<f64>>> = match budget {
+        Some(b) => b.par_map(
+            &format!("the Monte-Carlo check ({replicates} refits)"),
+            replicates,
+            replicate,
+        )?,
+        None => (0..replicates).into_par_iter().map(replicate).collect(),
+    };
     let ok: Vec<&Vec<f64>> = estimates.iter().flatten().collect();
     let n = ok.len();
     let mut parameters = BTreeMap::new();

@@ -2,6 +2,8 @@
 //! noise floor and its dominant frequency. The fitter uses them for weights and
 //! starting values; the adequacy layer for its verdicts.
 
+pub mod grid;
+
 /// Noise standard deviation of a channel from its high-frequency content:
 /// the robust (MAD) scale of third differences, divided by sqrt(20) (the
 /// standard deviation of a third difference of white noise). Valid when the

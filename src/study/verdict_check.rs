@@ -105,7 +105,8 @@ pub fn verdict_check(
     first_seed: u64,
     opts: &InvestigateOptions,
     progress: Option<&Progress>,
-) -> Result<VerdictCheck, String> {
+    budget: Option<&crate::budget::Budget>,
+) -> Result<VerdictCheck, VerdictCheckError> {
     let started = std::time::Instant::now();
     let effects = effects(recipe);
     let all: Vec<Feature> = effects.iter().filter_map(|e| e.1).collect();
@@ -133,19 +134,32 @@ pub fn verdict_check(
         .collect();
     let start: Vec<(String, f64)> = names.into_iter().zip(truth_parameters(recipe)).collect();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let outcomes: Vec<Vec<Option<bool>>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let mut r = recipe.clone();
-            r.seed = first_seed + i as u64;
-            let out = realisation(&r, recipe_text, &specs, &start, opts);
-            let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-            if let (Some(p), Ok(o)) = (progress, &out) {
-                p(k, r.seed, o);
-            }
-            out
-        })
-        .collect::<Result<_, String>>()?;
+    let one = |i: usize| {
+        let mut r = recipe.clone();
+        r.seed = first_seed + i as u64;
+        let out = realisation(&r, recipe_text, &specs, &start, opts);
+        let k = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if let (Some(p), Ok(o)) = (progress, &out) {
+            p(k, r.seed, o);
+        }
+        out
+    };
+    let outcomes: Vec<Result<Vec<Option<bool>>, String>> = match budget {
+        Some(b) => {
+            let what = format!(
+                "{n} noise realisations, each fitted by {} models",
+                specs.len()
+            );
+            let each = estimated_seconds_per_realisation(recipe, specs.len());
+            b.refuse_projection(&what, n, each, rayon::current_num_threads())?;
+            b.par_map(&what, n, one)?
+        }
+        None => (0..n).into_par_iter().map(one).collect(),
+    };
+    let outcomes: Vec<Vec<Option<bool>>> = outcomes
+        .into_iter()
+        .collect::<Result<_, String>>()
+        .map_err(VerdictCheckError::Failed)?;
     let rows = specs
         .iter()
         .enumerate()
@@ -176,6 +190,35 @@ pub fn verdict_check(
         rows,
         seconds: started.elapsed().as_secs_f64(),
     })
+}
+
+/// Why a verdict check gave no table.
+#[derive(Debug, thiserror::Error)]
+pub enum VerdictCheckError {
+    /// A realisation could not be made or fitted.
+    #[error("{0}")]
+    Failed(String),
+    /// The realisations would run, or ran, past the time budget.
+    #[error(transparent)]
+    OverBudget(#[from] crate::budget::OverBudget),
+}
+
+/// Seconds of one model's fit per recorded sample, measured on this
+/// project's reference machine (one core of two: craig-2017's recipe, 5 runs
+/// of 6001 samples on two channels, about a minute per realisation of 6
+/// models); the up-front estimate of a check's cost scales it by the
+/// recipe's samples and the models fitted.
+const FIT_SECONDS_PER_SAMPLE: f64 = 1.7e-4;
+
+/// The up-front estimate of one realisation's cost [s]: every model fitted
+/// to every sample of the recipe's runs.
+pub fn estimated_seconds_per_realisation(recipe: &Recipe, models: usize) -> f64 {
+    let samples: f64 = recipe
+        .runs
+        .iter()
+        .map(|r| r.duration_s * r.rate_hz * 2.0)
+        .sum();
+    samples * models as f64 * FIT_SECONDS_PER_SAMPLE
 }
 
 /// One realisation: `Some(adequate)` per spec, `None` where the fit failed.

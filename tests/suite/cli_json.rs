@@ -149,7 +149,8 @@ const CASES: &[Case] = &[
     },
     Case {
         command: "verdict-check",
-        args: &["{ds}/recipe.toml", "--n", "1"],
+        // A realisation takes about half a minute a core: past the default budget.
+        args: &["{ds}/recipe.toml", "--n", "1", "--time-budget", "600"],
         kind: "verdict-check",
         exits: &[0],
     },

@@ -239,7 +239,7 @@ fn predicted_half_widths_agree_with_monte_carlo_refits() {
     ]);
     let outcome = search(&ctx, &options(target, 1));
     let best = &outcome.proposals[0].design;
-    let v = verify(&ctx, Some(best), 16, 7, &DynamicOptions::default()).unwrap();
+    let v = verify(&ctx, Some(best), 16, 7, &DynamicOptions::default(), None).unwrap();
     assert_eq!(v.converged, 16);
     assert_eq!(v.parameters.len(), ctx.names.len());
     for (name, a) in &v.parameters {
@@ -275,8 +275,8 @@ fn planned_run_beats_the_documents_second_run_on_c_theta() {
     );
     let n = 16;
     let opts = DynamicOptions::default();
-    let planned = verify(&ctx, Some(&best.design), n, 11, &opts).unwrap();
-    let documents = verify(&ctx, Some(&release(0.046, -0.274)), n, 12, &opts).unwrap();
+    let planned = verify(&ctx, Some(&best.design), n, 11, &opts, None).unwrap();
+    let documents = verify(&ctx, Some(&release(0.046, -0.274)), n, 12, &opts, None).unwrap();
     let realised =
         documents.parameters["c_theta"].realised / planned.parameters["c_theta"].realised;
     let (lo, hi) = sd_ratio_interval(realised, documents.converged, planned.converged);

@@ -14,8 +14,16 @@ fn the_true_model_passes_and_each_missing_effect_is_caught() {
     let path = std::path::Path::new("datasets/craig-2017/recipe.toml");
     let text = std::fs::read_to_string(path).unwrap();
     let recipe = parse_recipe(&text, path).unwrap();
-    let check =
-        verdict_check(&recipe, &text, 3, 101, &InvestigateOptions::default(), None).unwrap();
+    let check = verdict_check(
+        &recipe,
+        &text,
+        3,
+        101,
+        &InvestigateOptions::default(),
+        None,
+        None,
+    )
+    .unwrap();
     assert_eq!(check.rows.len(), 7, "{check:?}");
     for row in &check.rows {
         assert!(row.expected >= 2, "{}", check.render_markdown());

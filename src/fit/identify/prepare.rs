@@ -11,6 +11,67 @@ pub struct Prepared {
     pub free_names: Vec<String>,
     /// Warnings found while preparing.
     pub warnings: Vec<String>,
+    /// Channels whose noise floor was raised to their grid's rounding.
+    pub quantised: Vec<QuantisedChannel>,
+}
+
+/// A channel on a grid whose rounding is larger than the noise its third
+/// differences show (see [`crate::signal::grid`]): its weight is set by the
+/// step, `step / sqrt(12)`.
+#[derive(Debug, Clone, serde::Serialize, schemars::JsonSchema)]
+pub struct QuantisedChannel {
+    /// The run.
+    pub run: String,
+    /// The channel.
+    pub channel: Channel,
+    /// The grid step (channel unit).
+    pub step: f64,
+    /// The noise floor estimated from third differences, when there was one.
+    pub estimated_noise: Option<f64>,
+    /// The noise floor used: `step / sqrt(12)`.
+    pub noise_floor: f64,
+}
+
+/// A channel's noise floor from its data: third differences, or the
+/// rounding of its grid where that is larger (recorded in `quantised`).
+fn estimated_noise(
+    run: &str,
+    name: Channel,
+    values: &[f64],
+    quantised: &mut Vec<QuantisedChannel>,
+) -> Result<f64, IdentifyError> {
+    let estimated = noise_floor(&[], values);
+    // The warning is the data layer's (`check` says it too, and the
+    // dataset's warnings come with every fit).
+    if let Some(q) = on_grid(run, name, values, estimated) {
+        let floor = q.noise_floor;
+        quantised.push(q);
+        return Ok(floor);
+    }
+    estimated.ok_or_else(|| {
+        IdentifyError::NoStart(
+            format!("noise of {name} in run {run}"),
+            "cannot estimate it from the data; give --noise".into(),
+        )
+    })
+}
+
+/// The channel's grid when rounding to it exceeds the estimated noise.
+fn on_grid(
+    run: &str,
+    channel: Channel,
+    values: &[f64],
+    estimated: Option<f64>,
+) -> Option<QuantisedChannel> {
+    let step = crate::signal::grid::grid_step(values)?;
+    let floor = crate::signal::grid::rounding_sd(step);
+    (estimated.is_none_or(|e| e < floor)).then(|| QuantisedChannel {
+        run: run.to_string(),
+        channel,
+        step,
+        estimated_noise: estimated,
+        noise_floor: floor,
+    })
 }
 
 /// The angle at the first sample of a rate-only record: the trapezoid
@@ -396,6 +457,7 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         }
     }
     let mut run_data = vec![];
+    let mut quantised = vec![];
     for (ri, (run, pol)) in runs.iter().zip(&polar).enumerate() {
         let rs = model.static_stretch(&run_params(&params, bob_terms.as_ref(), run_bob[ri]));
         let mut channels = vec![];
@@ -403,12 +465,7 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
             let values = run.channel(name).expect("listed channel").to_vec();
             let sigma = match req.noise.get(&name) {
                 Some(s) => *s,
-                None => noise_floor(&run.time_s, &values).ok_or_else(|| {
-                    IdentifyError::NoStart(
-                        format!("noise of {} in run {}", name, run.name),
-                        "cannot estimate it from the data; give --noise".into(),
-                    )
-                })?,
+                None => estimated_noise(&run.name, name, &values, &mut quantised)?,
             };
             let observes = match name {
                 Channel::X => Observation::MarkerX,
@@ -561,5 +618,6 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         },
         free_names,
         warnings,
+        quantised,
     })
 }

@@ -136,6 +136,7 @@ fn summary(
         hand_held_start: vec![],
         multistart: None,
         per_bob_k: None,
+        prior_tension: vec![],
         noise: BTreeMap::new(),
         noise_per_run: BTreeMap::new(),
         cost: 0.0,
