@@ -137,6 +137,7 @@ fn summary(
         multistart: None,
         per_bob_k: None,
         prior_tension: vec![],
+        quantised: vec![],
         noise: BTreeMap::new(),
         noise_per_run: BTreeMap::new(),
         cost: 0.0,
