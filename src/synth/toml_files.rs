@@ -27,15 +27,7 @@ pub(super) fn rig_toml(r: &Recipe) -> String {
         "description = {}\n\n[rig]\n",
         toml_str(&r.description)
     ));
-    key_values(
-        &mut s,
-        &[
-            ("mass_kg", r.rig.mass_kg),
-            ("spring_mass_kg", r.rig.spring_mass_kg),
-            ("unstretched_length_m", r.rig.unstretched_length_m),
-            ("gravity_m_s2", r.rig.gravity_m_s2),
-        ],
-    );
+    rig_keys(&mut s, r);
     let nominal: Vec<String> = [
         ("k_N_per_m", r.nominal.k_N_per_m),
         ("pretension_N", r.nominal.pretension_N),
@@ -165,15 +157,7 @@ fn camera_truth_toml(
         }
     }
     s.push_str("\n[rig]\n");
-    key_values(
-        &mut s,
-        &[
-            ("mass_kg", r.rig.mass_kg),
-            ("spring_mass_kg", r.rig.spring_mass_kg),
-            ("unstretched_length_m", r.rig.unstretched_length_m),
-            ("gravity_m_s2", r.rig.gravity_m_s2),
-        ],
-    );
+    rig_keys(&mut s, r);
     s.push_str("\n[camera]\n");
     s.push_str(&format!("marker_m = {}\n", toml_f64(c.marker_m)));
     s.push_str(&format!("pivot_x_m = {}\n", toml_f64(c.pivot_x_m)));
@@ -275,15 +259,7 @@ fn sensor_truth_toml(r: &Recipe, runs: &[RunTruth]) -> String {
         s.push_str(&format!("{key} = {}\n", toml_f64(v)));
     }
     s.push_str("\n[rig]\n");
-    key_values(
-        &mut s,
-        &[
-            ("mass_kg", r.rig.mass_kg),
-            ("spring_mass_kg", r.rig.spring_mass_kg),
-            ("unstretched_length_m", r.rig.unstretched_length_m),
-            ("gravity_m_s2", r.rig.gravity_m_s2),
-        ],
-    );
+    rig_keys(&mut s, r);
     s.push_str("\n[derived]\n");
     s.push_str(
         "# M = m + m_s/3, mu = m + m_s/2; linearised with the tangent stiffness k + 3 k3 rs^2.\n",
@@ -426,4 +402,17 @@ fn key_values(s: &mut String, pairs: &[(&str, f64)]) {
     for (key, v) in pairs {
         s.push_str(&format!("{key} = {}\n", toml_f64(*v)));
     }
+}
+
+/// The `[rig]` table's keys (the header is the caller's).
+fn rig_keys(s: &mut String, r: &Recipe) {
+    key_values(
+        s,
+        &[
+            ("mass_kg", r.rig.mass_kg),
+            ("spring_mass_kg", r.rig.spring_mass_kg),
+            ("unstretched_length_m", r.rig.unstretched_length_m),
+            ("gravity_m_s2", r.rig.gravity_m_s2),
+        ],
+    );
 }
