@@ -99,13 +99,19 @@ code { font-family: "DejaVu Sans Mono", Menlo, Consolas, monospace; }
 .callout.warn { border-color: #e69f00; background: #fdf6e6; }
 .callout.fail { border-color: #d55e00; background: #fbeee6; }
 footer { color: var(--muted); font-size: .85rem; border-top: 1px solid var(--rule); margin-top: 3rem; padding-top: .5rem; }
-/* A phone: narrower margins and cells, so tables scroll less. */
+/* A phone: every table row becomes a card of "heading: value" lines, so no
+   column is cut off or hidden behind a scroll bar however many columns the
+   table has. The headings come from each cell's data-label. */
 @media (max-width: 600px) {
   body { margin: 1rem auto; padding: 0 .8rem; }
-  th, td { padding: .25rem .4rem; }
-  /* Numbers may wrap at their spaces, and no column shrinks to a word a line. */
-  td.num { white-space: normal; }
-  td { min-width: 5.5rem; }
+  .table-wrap table, .table-wrap tbody, .table-wrap tr, .table-wrap td { display: block; width: 100%; }
+  .table-wrap thead { display: none; }
+  .table-wrap tr { border: 1px solid var(--rule); margin: 0 0 .6rem; background: #fff; }
+  .table-wrap tbody tr:nth-child(even) { background: #fff; }
+  .table-wrap td { display: grid; grid-template-columns: minmax(0, 2fr) minmax(0, 3fr); gap: .6rem;
+    padding: .25rem .5rem; text-align: left; white-space: normal; overflow-wrap: anywhere; }
+  .table-wrap td::before { content: attr(data-label); color: var(--muted); font-weight: 600; }
+  .table-wrap td:first-child { background: #f0f0f0; font-weight: 600; }
 }
 @media print {
   body { max-width: none; margin: 0; font-size: 11pt; }
@@ -159,7 +165,8 @@ fn table_html(table: &Table) -> String {
         h.push_str(&format!("<caption>{}</caption>\n", escape_html(c)));
     }
     h.push_str("<thead><tr>");
-    for (j, cell) in table.padded_headers().iter().enumerate() {
+    let headers = table.padded_headers();
+    for (j, cell) in headers.iter().enumerate() {
         h.push_str(&format!("<th{}>{}</th>", class(j), escape_html(cell)));
     }
     h.push_str("</tr></thead>\n<tbody>\n");
@@ -174,7 +181,12 @@ fn table_html(table: &Table) -> String {
             } else {
                 text.replace('+', "+<wbr>")
             };
-            h.push_str(&format!("<td{}>{text}</td>", class(j)));
+            // The label and the span are the phone layout's two grid cells.
+            h.push_str(&format!(
+                "<td{} data-label=\"{}\"><span>{text}</span></td>",
+                class(j),
+                escape_html(headers.get(j).map_or("", |x| x.trim()))
+            ));
         }
         h.push_str("</tr>\n");
     }

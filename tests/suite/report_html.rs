@@ -75,7 +75,9 @@ fn numeric_columns_are_right_aligned_in_html() {
     let mut doc = HtmlDoc::new("t");
     doc.table(&t);
     let page = doc.render();
-    assert!(page.contains("<td>run 1</td><td class=\"num\">172.83 ± 0.12</td>"));
+    assert!(page.contains(
+        "<td data-label=\"name\"><span>run 1</span></td><td class=\"num\" data-label=\"k [N/m]\"><span>172.83 ± 0.12</span></td>"
+    ));
     assert!(page.contains("<th class=\"num\">k [N/m]</th>"));
 }
 
