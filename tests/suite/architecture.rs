@@ -24,10 +24,8 @@ const MAX_FN_LINES: usize = 200;
 
 /// Functions over the bar today, each still to be split. Each entry must
 /// still be over the bar, so the list shrinks when one is split.
-const LONG_FN_EXCEPTIONS: [(&str, &str); 11] = [
+const LONG_FN_EXCEPTIONS: &[(&str, &str)] = &[
     ("src/investigate/search.rs", "climb"),
-    // Grew over the bar with the per-bob terms and camera scales (issue 26).
-    ("src/fit/dynamic/evaluate.rs", "evaluate_run"),
     ("src/api/request.rs", "build"),
     ("src/cli/plan.rs", "run"),
     ("src/fit/identify.rs", "summarise"),
@@ -35,7 +33,6 @@ const LONG_FN_EXCEPTIONS: [(&str, &str); 11] = [
     ("src/fit/profile.rs", "profile_all"),
     ("src/import/tracker.rs", "read"),
     ("src/report/investigation.rs", "render_with"),
-    ("src/sim/dop853.rs", "integrate_with_events"),
     ("src/synth/recipe.rs", "validate"),
 ];
 
@@ -403,7 +400,7 @@ fn no_function_over_200_lines() {
             }
         }
     }
-    for (path, name) in LONG_FN_EXCEPTIONS {
+    for &(path, name) in LONG_FN_EXCEPTIONS {
         assert!(
             excepted_seen.contains(&(path.to_string(), name.to_string())),
             "{path} fn {name} is no longer over {MAX_FN_LINES} lines: remove it from LONG_FN_EXCEPTIONS"
