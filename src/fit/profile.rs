@@ -49,11 +49,13 @@
 //! Which other parameter moves most along the profile, in its own standard
 //! errors per standard error of `p_j`, names the compensating pair.
 
+mod search;
+
 use super::dynamic::{fit_dynamic, DynamicFit, DynamicOptions, DynamicProblem, FitSetup};
-use super::LeastSquaresProblem;
 use crate::model::Model;
 use nalgebra::DVector;
 use rayon::prelude::*;
+use search::{Profiler, Side};
 use serde::Serialize;
 
 /// chi-square quantile, 1 degree of freedom, 95 %.
@@ -204,242 +206,14 @@ pub fn profile_all(
     fit: &DynamicFit,
     options: &DynamicOptions,
 ) -> Option<Profiles> {
-    let u = fit.result.uncertainty.as_ref()?;
-    let s2 = u.residual_variance;
-    if !(s2.is_finite() && s2 > 0.0) {
-        return None;
-    }
-    let specs = model.parameters();
-    let full = DynamicProblem::new(model, &fit.solved, f64::INFINITY, options.tol);
-    let bounds = full.bounds();
-    let v_hat = DVector::from_column_slice(&fit.result.parameters);
-    let obj_hat = 2.0 * fit.result.robust_cost;
-    let mut targets: Vec<(String, Target)> = fit
-        .layout
-        .free
-        .iter()
-        .enumerate()
-        .map(|(col, &index)| (specs[index].name.to_string(), Target::Param { index, col }))
-        .collect();
-    for &(index, col) in &fit.layout.latency {
-        targets.push((
-            format!("latency of {}", fit.solved.latency[index].channel),
-            Target::Latency { index, col },
-        ));
-    }
+    let profiler = Profiler::new(model, fit, options)?;
+    let (obj_hat, s2) = (profiler.obj_hat, profiler.s2);
+    let targets = profiler.targets();
     let target_cols: Vec<usize> = targets.iter().map(|(_, t)| t.col()).collect();
-    // Where the Wald error is missing (the parameter sits on a bound, which
-    // the covariance holds fixed), the scale is the same standard error
-    // without the bound: sqrt(s2 [(J^T J)^-1]_jj), by a Cholesky solve; in a
-    // singular direction the marginal sqrt(s2) / |W J_j|.
-    let jac = fit.result.jacobian.as_ref()?.to_dense();
-    let gram_cholesky = (jac.transpose() * &jac).cholesky();
-    let unbounded_se = |c: usize| -> Option<f64> {
-        let chol = gram_cholesky.as_ref()?;
-        let mut e = DVector::zeros(jac.ncols());
-        e[c] = 1.0;
-        let v = s2 * chol.solve(&e)[c];
-        (v.is_finite() && v > 0.0).then(|| v.sqrt())
-    };
-    let scale_of = |c: usize| -> f64 {
-        let wald = u.standard_errors[c].filter(|s| *s > 0.0 && s.is_finite());
-        let norm = jac.column(c).norm();
-        let marginal = if norm > 0.0 {
-            s2.sqrt() / norm
-        } else {
-            f64::NAN
-        };
-        let v = wald.or_else(|| unbounded_se(c)).unwrap_or(marginal);
-        if v.is_finite() && v > 0.0 {
-            v
-        } else {
-            0.1 * v_hat[c].abs().max(1e-6)
-        }
-    };
-    // The threshold at a value of column c: by its distance, in standard
-    // errors, from the nearer bound.
-    let threshold_at = |c: usize, value: f64| -> f64 {
-        let h = scale_of(c);
-        let d = [bounds.lower[c], bounds.upper[c]]
-            .iter()
-            .filter(|b| b.is_finite())
-            .map(|b| (value - b).abs() / h)
-            .fold(f64::INFINITY, f64::min);
-        bounded_threshold(d)
-    };
-    let refit_options = DynamicOptions {
-        first_window_s: None,
-        lm: super::LmOptions {
-            analyze: false,
-            max_iterations: 100,
-            ..options.lm.clone()
-        },
-        ..options.clone()
-    };
-    let refit = |target: Target, v_start: &DVector<f64>| -> Refit {
-        let (p, x0s, offs) = full.unpack(v_start);
-        let delays = full.latencies(v_start);
-        let mut setup: FitSetup = fit.solved.clone();
-        setup.params = p;
-        for ((run, x0), off) in setup.runs.iter_mut().zip(x0s).zip(offs) {
-            run.initial = x0;
-            run.offsets = off;
-        }
-        for (l, d) in setup.latency.iter_mut().zip(&delays) {
-            l.seconds = *d;
-        }
-        match target {
-            Target::Param { index, .. } => setup.free.retain(|&f| f != index),
-            Target::Latency { index, .. } => setup.latency[index].free = false,
-        }
-        let solved = fit_dynamic(model, &setup, &refit_options).ok()?;
-        if !solved.result.parameters.iter().all(|v| v.is_finite()) {
-            return None;
-        }
-        let mut restored = solved.solved.clone();
-        restored.free = fit.solved.free.clone();
-        for (l, orig) in restored.latency.iter_mut().zip(&fit.solved.latency) {
-            l.free = orig.free;
-        }
-        let v = DynamicProblem::new(model, &restored, f64::INFINITY, options.tol).start();
-        Some((2.0 * solved.result.robust_cost, v, solved.total_evaluations))
-    };
-    // One side of one profile: raw objectives, not yet scaled.
-    struct Side {
-        points: Vec<(f64, f64, DVector<f64>)>,
-        end: SideEnd,
-        refits: usize,
-        evaluations: usize,
-    }
-    // The warm start at `value` from a refitted point (`v_from` at
-    // `from_value`): the others follow their regression on p_j.
-    let predict = |c: usize, v_from: &DVector<f64>, from_value: f64, value: f64| {
-        let cjj = u.covariance[c][c];
-        let mut v0 = v_from.clone();
-        if cjj > 0.0 {
-            for i in 0..v0.len() {
-                v0[i] += u.covariance[i][c] / cjj * (value - from_value);
-            }
-        }
-        v0[c] = value;
-        for i in 0..v0.len() {
-            v0[i] = v0[i].clamp(bounds.lower[i], bounds.upper[i]);
-        }
-        v0
-    };
-    // The signed root of a point against its own threshold (negative inside
-    // the interval), with the deltas against `reference`.
-    let root_gap = |c: usize, reference: f64, value: f64, obj: f64| -> f64 {
-        ((obj - reference) / s2).max(0.0).sqrt() - threshold_at(c, value).sqrt()
-    };
-    let side = |target: Target, direction: f64| -> Side {
-        let c = target.col();
-        let h = scale_of(c);
-        let bound = if direction < 0.0 {
-            bounds.lower[c]
-        } else {
-            bounds.upper[c]
-        };
-        let mut out = Side {
-            points: vec![],
-            end: SideEnd::Open,
-            refits: 0,
-            evaluations: 0,
-        };
-        if (v_hat[c] - bound).abs() <= 0.0 {
-            out.end = SideEnd::Bound;
-            return out;
-        }
-        let mut v_prev = v_hat.clone();
-        let mut prev_value = v_hat[c];
-        for &m in &STEPS {
-            let mut value = v_hat[c] + direction * m * h;
-            let at_bound =
-                (direction < 0.0 && value <= bound) || (direction > 0.0 && value >= bound);
-            if at_bound {
-                value = bound;
-            }
-            let v0 = predict(c, &v_prev, prev_value, value);
-            out.refits += 1;
-            let Some((obj, v, evals)) = refit(target, &v0) else {
-                out.end = SideEnd::Failed;
-                return out;
-            };
-            out.evaluations += evals;
-            out.points.push((value, obj, v.clone()));
-            if (obj - obj_hat) / s2 > threshold_at(c, value) {
-                out.end = SideEnd::Crossed;
-                break;
-            }
-            if at_bound {
-                out.end = SideEnd::Bound;
-                return out;
-            }
-            v_prev = v;
-            prev_value = value;
-        }
-        if out.end != SideEnd::Crossed {
-            return out;
-        }
-        // Pin the crossing: refit at the predicted end while the bracket is
-        // too wide or too curved for the interpolation to be trusted, each
-        // refit narrowing the bracket, at most END_REFITS times.
-        for _ in 0..END_REFITS {
-            let chain = chain_of(v_hat[c], obj_hat, &out.points, |x, o| {
-                root_gap(c, obj_hat, x, o)
-            });
-            let Some((root, k)) = sqrt_crossing(&chain) else {
-                break;
-            };
-            let thr = threshold_at(c, root);
-            let delta = |i: usize| {
-                if i == 0 {
-                    0.0
-                } else {
-                    (out.points[i - 1].1 - obj_hat) / s2
-                }
-            };
-            let wide = delta(k) - delta(k - 1) > 2.0 * thr;
-            let misfit = curvature_error(&chain, k, root).is_some_and(|e| {
-                // g = sqrt(delta) - sqrt(thr), so delta - thr ~ 2 sqrt(thr) g;
-                // the parabola's error is only the leading order, so it must
-                // stay under half the tolerance (measured: accepting up to the
-                // whole tolerance left ends 0.1004 off on a cubed drift).
-                2.0 * thr.sqrt() * e >= 0.5 * END_TOLERANCE
-            });
-            if !(wide || misfit) {
-                break;
-            }
-            // Warm start from the nearer bracketing point.
-            let near = if (root - chain[k - 1].0).abs() <= (chain[k].0 - root).abs() {
-                k - 1
-            } else {
-                k
-            };
-            let (x_near, v_near) = if near == 0 {
-                (v_hat[c], &v_hat)
-            } else {
-                (out.points[near - 1].0, &out.points[near - 1].2)
-            };
-            let v0 = predict(c, v_near, x_near, root);
-            out.refits += 1;
-            let Some((obj, v, evals)) = refit(target, &v0) else {
-                // The bracket stands: the end is interpolated in it.
-                break;
-            };
-            out.evaluations += evals;
-            // Points stay ordered outward: the root lies inside bracket k.
-            out.points.insert(k - 1, (root, obj, v));
-            if ((obj - obj_hat) / s2 - thr).abs() < END_TOLERANCE {
-                break;
-            }
-        }
-        out
-    };
     let sides: Vec<(Side, Side)> = targets
         .par_iter()
         .map(|(_, t)| {
-            let (lo, hi) = rayon::join(|| side(*t, -1.0), || side(*t, 1.0));
+            let (lo, hi) = rayon::join(|| profiler.side(*t, -1.0), || profiler.side(*t, 1.0));
             (lo, hi)
         })
         .collect();
@@ -458,87 +232,9 @@ pub fn profile_all(
         .map(|((name, target), (lo, hi))| {
             refits += lo.refits + hi.refits;
             evaluations += lo.evaluations + hi.evaluations;
-            let c = target.col();
-            let other_cols: Vec<usize> = target_cols.iter().copied().filter(|&o| o != c).collect();
-            let mk = |value: f64, obj: f64, v: &DVector<f64>| ProfilePoint {
-                value,
-                delta: (obj - best) / s2,
-                threshold: threshold_at(c, value),
-                others: other_cols.iter().map(|&o| v[o]).collect(),
-            };
-            let mut points: Vec<ProfilePoint> = lo
-                .points
-                .iter()
-                .rev()
-                .map(|(x, o, v)| mk(*x, *o, v))
-                .collect();
-            points.push(mk(v_hat[c], obj_hat, &v_hat));
-            points.extend(hi.points.iter().map(|(x, o, v)| mk(*x, *o, v)));
-            let end_value = |s: &Side, dir: f64| -> Option<f64> {
-                match s.end {
-                    SideEnd::Open | SideEnd::Failed => None,
-                    SideEnd::Bound => Some(if dir < 0.0 {
-                        bounds.lower[c]
-                    } else {
-                        bounds.upper[c]
-                    }),
-                    SideEnd::Crossed => {
-                        let chain =
-                            chain_of(v_hat[c], obj_hat, &s.points, |x, o| root_gap(c, best, x, o));
-                        Some(sqrt_crossing(&chain).map_or(chain[chain.len() - 1].0, |r| r.0))
-                    }
-                }
-            };
-            let ci95 = [end_value(&lo, -1.0), end_value(&hi, 1.0)];
-            let ends = [lo.end, hi.end];
-            let max_delta = points.iter().map(|p| p.delta).fold(0.0, f64::max);
-            let crossed = ends.contains(&SideEnd::Crossed);
-            let open = ends
-                .iter()
-                .any(|e| matches!(e, SideEnd::Open | SideEnd::Failed));
-            let identifiability = if max_delta < 0.1 * CHI2_1_95 && !crossed {
-                Identifiability::StructurallyNonIdentifiable
-            } else if crossed && !open {
-                Identifiability::Identifiable
-            } else {
-                Identifiability::PracticallyNonIdentifiable
-            };
-            // Compensation: largest |d p_i / SE_i| per |d p_j / SE_j| between
-            // the profile's extreme points.
-            let compensating = (points.len() >= 2)
-                .then(|| {
-                    let (a, b) = (&points[0], &points[points.len() - 1]);
-                    let dj = (b.value - a.value) / scale_of(c);
-                    other_cols
-                        .iter()
-                        .enumerate()
-                        .map(|(k, &o)| {
-                            let di = (b.others[k] - a.others[k]) / scale_of(o);
-                            (
-                                names[target_cols.iter().position(|&t| t == o).expect("listed")]
-                                    .clone(),
-                                di / dj,
-                            )
-                        })
-                        .filter(|(_, r)| r.is_finite())
-                        .max_by(|x, y| x.1.abs().total_cmp(&y.1.abs()))
-                })
-                .flatten()
-                .filter(|(_, r)| r.abs() >= 0.5);
-            ParameterProfile {
-                name: name.clone(),
-                estimate: v_hat[c],
-                threshold: CHI2_1_95,
-                ci95,
-                ends,
-                identifiability,
-                points,
-                others: names.iter().filter(|n| *n != name).cloned().collect(),
-                compensating,
-            }
+            profiler.assemble(name, *target, (lo, hi), best, &names, &target_cols)
         })
         .collect();
-    let _ = full.n_params();
     Some(Profiles {
         profiles,
         residual_variance: s2,

@@ -409,7 +409,15 @@ where
         if ok {
             // The step ends at its event, if it has one.
             let t_stop = event.unwrap_or(t_new);
-            write_step_outputs(out, t_out, &mut next_out, t_stop, (t, h, t_new), &y1, &dense);
+            write_step_outputs(
+                out,
+                t_out,
+                &mut next_out,
+                t_stop,
+                (t, h, t_new),
+                &y1,
+                &dense,
+            );
             stats.steps += 1;
             if let Some(te) = event {
                 // Restart at the event: the state there from the interpolant,
