@@ -32,11 +32,10 @@ const LONG_FN_EXCEPTIONS: &[(&str, &str)] = &[
     ("src/fit/identify/prepare.rs", "prepare"),
     ("src/import/tracker.rs", "read"),
     ("src/report/investigation.rs", "render_with"),
-    ("src/synth/recipe.rs", "validate"),
 ];
 
 /// Files over the bar today, each still to be split (the same rule).
-const LONG_FILE_EXCEPTIONS: [&str; 1] = ["src/synth/recipe.rs"];
+const LONG_FILE_EXCEPTIONS: &[&str] = &[];
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
