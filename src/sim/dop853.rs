@@ -144,6 +144,22 @@ pub struct System<L, R> {
     pub rest: Option<R>,
 }
 
+impl<L, R> System<L, R>
+where
+    L: FnMut(f64, &[f64], &mut [f64]),
+    R: FnMut(f64, &[f64], &mut [f64]),
+{
+    /// The whole derivative `dy = f(t, y)`: the leading part (the first `e`
+    /// components), then the rest.
+    #[inline(always)]
+    fn derivative(&mut self, t: f64, y: &[f64], e: usize, dy: &mut [f64]) {
+        (self.lead)(t, &y[..e], &mut dy[..e]);
+        if let Some(rest) = self.rest.as_mut() {
+            rest(t, y, &mut dy[e..]);
+        }
+    }
+}
+
 /// The type of an absent rest.
 pub type NoRest = fn(f64, &[f64], &mut [f64]);
 
@@ -314,10 +330,7 @@ where
         }};
     }
 
-    (system.lead)(t0, &y[..e], &mut k[..e]);
-    if let Some(rest) = system.rest.as_mut() {
-        rest(t0, &y, &mut k[e..n]);
-    }
+    system.derivative(t0, &y, e, &mut k[..n]);
     stats.rhs_evals += 1;
     let mut h = {
         let (k0, tail) = k.split_at_mut(n);
@@ -369,10 +382,7 @@ where
         let mut ok = err <= 1.0;
         if ok {
             // First-same-as-last: f at the new point starts the next step.
-            (system.lead)(t_new, &y1[..e], &mut k[12 * n..12 * n + e]);
-            if let Some(rest) = system.rest.as_mut() {
-                rest(t_new, &y1, &mut k[12 * n + e..13 * n]);
-            }
+            system.derivative(t_new, &y1, e, &mut k[12 * n..13 * n]);
             stats.rhs_evals += 1;
             ok = k[12 * n..13 * n].iter().all(|v| v.is_finite());
         }
@@ -426,10 +436,7 @@ where
                 std::mem::swap(&mut y, &mut y1);
                 events.switch(te, &mut y);
                 t = te;
-                (system.lead)(t, &y[..e], &mut k[..e]);
-                if let Some(rest) = system.rest.as_mut() {
-                    rest(t, &y, &mut k[e..n]);
-                }
+                system.derivative(t, &y, e, &mut k[..n]);
                 stats.rhs_evals += 1;
                 if !k[..n].iter().all(|v| v.is_finite()) {
                     return Err(IntegrationError::StepSizeUnderflow { t });

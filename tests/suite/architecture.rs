@@ -30,7 +30,6 @@ const LONG_FN_EXCEPTIONS: &[(&str, &str)] = &[
     ("src/cli/plan.rs", "run"),
     ("src/fit/identify.rs", "summarise"),
     ("src/fit/identify/prepare.rs", "prepare"),
-    ("src/import/tracker.rs", "read"),
     ("src/report/investigation.rs", "render_with"),
 ];
 
