@@ -271,9 +271,63 @@ impl RequestBuilder {
 
     /// Check every option against the model and assemble the request. The
     /// error names the option (`field`) and, where there is a list, the
-    /// allowed values.
+    /// allowed values; the options are checked in the order of the fields.
     pub fn build(self) -> Result<Request, ApiError> {
         let specs = self.model.parameters();
+        self.check_runs()?;
+        if let Some(free) = &self.free {
+            for name in free {
+                self.spec(&specs, "free", name)?;
+            }
+        }
+        let mut limits = vec![];
+        for (name, p) in &self.parameters {
+            limits.extend(self.parameter_limit(&specs, name, p)?);
+        }
+        let priors = self.checked_priors(&specs)?;
+        let noise = self.checked_noise()?;
+        let latency = self.checked_latency()?;
+        let options = self.fit_options()?;
+        // Values and the free list as the command line forms them from
+        // --start, --fix and --free: a start is fitted from, a fixed value
+        // held; given any, every non-rig parameter not held is free.
+        let values: Vec<(String, f64)> = self
+            .parameters
+            .iter()
+            .filter_map(|(n, p)| p.value.map(|v| (n.clone(), v)))
+            .collect();
+        let free = self.free_list(&specs);
+        Ok(Request {
+            identify: IdentifyRequest {
+                model: self.model,
+                runs: self.runs,
+                free,
+                values,
+                offsets: self.offsets,
+                priors,
+                noise,
+                loss: self.robust,
+                latency,
+                options,
+            },
+            limits,
+            bootstrap: self
+                .bootstrap
+                .filter(|(n, _)| *n > 0)
+                .map(
+                    |(replicates, seed)| crate::fit::bootstrap::BootstrapOptions {
+                        replicates,
+                        seed,
+                        block: 50,
+                        budget: None,
+                    },
+                ),
+            profiles: self.profiles,
+        })
+    }
+
+    /// Every run named once, none empty.
+    fn check_runs(&self) -> Result<(), ApiError> {
         let mut seen = vec![];
         for run in &self.runs {
             if run.trim().is_empty() {
@@ -284,72 +338,82 @@ impl RequestBuilder {
             }
             seen.push(run);
         }
-        if let Some(free) = &self.free {
-            for name in free {
-                self.spec(&specs, "free", name)?;
-            }
+        Ok(())
+    }
+
+    /// Check parameter `name`'s setting `p` against the model; the limit it
+    /// puts on the fit when it narrows a free parameter's range.
+    fn parameter_limit(
+        &self,
+        specs: &[ParamSpec],
+        name: &str,
+        p: &Parameter,
+    ) -> Result<Option<ParamLimit>, ApiError> {
+        let field = format!("param {name}");
+        let spec = self.spec(specs, &field, name)?;
+        if p.min.is_nan() || p.max.is_nan() || p.min > p.max {
+            return Err(invalid(
+                &field,
+                format!(
+                    "bounds [{}, {}]: need min <= max, neither NaN",
+                    p.min, p.max
+                ),
+            ));
         }
-        let mut limits = vec![];
-        for (name, p) in &self.parameters {
-            let field = format!("param {name}");
-            let spec = self.spec(&specs, &field, name)?;
-            if p.min.is_nan() || p.max.is_nan() || p.min > p.max {
+        let Some(spec) = spec else {
+            // The marker offset is bounded by the bob's size, not here.
+            if p.min.is_finite() || p.max.is_finite() {
                 return Err(invalid(
                     &field,
                     format!(
-                        "bounds [{}, {}]: need min <= max, neither NaN",
-                        p.min, p.max
+                        "{MARKER} takes a value and free only: its bounds come from [bob] size_m"
                     ),
                 ));
             }
-            let Some(spec) = spec else {
-                // The marker offset is bounded by the bob's size, not here.
-                if p.min.is_finite() || p.max.is_finite() {
-                    return Err(invalid(
-                        &field,
-                        format!("{MARKER} takes a value and free only: its bounds come from [bob] size_m"),
-                    ));
-                }
-                if let Some(v) = p.value.filter(|v| !v.is_finite()) {
-                    return Err(invalid(&field, format!("value {v} is not finite")));
-                }
-                continue;
-            };
-            if let Some(v) = p.value {
-                check_value(spec, v).map_err(|e| invalid(&field, e.to_string()))?;
-                if v < p.min || v > p.max {
-                    return Err(invalid(
-                        &field,
-                        format!(
-                            "value {v} {} lies outside its bounds [{}, {}]",
-                            spec.unit, p.min, p.max
-                        ),
-                    ));
-                }
+            if let Some(v) = p.value.filter(|v| !v.is_finite()) {
+                return Err(invalid(&field, format!("value {v} is not finite")));
             }
-            let (lower, upper) = (p.min.max(spec.lower), p.max.min(spec.upper));
-            if lower > upper {
+            return Ok(None);
+        };
+        if let Some(v) = p.value {
+            check_value(spec, v).map_err(|e| invalid(&field, e.to_string()))?;
+            if v < p.min || v > p.max {
                 return Err(invalid(
                     &field,
                     format!(
-                        "bounds [{}, {}] {} miss the model's range [{}, {}]",
-                        p.min, p.max, spec.unit, spec.lower, spec.upper
+                        "value {v} {} lies outside its bounds [{}, {}]",
+                        spec.unit, p.min, p.max
                     ),
                 ));
             }
-            if p.free && (lower > spec.lower || upper < spec.upper) {
-                limits.push(ParamLimit {
-                    param: self.model.param_index(name).expect("checked above"),
-                    lower,
-                    upper,
-                    source: format!("the request's bounds on {name}"),
-                });
-            }
         }
+        let (lower, upper) = (p.min.max(spec.lower), p.max.min(spec.upper));
+        if lower > upper {
+            return Err(invalid(
+                &field,
+                format!(
+                    "bounds [{}, {}] {} miss the model's range [{}, {}]",
+                    p.min, p.max, spec.unit, spec.lower, spec.upper
+                ),
+            ));
+        }
+        Ok(
+            (p.free && (lower > spec.lower || upper < spec.upper)).then(|| ParamLimit {
+                param: self.model.param_index(name).expect("checked above"),
+                lower,
+                upper,
+                source: format!("the request's bounds on {name}"),
+            }),
+        )
+    }
+
+    /// The priors as (name, mean, sd), each on a parameter of the model
+    /// with a finite mean and a positive finite sd.
+    fn checked_priors(&self, specs: &[ParamSpec]) -> Result<Vec<(String, f64, f64)>, ApiError> {
         let mut priors = vec![];
         for (name, &(mean, sd)) in &self.priors {
             let field = format!("prior {name}");
-            self.spec(&specs, &field, name)?;
+            self.spec(specs, &field, name)?;
             if !(mean.is_finite() && sd.is_finite() && sd > 0.0) {
                 return Err(invalid(
                     &field,
@@ -358,19 +422,11 @@ impl RequestBuilder {
             }
             priors.push((name.clone(), mean, sd));
         }
-        // The builder takes names so that a caller's typo is reported here, with the field.
-        let channel = |field: &str, name: &str| -> Result<Channel, ApiError> {
-            match name.parse::<Channel>() {
-                Ok(c) if CHANNELS.contains(&c) => Ok(c),
-                _ => Err(invalid(
-                    field,
-                    format!(
-                        "'{name}' is not a channel (allowed: {})",
-                        CHANNELS.map(Channel::as_str).join(", ")
-                    ),
-                )),
-            }
-        };
+        Ok(priors)
+    }
+
+    /// The given noise levels by channel, each positive and finite.
+    fn checked_noise(&self) -> Result<BTreeMap<Channel, f64>, ApiError> {
         let mut noise = BTreeMap::new();
         for (name, &sigma) in &self.noise {
             noise.insert(channel("noise", name)?, sigma);
@@ -381,6 +437,11 @@ impl RequestBuilder {
                 ));
             }
         }
+        Ok(noise)
+    }
+
+    /// The latencies to estimate, one per channel, each from zero.
+    fn checked_latency(&self) -> Result<Vec<Latency>, ApiError> {
         let mut latency: Vec<Latency> = vec![];
         for name in &self.latency {
             let channel = channel("latency", name)?;
@@ -393,6 +454,12 @@ impl RequestBuilder {
                 free: true,
             });
         }
+        Ok(latency)
+    }
+
+    /// Check the robust loss's scale and the bootstrap's size; the fit's
+    /// options from continuation and rtol.
+    fn fit_options(&self) -> Result<DynamicOptions, ApiError> {
         match self.robust {
             RobustLoss::Squared => {}
             RobustLoss::Huber { scale } | RobustLoss::Cauchy { scale } => {
@@ -425,73 +492,49 @@ impl RequestBuilder {
             }
             options.tol.rtol = rtol;
         }
+        Ok(options)
+    }
 
-        // Values and the free list as the command line forms them from
-        // --start, --fix and --free: a start is fitted from, a fixed value
-        // held; given any, every non-rig parameter not held is free.
-        let values: Vec<(String, f64)> = self
-            .parameters
-            .iter()
-            .filter_map(|(n, p)| p.value.map(|v| (n.clone(), v)))
-            .collect();
+    /// The free list (`None`: the model's default): the `free` list (or,
+    /// with parameters set and no list, every non-rig parameter) less the
+    /// held ones, then every parameter set free.
+    fn free_list(&self, specs: &[ParamSpec]) -> Option<Vec<String>> {
         let held = |name: &str| self.parameters.get(name).is_some_and(|p| !p.free);
         let freed = self
             .parameters
             .iter()
             .filter(|(_, p)| p.free)
             .map(|(n, _)| n.clone());
-        let free = match (&self.free, self.parameters.is_empty()) {
-            (None, true) => None,
-            (Some(list), _) => {
-                let mut list: Vec<String> = list.iter().filter(|n| !held(n)).cloned().collect();
-                for name in freed {
-                    if !list.contains(&name) {
-                        list.push(name);
-                    }
-                }
-                Some(list)
-            }
-            (None, false) => {
-                let mut list: Vec<String> = specs
-                    .iter()
-                    .filter(|s| !s.rig_constant && !held(s.name))
-                    .map(|s| s.name.to_string())
-                    .collect();
-                for name in freed {
-                    if !list.contains(&name) {
-                        list.push(name);
-                    }
-                }
-                Some(list)
-            }
+        let mut list: Vec<String> = match (&self.free, self.parameters.is_empty()) {
+            (None, true) => return None,
+            (Some(list), _) => list.iter().filter(|n| !held(n)).cloned().collect(),
+            (None, false) => specs
+                .iter()
+                .filter(|s| !s.rig_constant && !held(s.name))
+                .map(|s| s.name.to_string())
+                .collect(),
         };
-        Ok(Request {
-            identify: IdentifyRequest {
-                model: self.model,
-                runs: self.runs,
-                free,
-                values,
-                offsets: self.offsets,
-                priors,
-                noise,
-                loss: self.robust,
-                latency,
-                options,
-            },
-            limits,
-            bootstrap: self
-                .bootstrap
-                .filter(|(n, _)| *n > 0)
-                .map(
-                    |(replicates, seed)| crate::fit::bootstrap::BootstrapOptions {
-                        replicates,
-                        seed,
-                        block: 50,
-                        budget: None,
-                    },
-                ),
-            profiles: self.profiles,
-        })
+        for name in freed {
+            if !list.contains(&name) {
+                list.push(name);
+            }
+        }
+        Some(list)
+    }
+}
+
+/// The channel `name` for option `field`: the builder takes names so that a
+/// caller's typo is reported here, with the field.
+fn channel(field: &str, name: &str) -> Result<Channel, ApiError> {
+    match name.parse::<Channel>() {
+        Ok(c) if CHANNELS.contains(&c) => Ok(c),
+        _ => Err(invalid(
+            field,
+            format!(
+                "'{name}' is not a channel (allowed: {})",
+                CHANNELS.map(Channel::as_str).join(", ")
+            ),
+        )),
     }
 }
 
