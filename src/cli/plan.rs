@@ -341,10 +341,8 @@ fn search_axes(a: &PlanArgs, ctx: &PlanContext<'_>) -> anyhow::Result<Axes> {
     Ok((criterion, durations, rates, channel_sets))
 }
 
-pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
-    check_ranges(a)?;
-    let ds = load_dataset(&a.dataset)?;
-    let model = SpringPendulum::from_name(&a.model)?;
+/// The request of the fit to the runs so far, from the options.
+fn base_request(a: &PlanArgs, model: &SpringPendulum) -> anyhow::Result<IdentifyRequest> {
     let fixed = parse_assignments(&a.fix)?;
     super::options::check_free_fix(a.free.as_deref(), &fixed)?;
     super::options::check_runs(&a.runs)?;
@@ -365,15 +363,14 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
         other => parse_loss(Some(other))?,
     };
     let noise: BTreeMap<Channel, f64> = super::options::parse_noise(&a.noise)?;
-    let options = DynamicOptions::default();
-    let req = IdentifyRequest {
+    Ok(IdentifyRequest {
         model: model.clone(),
         runs: a.runs.clone(),
         free,
         values: fixed,
         offsets: a.offsets,
         priors: parse_priors(&a.prior)?,
-        noise: noise.clone(),
+        noise,
         loss,
         latency: a
             .latency
@@ -390,8 +387,41 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
                 free: true,
             })
             .collect(),
-        options: options.clone(),
+        options: DynamicOptions::default(),
+    })
+}
+
+/// The search's options: its axes, the --candidate designs, and the
+/// search's size checked.
+fn search_options(a: &PlanArgs, ctx: &PlanContext<'_>) -> anyhow::Result<SearchOptions> {
+    let (criterion, durations, rates, channel_sets) = search_axes(a, ctx)?;
+    let candidates = a
+        .candidate
+        .iter()
+        .map(|c| parse_candidate(c, &durations, &rates, &channel_sets[0]))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let search_options = SearchOptions {
+        criterion,
+        grid: a.grid,
+        velocity: a.velocity,
+        durations,
+        rates,
+        channel_sets,
+        refine_starts: a.refine,
+        refine_budget: a.refine_budget,
+        top: a.top.max(1),
+        candidates,
     };
+    check_work(&search_options)?;
+    Ok(search_options)
+}
+
+pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
+    check_ranges(a)?;
+    let ds = load_dataset(&a.dataset)?;
+    let model = SpringPendulum::from_name(&a.model)?;
+    let req = base_request(a, &model)?;
+    let options = req.options.clone();
     super::fit::require_rig_keys(&ds, &super::fit::FIT_RIG_KEYS, "plan")?;
     // Runs without motion above their noise carry no information to plan
     // from: the same refusal as `fit` (exit 1), not confident percentages.
@@ -417,75 +447,23 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
         &model,
         fit.solved.clone(),
         &prepared.setup.params,
-        &noise,
+        &req.noise,
         ds.limits,
         options.tol,
     )?;
-    if !fit.result.converged {
-        ctx.notes.push(format!(
-            "the fit to the runs so far did not converge ({}): the plan is made at unconverged estimates",
-            fit.result.termination
-        ));
-    }
-    // Over the samples the robust loss kept (priors' rows are last and excluded).
-    let n_data: usize = ctx
-        .base
-        .runs
-        .iter()
-        .map(|r| r.time_s.len() * r.channels.len())
-        .sum();
-    let inliers: Vec<f64> = fit.result.residuals.as_slice()[..n_data]
-        .iter()
-        .filter(|v| !loss.is_downweighted(**v))
-        .map(|v| v * v)
-        .collect();
-    let reduced =
-        inliers.iter().sum::<f64>() / inliers.len().saturating_sub(fit.layout.n).max(1) as f64;
-    if reduced > 1.5 {
-        ctx.notes.push(format!(
-            "the fit to the runs so far has reduced chi-square {reduced:.2}: the model or the noise levels are off, so the predicted half-widths are optimistic"
-        ));
-    }
+    ctx.note_base_fit(&fit, req.loss);
 
-    let (criterion, durations, rates, channel_sets) = search_axes(a, &ctx)?;
-    let candidates = a
-        .candidate
-        .iter()
-        .map(|c| parse_candidate(c, &durations, &rates, &channel_sets[0]))
-        .collect::<anyhow::Result<Vec<_>>>()?;
-    let search_options = SearchOptions {
-        criterion: criterion.clone(),
-        grid: a.grid,
-        velocity: a.velocity,
-        durations,
-        rates,
-        channel_sets,
-        refine_starts: a.refine,
-        refine_budget: a.refine_budget,
-        top: a.top.max(1),
-        candidates,
-    };
-    check_work(&search_options)?;
-    // Each Monte-Carlo refit fits the runs so far and the planned run from
-    // the values simulated with, the whole record at once: at least the fit
-    // to the runs so far, and at least what its size implies. A check that
-    // cannot end within the budget is refused before the search.
+    let search_options = search_options(a, &ctx)?;
+    let criterion = search_options.criterion.clone();
+    // A Monte-Carlo check that cannot end within the budget is refused
+    // before the search.
     let budget = super::limits::time_budget(a.time_budget)?;
     let refits = a.verify * (1 + search_options.candidates.len());
-    let (samples, variables) = ctx.base.runs.iter().fold((0, 0), |(s, v), r| {
-        (s + r.time_s.len() * r.channels.len(), v + 4)
-    });
-    let runs_so_far = ctx.base.runs.len().max(1);
-    let per_refit = fit_seconds.max(springid::budget::fit_seconds(
-        samples + samples / runs_so_far,
-        variables + 4 + ctx.base.free.len(),
-        false,
-    ));
     budget
         .refuse_projection(
             &format!("the Monte-Carlo check ({refits} refits)"),
             refits,
-            per_refit,
+            plan::verify::refit_seconds(&ctx, fit_seconds),
             rayon::current_num_threads(),
         )
         .map_err(|o| super::limits::over_budget(&o))?;
@@ -534,22 +512,7 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
         });
     }
     let dir = a.out.join(dataset_dir_name(&a.dataset));
-    let label = criterion.label(&ctx.names);
-    let mut run_tomls = vec![];
-    for (i, p) in outcome.proposals.iter().enumerate() {
-        let path = dir.join("runs").join(format!("{}-{}.toml", a.name, i + 1));
-        let header = format!(
-            "Planned by `springid plan` for dataset {} (criterion {label}, proposal {} of {}).\nMade at the current estimates of model {} from runs {}.",
-            ds.name,
-            i + 1,
-            outcome.proposals.len(),
-            model.name(),
-            ctx.base.runs.iter().map(|r| r.name.as_str()).collect::<Vec<_>>().join(", ")
-        );
-        let text = plan::run_toml(&p.design, &header);
-        springid::io::write_output(&path, text.as_bytes(), a.force)?;
-        run_tomls.push(Some(path.display().to_string()));
-    }
+    let run_tomls = write_run_tomls(a, &dir, &ds.name, &ctx, &criterion, &outcome)?;
     let mut report = ctx.report(
         &ds.name,
         &criterion,
@@ -578,4 +541,32 @@ pub fn run(a: &PlanArgs) -> anyhow::Result<()> {
         eprintln!("wrote {}", path.display());
     }
     Ok(())
+}
+
+/// Write each proposal's run TOML under `dir`/runs; their paths.
+fn write_run_tomls(
+    a: &PlanArgs,
+    dir: &std::path::Path,
+    dataset: &str,
+    ctx: &PlanContext<'_>,
+    criterion: &Criterion,
+    outcome: &plan::SearchOutcome,
+) -> anyhow::Result<Vec<Option<String>>> {
+    let label = criterion.label(&ctx.names);
+    let mut run_tomls = vec![];
+    for (i, p) in outcome.proposals.iter().enumerate() {
+        let path = dir.join("runs").join(format!("{}-{}.toml", a.name, i + 1));
+        let header = format!(
+            "Planned by `springid plan` for dataset {} (criterion {label}, proposal {} of {}).\nMade at the current estimates of model {} from runs {}.",
+            dataset,
+            i + 1,
+            outcome.proposals.len(),
+            ctx.model.name(),
+            ctx.base.runs.iter().map(|r| r.name.as_str()).collect::<Vec<_>>().join(", ")
+        );
+        let text = plan::run_toml(&p.design, &header);
+        springid::io::write_output(&path, text.as_bytes(), a.force)?;
+        run_tomls.push(Some(path.display().to_string()));
+    }
+    Ok(run_tomls)
 }

@@ -23,7 +23,8 @@ pub use search::{
 use crate::data::Channel;
 use crate::data::Limits;
 use crate::dist::t975;
-use crate::fit::dynamic::{ChannelData, FitSetup, Observation, RunData};
+use crate::fit::dynamic::{ChannelData, DynamicFit, FitSetup, Observation, RunData};
+use crate::fit::RobustLoss;
 use crate::model::{Model, SpringPendulum};
 use crate::sim::{simulate, Tolerances};
 use nalgebra::DMatrix;
@@ -513,6 +514,40 @@ impl<'a> PlanContext<'a> {
     /// the reference value for an estimate at zero).
     pub fn identifiable(&self, p: &info::Predicted, j: usize) -> bool {
         p.sd[j].is_finite() && p.sd[j] <= self.scales[j]
+    }
+}
+
+impl PlanContext<'_> {
+    /// Note what makes `fit`, the fit to the runs so far with `loss`, a weak
+    /// base for a plan: it did not converge, or its reduced chi-square over
+    /// the samples the robust loss kept is above 1.5 (the predicted
+    /// half-widths are then optimistic).
+    pub fn note_base_fit(&mut self, fit: &DynamicFit, loss: RobustLoss) {
+        if !fit.result.converged {
+            self.notes.push(format!(
+                "the fit to the runs so far did not converge ({}): the plan is made at unconverged estimates",
+                fit.result.termination
+            ));
+        }
+        // Over the samples the robust loss kept (priors' rows are last and excluded).
+        let n_data: usize = self
+            .base
+            .runs
+            .iter()
+            .map(|r| r.time_s.len() * r.channels.len())
+            .sum();
+        let inliers: Vec<f64> = fit.result.residuals.as_slice()[..n_data]
+            .iter()
+            .filter(|v| !loss.is_downweighted(**v))
+            .map(|v| v * v)
+            .collect();
+        let reduced =
+            inliers.iter().sum::<f64>() / inliers.len().saturating_sub(fit.layout.n).max(1) as f64;
+        if reduced > 1.5 {
+            self.notes.push(format!(
+                "the fit to the runs so far has reduced chi-square {reduced:.2}: the model or the noise levels are off, so the predicted half-widths are optimistic"
+            ));
+        }
     }
 }
 

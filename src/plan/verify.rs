@@ -147,3 +147,19 @@ pub fn verify(
         parameters,
     })
 }
+
+/// The seconds one Monte-Carlo refit is expected to take. It fits the runs
+/// so far and the planned run from the values simulated with, the whole
+/// record at once: at least `fit_seconds` (the fit to the runs so far took
+/// that), and at least what its size implies.
+pub fn refit_seconds(ctx: &PlanContext<'_>, fit_seconds: f64) -> f64 {
+    let (samples, variables) = ctx.base.runs.iter().fold((0, 0), |(s, v), r| {
+        (s + r.time_s.len() * r.channels.len(), v + 4)
+    });
+    let runs_so_far = ctx.base.runs.len().max(1);
+    fit_seconds.max(crate::budget::fit_seconds(
+        samples + samples / runs_so_far,
+        variables + 4 + ctx.base.free.len(),
+        false,
+    ))
+}

@@ -26,7 +26,6 @@ const MAX_FN_LINES: usize = 200;
 /// still be over the bar, so the list shrinks when one is split.
 const LONG_FN_EXCEPTIONS: &[(&str, &str)] = &[
     ("src/investigate/search.rs", "climb"),
-    ("src/cli/plan.rs", "run"),
     ("src/fit/identify.rs", "summarise"),
     ("src/fit/identify/prepare.rs", "prepare"),
     ("src/report/investigation.rs", "render_with"),
