@@ -24,8 +24,7 @@ const MAX_FN_LINES: usize = 200;
 
 /// Functions over the bar today, each still to be split. Each entry must
 /// still be over the bar, so the list shrinks when one is split.
-const LONG_FN_EXCEPTIONS: [(&str, &str); 11] = [
-    ("src/investigate/search.rs", "climb"),
+const LONG_FN_EXCEPTIONS: [(&str, &str); 10] = [
     // Grew over the bar with the per-bob terms and camera scales (issue 26).
     ("src/fit/dynamic/evaluate.rs", "evaluate_run"),
     ("src/api/request.rs", "build"),
