@@ -24,16 +24,13 @@ const MAX_FN_LINES: usize = 200;
 
 /// Functions over the bar today, each still to be split. Each entry must
 /// still be over the bar, so the list shrinks when one is split.
-const LONG_FN_EXCEPTIONS: [(&str, &str); 10] = [
+const LONG_FN_EXCEPTIONS: [(&str, &str); 7] = [
     // Grew over the bar with the per-bob terms and camera scales (issue 26).
     ("src/fit/dynamic/evaluate.rs", "evaluate_run"),
     ("src/api/request.rs", "build"),
     ("src/cli/plan.rs", "run"),
-    ("src/fit/identify.rs", "summarise"),
-    ("src/fit/identify/prepare.rs", "prepare"),
     ("src/fit/profile.rs", "profile_all"),
     ("src/import/tracker.rs", "read"),
-    ("src/report/investigation.rs", "render_with"),
     ("src/sim/dop853.rs", "integrate_with_events"),
     ("src/synth/recipe.rs", "validate"),
 ];

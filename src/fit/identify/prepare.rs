@@ -2,6 +2,9 @@
 //! physical parameters and initial states, priors and limits.
 
 use super::*;
+use start_values::{initial_state, start_params, Shown};
+
+mod start_values;
 
 /// A prepared fit: model, setup and options, before solving.
 pub struct Prepared {
@@ -192,55 +195,18 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         free: req.free.as_deref(),
     };
 
-    let run_names = if req.runs.is_empty() {
-        estimation_runs(ds)
-    } else {
-        req.runs.clone()
-    };
-    let all: Vec<&str> = ds.runs.iter().map(|r| r.name.as_str()).collect();
-    let runs: Vec<&Run> = run_names
-        .iter()
-        .map(|n| {
-            ds.runs
-                .iter()
-                .find(|r| &r.name == n)
-                .ok_or_else(|| IdentifyError::NoSuchRun(n.clone(), all.join(", ")))
-        })
-        .collect::<Result<_, _>>()?;
-    if runs.is_empty() {
-        return Err(IdentifyError::NoRuns("the dataset has none".into()));
-    }
+    let runs = runs_to_fit(ds, req)?;
     // Several bobs on one spring: each run's bob, in order of appearance.
     let (bobs, run_bob) = bobs_of(&runs);
     let every_run_has_a_bob = run_bob.iter().all(Option::is_some);
 
-    check_names(
+    let free_names = free_names(
         model,
-        &values.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(),
-    )?;
-    let mut free_names: Vec<String> = match &free_request {
-        Some(f) => f.clone(),
-        None => specs
-            .iter()
-            .filter(|s| !s.rig_constant && !values.iter().any(|(n, _)| n == s.name))
-            .map(|s| s.name.to_string())
-            .collect(),
-    };
-    if every_run_has_a_bob {
-        // The rig's bob carried no run: its terms stand for nothing here.
-        free_names.retain(|n| !BOB_PARAMS.contains(&n.as_str()));
-    }
-    if spring_mass_unknown && !free_names.iter().any(|n| n == "m_s") {
-        free_names.push("m_s".into());
-        warnings.push(
-            "m_s is fitted: rig.toml gives no [rig] spring_mass_kg (the bounce and swing \
-             frequencies together tell it from k)"
-                .into(),
-        );
-    }
-    check_names(
-        model,
-        &free_names.iter().map(String::as_str).collect::<Vec<_>>(),
+        &values,
+        free_request,
+        every_run_has_a_bob,
+        spring_mass_unknown,
+        &mut warnings,
     )?;
     // A start or held value outside a parameter's bounds is refused, not
     // clamped or held there.
@@ -250,62 +216,14 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         }
     }
 
-    // Starting values: user, then the rig file, then physics from the data.
-    let given = |name: &str| {
-        values
-            .iter()
-            .rev()
-            .find(|(n, _)| n == name)
-            .map(|(_, v)| *v)
-            .or_else(|| rig_value(name, &ds.rig, &ds.nominal))
-            .or_else(|| {
-                req.priors
-                    .iter()
-                    .find(|(n, _, _)| n == name)
-                    .map(|(_, m, _)| *m)
-            })
-    };
-    // The mass of the bob the spring's start values are read with: that of
-    // the first run (the rig's, unless the run declares its own bob).
-    let m = runs[0]
-        .meta
-        .bob
-        .as_ref()
-        .map(|b| b.mass_kg)
-        .or(ds.rig.mass_kg)
-        .unwrap_or(0.0);
-    let ms = if model.has(crate::model::Feature::SpringMass) {
-        ds.rig.spring_mass_kg.unwrap_or(0.0)
-    } else {
-        0.0
-    };
-    let big_m = m + ms / 3.0;
-    let mu = m + ms / 2.0;
-    let g = ds.rig.gravity_m_s2.unwrap_or(9.81);
-    let l = ds.rig.unstretched_length_m.unwrap_or(0.0);
-    let bob_start = (0.02, m * 0.01_f64.powi(2));
+    let scales = Scales::of(ds, model, runs[0]);
     // Camera: the marker offset (held from [camera] marker_m or a --fix/--start
     // value, else fitted) and the pivot's place in the tracker's frame.
     let camera_runs = runs
         .iter()
         .zip(&run_bob)
         .any(|(r, b)| r.is_camera() && b.is_none());
-    let size = ds.bob.size_m;
-    let marker = camera_runs.then(|| {
-        let held = marker_given.or(ds.camera.marker_m);
-        let free = req
-            .free
-            .as_ref()
-            .map_or(held.is_none(), |f| f.iter().any(|n| n == MARKER));
-        MarkerOffset {
-            value: held.unwrap_or(0.0),
-            free,
-            // The marker is on the bob: within its size of the spring's end;
-            // without a size, never above the pivot.
-            lower: size.map_or(-l, |s| -s),
-            upper: size.unwrap_or(f64::INFINITY),
-        }
-    });
+    let marker = camera_runs.then(|| marker_offset(ds, req, marker_given, scales.l));
     let pivot = (
         ds.camera.pivot_x_m.unwrap_or(0.0),
         ds.camera.pivot_y_m.unwrap_or(0.0),
@@ -330,234 +248,31 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         .iter()
         .enumerate()
         .map(|(ri, run)| match (&run.x_m, &run.y_m) {
-            (Some(x), Some(y)) => Some(camera_polar(x, y, pivot, l + marker_of(ri))),
+            (Some(x), Some(y)) => Some(camera_polar(x, y, pivot, scales.l + marker_of(ri))),
             _ => run
                 .stretch_m
                 .clone()
                 .map(|r| (r, run.angle_rad.clone().unwrap_or_default())),
         })
         .collect();
-    let stretch_runs: Vec<(&&Run, &[f64])> = runs
-        .iter()
-        .zip(&polar)
-        .filter_map(|(r, pol)| pol.as_ref().map(|(s, _)| (r, s.as_slice())))
-        .collect();
-    let bob_start = match size {
-        // A compact bob: centre a quarter of its size below the spring's end,
-        // radius of gyration a quarter of its size (a ball: 0.32 of its diameter).
-        Some(s) => (s / 4.0, m * (s / 4.0).powi(2)),
-        None => bob_start,
+    let shown = Shown {
+        runs: &runs,
+        polar: &polar,
     };
-    let mut params = vec![0.0; specs.len()];
-    for (j, spec) in specs.iter().enumerate() {
-        params[j] = match (spec.name, given(spec.name)) {
-            (_, Some(v)) => v,
-            ("k", None) => {
-                // Bounce frequency from the stretch spectrum: k = M omega_r^2.
-                let (run, stretch) = stretch_runs.first().ok_or_else(|| {
-                    IdentifyError::NoStart("k".into(), "no stretch channel to read the bounce frequency from; give [nominal] k_N_per_m or --start k=...".into())
-                })?;
-                let mut f =
-                    dominant_frequency_hz(&run.time_s, stretch, (0.3, 10.0)).ok_or_else(|| {
-                        IdentifyError::NoStart(
-                            "k".into(),
-                            "no bounce peak in the stretch spectrum".into(),
-                        )
-                    })?;
-                // A camera track's stretch carries the swing's second
-                // harmonic (the centrifugal pull and g (1 - cos theta)); a
-                // wide swing makes it the strongest line.
-                let swing = runs
-                    .iter()
-                    .zip(&polar)
-                    .find(|(r, _)| r.name == run.name && r.is_camera())
-                    .and_then(|(_, p)| p.as_ref())
-                    .and_then(|(_, th)| dominant_frequency_hz(&run.time_s, th, (0.1, 10.0)));
-                if let Some(fs) = swing {
-                    if let Some(other) = bounce_beside_swing_harmonic(&run.time_s, stretch, f, fs) {
-                        warnings.push(format!(
-                            "the stretch's strongest line {f:.3} Hz of run {} is the swing's second harmonic \
-                             (swing {fs:.3} Hz): k started from the next line, {other:.3} Hz",
-                            run.name
-                        ));
-                        f = other;
-                    }
-                }
-                warnings.push(format!(
-                    "k started from the bounce frequency {f:.3} Hz of run {}",
-                    run.name
-                ));
-                big_m * (std::f64::consts::TAU * f).powi(2)
-            }
-            ("Ft", None) => {
-                let k = params[0];
-                let r_mean = stretch_runs
-                    .first()
-                    .map(|(_, s)| median(s))
-                    .ok_or_else(|| {
-                        IdentifyError::NoStart(
-                            "Ft".into(),
-                            "no stretch channel; give [nominal] pretension_N".into(),
-                        )
-                    })?;
-                (mu * g - k * r_mean).max(0.0)
-            }
-            // Light damping (time constant 60 s) as a neutral start off the bound.
-            ("c_r", None) => 2.0 * big_m / 60.0,
-            ("c_theta", None) => 2.0 * big_m * (l + 0.07).powi(2) / 60.0,
-            ("tau_c", None) => 1e-4 * mu * g * (l + 0.07),
-            // A linear spring is the neutral start of the cubic term.
-            ("k3", None) => 0.0,
-            // Drag whose energy time constant is 300 s at 1 m/s: M / (150 s x 1 m/s)
-            // (c_d |v| plays the part of a viscous 2 M / tau).
-            ("c_d", None) => big_m / 150.0,
-            // A bob a few centimetres across, off the bounds (see bob_bounds).
-            ("d_cm" | "d_h", None) => bob_start.0,
-            ("I_cm" | "I_h", None) => bob_start.1,
-            // A hook's friction: the bob's swing on it decays in about 60 s.
-            ("c_h", None) => 2.0 * (m * bob_start.0.powi(2) + bob_start.1) / 60.0,
-            ("m_s", None) => {
-                // From the bounce frequency when k is known (M = k / omega_r^2),
-                // else a light spring (5 % of the bob): either way off the bound.
-                let known_k = given("k");
-                let bounce = stretch_runs
-                    .first()
-                    .and_then(|(run, s)| dominant_frequency_hz(&run.time_s, s, (0.3, 10.0)));
-                match (known_k, bounce) {
-                    (Some(k), Some(f)) => {
-                        (3.0 * (k / (std::f64::consts::TAU * f).powi(2) - m)).clamp(0.01 * m, m)
-                    }
-                    _ => 0.05 * m,
-                }
-            }
-            (name, None) => {
-                return Err(IdentifyError::NoStart(
-                    name.into(),
-                    "give it in rig.toml or with --start".into(),
-                ))
-            }
-        };
-    }
+    let given = |name: &str| given_value(name, &values, ds, req);
+    let params = start_params(model, &given, &shown, &scales, &mut warnings)?;
     let free: Vec<usize> = free_names
         .iter()
         .map(|n| model.param_index(n).expect("checked above"))
         .collect();
 
-    for l in &req.latency {
-        if l.channel.is_camera() {
-            return Err(IdentifyError::NoStart(
-                format!("latency of {}", l.channel),
-                format!(
-                    "a latency is estimated for {} or {}; a camera's frames are \
-                     time-stamped by the camera itself",
-                    Channel::Stretch,
-                    Channel::Angle
-                ),
-            ));
-        }
-    }
+    check_latency(req)?;
     let mut run_data = vec![];
     let mut quantised = vec![];
     for (ri, (run, pol)) in runs.iter().zip(&polar).enumerate() {
         let rs = model.static_stretch(&run_params(&params, bob_terms.as_ref(), run_bob[ri]));
-        let mut channels = vec![];
-        for name in run.channels() {
-            let values = run.channel(name).expect("listed channel").to_vec();
-            let sigma = match req.noise.get(&name) {
-                Some(s) => *s,
-                None => estimated_noise(&run.name, name, &values, &mut quantised)?,
-            };
-            let observes = match name {
-                Channel::X => Observation::MarkerX,
-                Channel::Y => Observation::MarkerY,
-                _ => Observation::State(
-                    model
-                        .observed_state(name)
-                        .expect("spring pendulum observes both channels"),
-                ),
-            };
-            channels.push(ChannelData {
-                name,
-                observes,
-                values,
-                sigma,
-            });
-        }
-        let known = &run.meta.initial;
-        // The spring's (r, theta, r', theta'), then with the hinged bob its (phi, phi').
-        let n_states = model.n_states();
-        let mut initial = vec![0.0; n_states];
-        initial[0] = rs;
-        let mut initial_free = vec![true; n_states];
-        for (i, ch) in [(0usize, Channel::Stretch), (1, Channel::Angle)] {
-            // A camera run shows both coordinates through its track.
-            let shown = match (run.is_camera(), pol) {
-                (true, Some((r, th))) => Some(if i == 0 { r.as_slice() } else { th.as_slice() }),
-                _ => run.channel(ch),
-            };
-            match shown {
-                Some(y) => {
-                    let (v, rate) = start_value_and_rate(&run.time_s, y);
-                    initial[i] = v;
-                    initial[i + 2] = rate;
-                }
-                None if i == 1 && run.theta_dot_rad_s.is_some() => {
-                    // A gyroscope records the rate only: the angle starts
-                    // from its integral about a swing centred on the vertical.
-                    let w = run.theta_dot_rad_s.as_deref().expect("checked");
-                    initial[1] = angle_from_rate(&run.time_s, w);
-                    initial[3] = start_value_and_rate(&run.time_s, w).0;
-                }
-                None if i == 0 && run.theta_dot_rad_s.is_some() => {
-                    // A rate record (a phone or rotary sensor on the bob,
-                    // started by hand) begins at an arbitrary moment, so the
-                    // bounce's state at its first sample is unknown. It is
-                    // estimated through the bounce-swing coupling: holding it at
-                    // rest at the static stretch biased c_theta 5 % low (tau_c
-                    // 17 % high) on a simulated phone 10 ms after release
-                    // (tests/suite/import_readers.rs), while estimating it
-                    // recovers both.
-                    warnings.push(format!(
-                        "run {} has no stretch_m: its initial r and rate are estimated from the \
-                         swing's rate through the bounce-swing coupling",
-                        run.name
-                    ));
-                }
-                None => {
-                    // An unobserved coordinate starts at rest at equilibrium and is held.
-                    initial_free[i] = false;
-                    initial_free[i + 2] = false;
-                    warnings.push(format!(
-                        "run {} has no {ch}: its initial {} and rate are held at {}",
-                        run.name,
-                        ["r", "theta"][i],
-                        if i == 0 { "the static stretch" } else { "zero" }
-                    ));
-                }
-            }
-        }
-        if n_states == 6 {
-            // The bob starts along the spring (what the first frames show of
-            // both); held with the spring's angle when that is held.
-            initial[4] = initial[1];
-            initial[5] = initial[3];
-            initial_free[4] = initial_free[1];
-            initial_free[5] = initial_free[3];
-        }
-        let given = [
-            known.r,
-            known.theta,
-            known.r_dot,
-            known.theta_dot,
-            known.phi,
-            known.phi_dot,
-        ];
-        for (i, v) in given.iter().enumerate().take(n_states) {
-            if let Some(v) = v {
-                initial[i] = *v;
-                initial_free[i] = false;
-            }
-        }
+        let channels = channels_of(model, req, run, &mut quantised)?;
+        let (initial, initial_free) = initial_state(model, run, pol.as_ref(), rs, &mut warnings);
         // Held pivot offsets (start values under --offsets) from [camera].
         let offsets = channels
             .iter()
@@ -620,4 +335,213 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         warnings,
         quantised,
     })
+}
+
+/// The runs the request names (else the dataset's estimation runs).
+fn runs_to_fit<'d>(ds: &'d Dataset, req: &IdentifyRequest) -> Result<Vec<&'d Run>, IdentifyError> {
+    let run_names = if req.runs.is_empty() {
+        estimation_runs(ds)
+    } else {
+        req.runs.clone()
+    };
+    let all: Vec<&str> = ds.runs.iter().map(|r| r.name.as_str()).collect();
+    let runs: Vec<&Run> = run_names
+        .iter()
+        .map(|n| {
+            ds.runs
+                .iter()
+                .find(|r| &r.name == n)
+                .ok_or_else(|| IdentifyError::NoSuchRun(n.clone(), all.join(", ")))
+        })
+        .collect::<Result<_, _>>()?;
+    if runs.is_empty() {
+        return Err(IdentifyError::NoRuns("the dataset has none".into()));
+    }
+    Ok(runs)
+}
+
+/// The parameters to estimate: those asked for, else every one neither a
+/// rig constant nor given a value; with m_s when the spring was not weighed.
+fn free_names(
+    model: &SpringPendulum,
+    values: &[(String, f64)],
+    free_request: Option<Vec<String>>,
+    every_run_has_a_bob: bool,
+    spring_mass_unknown: bool,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<String>, IdentifyError> {
+    check_names(
+        model,
+        &values.iter().map(|(n, _)| n.as_str()).collect::<Vec<_>>(),
+    )?;
+    let mut free_names: Vec<String> = match free_request {
+        Some(f) => f,
+        None => model
+            .parameters()
+            .iter()
+            .filter(|s| !s.rig_constant && !values.iter().any(|(n, _)| n == s.name))
+            .map(|s| s.name.to_string())
+            .collect(),
+    };
+    if every_run_has_a_bob {
+        // The rig's bob carried no run: its terms stand for nothing here.
+        free_names.retain(|n| !BOB_PARAMS.contains(&n.as_str()));
+    }
+    if spring_mass_unknown && !free_names.iter().any(|n| n == "m_s") {
+        free_names.push("m_s".into());
+        warnings.push(
+            "m_s is fitted: rig.toml gives no [rig] spring_mass_kg (the bounce and swing \
+             frequencies together tell it from k)"
+                .into(),
+        );
+    }
+    check_names(
+        model,
+        &free_names.iter().map(String::as_str).collect::<Vec<_>>(),
+    )?;
+    Ok(free_names)
+}
+
+/// A parameter's value when one is given: by the user, then the rig file,
+/// then the mean of its prior.
+fn given_value(
+    name: &str,
+    values: &[(String, f64)],
+    ds: &Dataset,
+    req: &IdentifyRequest,
+) -> Option<f64> {
+    values
+        .iter()
+        .rev()
+        .find(|(n, _)| n == name)
+        .map(|(_, v)| *v)
+        .or_else(|| rig_value(name, &ds.rig, &ds.nominal))
+        .or_else(|| {
+            req.priors
+                .iter()
+                .find(|(n, _, _)| n == name)
+                .map(|(_, m, _)| *m)
+        })
+}
+
+/// The rig's scales the start values are read with.
+#[derive(Clone, Copy)]
+struct Scales {
+    /// The mass of the bob: that of the first run (the rig's, unless the run
+    /// declares its own bob).
+    m: f64,
+    /// The bounce's mass `m + m_s / 3`.
+    big_m: f64,
+    /// The mass that hangs on the spring at rest, `m + m_s / 2`.
+    mu: f64,
+    g: f64,
+    /// The spring's unstretched length.
+    l: f64,
+    /// Start of the bob's centre offset and inertia.
+    bob_start: (f64, f64),
+}
+
+impl Scales {
+    fn of(ds: &Dataset, model: &SpringPendulum, first: &Run) -> Self {
+        let m = first
+            .meta
+            .bob
+            .as_ref()
+            .map(|b| b.mass_kg)
+            .or(ds.rig.mass_kg)
+            .unwrap_or(0.0);
+        let ms = if model.has(crate::model::Feature::SpringMass) {
+            ds.rig.spring_mass_kg.unwrap_or(0.0)
+        } else {
+            0.0
+        };
+        let bob_start = match ds.bob.size_m {
+            // A compact bob: centre a quarter of its size below the spring's end,
+            // radius of gyration a quarter of its size (a ball: 0.32 of its diameter).
+            Some(s) => (s / 4.0, m * (s / 4.0).powi(2)),
+            None => (0.02, m * 0.01_f64.powi(2)),
+        };
+        Scales {
+            m,
+            big_m: m + ms / 3.0,
+            mu: m + ms / 2.0,
+            g: ds.rig.gravity_m_s2.unwrap_or(9.81),
+            l: ds.rig.unstretched_length_m.unwrap_or(0.0),
+            bob_start,
+        }
+    }
+}
+
+/// The camera's marker offset on the rig's bob: held when given, else fitted.
+fn marker_offset(
+    ds: &Dataset,
+    req: &IdentifyRequest,
+    marker_given: Option<f64>,
+    l: f64,
+) -> MarkerOffset {
+    let size = ds.bob.size_m;
+    let held = marker_given.or(ds.camera.marker_m);
+    let free = req
+        .free
+        .as_ref()
+        .map_or(held.is_none(), |f| f.iter().any(|n| n == MARKER));
+    MarkerOffset {
+        value: held.unwrap_or(0.0),
+        free,
+        // The marker is on the bob: within its size of the spring's end;
+        // without a size, never above the pivot.
+        lower: size.map_or(-l, |s| -s),
+        upper: size.unwrap_or(f64::INFINITY),
+    }
+}
+
+/// A latency is estimated for a sensor's channel only.
+fn check_latency(req: &IdentifyRequest) -> Result<(), IdentifyError> {
+    for l in &req.latency {
+        if l.channel.is_camera() {
+            return Err(IdentifyError::NoStart(
+                format!("latency of {}", l.channel),
+                format!(
+                    "a latency is estimated for {} or {}; a camera's frames are \
+                     time-stamped by the camera itself",
+                    Channel::Stretch,
+                    Channel::Angle
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// A run's channels, each with what it observes and its noise floor.
+fn channels_of(
+    model: &SpringPendulum,
+    req: &IdentifyRequest,
+    run: &Run,
+    quantised: &mut Vec<QuantisedChannel>,
+) -> Result<Vec<ChannelData>, IdentifyError> {
+    let mut channels = vec![];
+    for name in run.channels() {
+        let values = run.channel(name).expect("listed channel").to_vec();
+        let sigma = match req.noise.get(&name) {
+            Some(s) => *s,
+            None => estimated_noise(&run.name, name, &values, quantised)?,
+        };
+        let observes = match name {
+            Channel::X => Observation::MarkerX,
+            Channel::Y => Observation::MarkerY,
+            _ => Observation::State(
+                model
+                    .observed_state(name)
+                    .expect("spring pendulum observes both channels"),
+            ),
+        };
+        channels.push(ChannelData {
+            name,
+            observes,
+            values,
+            sigma,
+        });
+    }
+    Ok(channels)
 }
