@@ -185,13 +185,7 @@ pub(super) fn predicted_against_measured(
 ) -> Result<(), ReportError> {
     doc.section("Predicted against measured");
     if let Some(step) = final_step {
-        documents_figures(
-            doc,
-            &inv.steps,
-            &inv.series,
-            &step.spec.label(),
-            "compare",
-        )?;
+        documents_figures(doc, &inv.steps, &inv.series, &step.spec.label(), "compare")?;
     }
     if let (Some(first), Some(step)) = (inv.steps.first(), final_step) {
         if first.spec != step.spec {
@@ -201,13 +195,7 @@ pub(super) fn predicted_against_measured(
                 .filter(|s| s.role == Role::Validate)
                 .cloned()
                 .collect();
-            documents_figures(
-                doc,
-                &inv.steps,
-                &est,
-                &first.spec.label(),
-                "compare-design",
-            )?;
+            documents_figures(doc, &inv.steps, &est, &first.spec.label(), "compare-design")?;
         }
     }
     Ok(())
