@@ -237,24 +237,14 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         .collect();
     let bob_terms = bob_set(model, ds, &bobs, &filmed, &asked);
     let marker_start = marker.as_ref().map_or(0.0, |m| m.value);
-    let marker_of = |ri: usize| {
-        run_bob[ri]
-            .and_then(|b| bob_terms.as_ref()?.bobs[b].marker.as_ref())
-            .map_or(marker_start, |m| m.value)
-    };
-    // Per run, the stretch and angle it shows (for start values only; the fit
-    // compares the model with what was measured).
-    let polar: Vec<Option<(Vec<f64>, Vec<f64>)>> = runs
-        .iter()
-        .enumerate()
-        .map(|(ri, run)| match (&run.x_m, &run.y_m) {
-            (Some(x), Some(y)) => Some(camera_polar(x, y, pivot, scales.l + marker_of(ri))),
-            _ => run
-                .stretch_m
-                .clone()
-                .map(|r| (r, run.angle_rad.clone().unwrap_or_default())),
-        })
-        .collect();
+    let polar = polar_tracks(
+        &runs,
+        &run_bob,
+        bob_terms.as_ref(),
+        marker_start,
+        pivot,
+        scales.l,
+    );
     let shown = Shown {
         runs: &runs,
         polar: &polar,
@@ -294,25 +284,8 @@ pub fn prepare(ds: &Dataset, req: &IdentifyRequest) -> Result<Prepared, Identify
         });
     }
 
-    let priors: Vec<Prior> = req
-        .priors
-        .iter()
-        .filter_map(|(n, mean, sd)| {
-            model.param_index(n).map(|param| Prior {
-                param,
-                mean: *mean,
-                sd: *sd,
-                given: vec![],
-            })
-        })
-        .collect();
-    if req.offsets
-        && free_names.iter().any(|n| n == "Ft")
-        && !priors
-            .iter()
-            .any(|p| specs[p.param].name == "Ft" || specs[p.param].name == "k")
-        && runs.iter().any(|r| r.stretch_m.is_some())
-    {
+    let priors = priors_of(model, req);
+    if offset_beside_free_ft(req, &free_names, &priors, &runs) {
         warnings.push(
             "Ft and a stretch-sensor offset are both free without the pull-test calibration: dynamic data \
              alone cannot separate them (both shift the static stretch); add the calibration as a prior"
@@ -544,4 +517,64 @@ fn channels_of(
         });
     }
     Ok(channels)
+}
+
+/// The request's priors on the model's parameters.
+fn priors_of(model: &SpringPendulum, req: &IdentifyRequest) -> Vec<Prior> {
+    req.priors
+        .iter()
+        .filter_map(|(n, mean, sd)| {
+            model.param_index(n).map(|param| Prior {
+                param,
+                mean: *mean,
+                sd: *sd,
+                given: vec![],
+            })
+        })
+        .collect()
+}
+
+/// Ft and a stretch sensor's offset both free with nothing to tell them
+/// apart: no prior on Ft or k (the pull-test calibration).
+fn offset_beside_free_ft(
+    req: &IdentifyRequest,
+    free_names: &[String],
+    priors: &[Prior],
+    runs: &[&Run],
+) -> bool {
+    let specs = req.model.parameters();
+    req.offsets
+        && free_names.iter().any(|n| n == "Ft")
+        && !priors
+            .iter()
+            .any(|p| specs[p.param].name == "Ft" || specs[p.param].name == "k")
+        && runs.iter().any(|r| r.stretch_m.is_some())
+}
+
+/// Per run, the stretch and angle it shows (for start values only; the fit
+/// compares the model with what was measured): a camera track seen from the
+/// pivot at the spring's length plus the marker's offset, else the sensors.
+fn polar_tracks(
+    runs: &[&Run],
+    run_bob: &[Option<usize>],
+    bob_terms: Option<&crate::fit::dynamic::BobSet>,
+    marker_start: f64,
+    pivot: (f64, f64),
+    l: f64,
+) -> Vec<Option<(Vec<f64>, Vec<f64>)>> {
+    let marker_of = |ri: usize| {
+        run_bob[ri]
+            .and_then(|b| bob_terms?.bobs[b].marker.as_ref())
+            .map_or(marker_start, |m| m.value)
+    };
+    runs.iter()
+        .enumerate()
+        .map(|(ri, run)| match (&run.x_m, &run.y_m) {
+            (Some(x), Some(y)) => Some(camera_polar(x, y, pivot, l + marker_of(ri))),
+            _ => run
+                .stretch_m
+                .clone()
+                .map(|r| (r, run.angle_rad.clone().unwrap_or_default())),
+        })
+        .collect()
 }
