@@ -22,14 +22,9 @@ const ACYCLIC_INSIDE: [&str; 2] = ["data", "synth"];
 const MAX_FILE_LINES: usize = 800;
 const MAX_FN_LINES: usize = 200;
 
-/// Functions over the bar today, each still to be split. Each entry must
-/// still be over the bar, so the list shrinks when one is split.
-const LONG_FN_EXCEPTIONS: &[(&str, &str)] = &[
-    ("src/investigate/search.rs", "climb"),
-    ("src/fit/identify.rs", "summarise"),
-    ("src/fit/identify/prepare.rs", "prepare"),
-    ("src/report/investigation.rs", "render_with"),
-];
+/// Functions over the bar, each still to be split (none today: keep it so).
+/// Each entry must still be over the bar, so the list only shrinks.
+const LONG_FN_EXCEPTIONS: &[(&str, &str)] = &[];
 
 /// Files over the bar today, each still to be split (the same rule).
 const LONG_FILE_EXCEPTIONS: &[&str] = &[];
