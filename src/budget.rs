@@ -59,6 +59,13 @@ impl Budget {
         self.seconds
     }
 
+    /// The instant the budget is spent: a fit inside the loop is given it
+    /// ([`crate::fit::LmOptions::deadline`]) so that one slow refit cannot
+    /// carry the loop past the budget before the clock is next read.
+    pub fn deadline(&self) -> Instant {
+        self.start + std::time::Duration::from_secs_f64(self.seconds.max(0.0))
+    }
+
     /// Seconds spent since the start.
     pub fn elapsed(&self) -> f64 {
         self.start.elapsed().as_secs_f64()

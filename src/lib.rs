@@ -37,6 +37,7 @@ pub mod sim;
 pub mod staged;
 mod strd;
 pub mod study;
+pub mod svd;
 pub mod synth;
 pub mod words;
 

@@ -94,7 +94,10 @@ pub fn whiten(
     let j_x = mask(j_x.clone());
     // G = (I - H_x) J_theta: what the fitted initial states cannot absorb.
     let g = if j_x.ncols() > 0 {
-        let svd = j_x.svd(true, false);
+        let svd =
+            crate::svd::bounded_svd(j_x, true, false).ok_or(AdequacyError::NotDecomposable {
+                what: "held-out initial-state sensitivities",
+            })?;
         let ux = svd.u.as_ref().expect("U was requested");
         let smax = svd.singular_values.max();
         let cols: Vec<usize> = (0..svd.singular_values.len())
@@ -106,7 +109,9 @@ pub fn whiten(
         j_theta
     };
     let b = g * l;
-    let svd = b.svd(true, false);
+    let svd = crate::svd::bounded_svd(b, true, false).ok_or(AdequacyError::NotDecomposable {
+        what: "held-out parameter sensitivities",
+    })?;
     let ub = svd.u.as_ref().expect("U was requested");
     let mut rv = DVector::from_iterator(m, (0..m).map(|i| if keep[i] { r[i] } else { 0.0 }));
     let coef = ub.transpose() * &rv;

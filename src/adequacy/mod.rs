@@ -39,6 +39,12 @@ pub use verdict::*;
 /// Why an adequacy statistic could not be computed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum AdequacyError {
+    /// A matrix with a non-finite entry, or one whose SVD did not converge.
+    #[error("{what}: a non-finite entry, or its decomposition did not converge")]
+    NotDecomposable {
+        /// Which matrix.
+        what: &'static str,
+    },
     /// Two slices that must pair up sample by sample differ in length.
     #[error("{what}: lengths differ ({left} vs {right})")]
     LengthMismatch {

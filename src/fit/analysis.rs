@@ -142,7 +142,8 @@ pub fn analyze(
         let mut dummy = DVector::zeros(rows);
         let qr = qr_pivot(a, &mut dummy);
         let rmat = qr.r.upper_triangle();
-        let svd = rmat.svd(false, true);
+        // A non-finite Jacobian has no analysis (and would hang nalgebra's SVD).
+        let svd = crate::svd::bounded_svd(rmat, false, true)?;
         let vt = svd.v_t.as_ref().expect("V requested");
         let sv = &svd.singular_values;
         let mut order: Vec<usize> = (0..nf).collect();

@@ -104,7 +104,8 @@ pub fn bootstrap(
     let refit_options = DynamicOptions {
         first_window_s: None,
         ..options.clone()
-    };
+    }
+    .within(boot.budget.as_ref());
     let base = fit.solved.clone();
     let block = boot.block.max(1);
     let replicate = |b: usize| {

@@ -291,6 +291,13 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
             .reduced
             .get_or_insert_with(|| weighted_system(jac, &self.residuals, self.options.loss))
             .clone();
+        // A Jacobian whose Gram matrix overflows (entries near 1e154) gives
+        // a reduced system with infinities or NaNs; every test below would
+        // read it as a zero gradient and call the fit converged.
+        if !(wj.iter().all(|v| v.is_finite()) && wr.iter().all(|v| v.is_finite())) {
+            let st = self.finish(state, Termination::NonFiniteSystem);
+            return Ok((st, Some(self.kv())));
+        }
         let free = self.free_set(&self.x, &wj.tr_mul(&wr));
         if free.is_empty() {
             let st = self.finish(state, Termination::Gtol);
@@ -476,6 +483,10 @@ pub fn fit_with_observers<P: LeastSquaresProblem>(
     let mut exec = Executor::new(problem, solver)
         .configure(|s| s.max_iters(options.max_iterations))
         .timer(false);
+    if let Some(deadline) = options.deadline {
+        // argmin reads its timer after every iteration.
+        exec = exec.timeout(deadline.saturating_duration_since(std::time::Instant::now()));
+    }
     if !observers.is_empty() {
         exec = exec.add_observer(observers, ObserverMode::Always);
     }
@@ -486,6 +497,7 @@ pub fn fit_with_observers<P: LeastSquaresProblem>(
     let termination = match (solver.termination, argmin_reason) {
         (Some(t), _) => t,
         (None, Some(TerminationReason::MaxItersReached)) => Termination::MaxIterations,
+        (None, Some(TerminationReason::Timeout)) => Termination::Deadline,
         (None, _) => Termination::Interrupted,
     };
 

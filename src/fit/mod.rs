@@ -396,6 +396,12 @@ pub struct LmOptions {
     /// parameters that load on those directions (|V_jk| > 0.1) are flagged and get
     /// no standard error. Default 1e-12.
     pub singular_threshold: f64,
+    /// Stop at this instant (a command's time budget, [`crate::budget`]),
+    /// with [`Termination::Deadline`]: a fit inside a budgeted loop cannot
+    /// run on past the budget however slowly it converges. Default none.
+    #[serde(skip)]
+    #[schemars(skip)]
+    pub deadline: Option<std::time::Instant>,
 }
 
 impl Default for LmOptions {
@@ -414,6 +420,7 @@ impl Default for LmOptions {
             analyze: true,
             max_relative_se: 1.0,
             singular_threshold: 1e-12,
+            deadline: None,
         }
     }
 }
@@ -488,8 +495,14 @@ pub enum Termination {
     /// A trial whose cost rose by integration noise only (chi-square within
     /// 0.01) and whose relative offset is below `relative_offset_tol`.
     RelativeOffsetAtNoise,
-    /// Stopped from outside (argmin interrupt or timeout).
+    /// Stopped from outside (argmin interrupt).
     Interrupted,
+    /// Stopped at [`LmOptions::deadline`] (the time budget).
+    Deadline,
+    /// The weighted least-squares system had a non-finite entry (a Jacobian
+    /// too large for its Gram matrix in double precision): no step or
+    /// convergence test can be computed.
+    NonFiniteSystem,
 }
 
 impl Termination {
@@ -530,6 +543,8 @@ impl Termination {
                 "relative offset below tolerance (Bates-Watts) after a step within the cost's integration noise"
             }
             Termination::Interrupted => "interrupted",
+            Termination::Deadline => "stopped at the time budget",
+            Termination::NonFiniteSystem => "the least-squares system is not finite (a Jacobian too large to square)",
         }
     }
 }

@@ -81,7 +81,8 @@ pub fn verify(
     let refit_options = DynamicOptions {
         first_window_s: None,
         ..options.clone()
-    };
+    }
+    .within(budget);
     let replicate = |b: usize| {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(b as u64 + 1);

@@ -25,6 +25,7 @@ const ORBIT_TOL: Tolerances = Tolerances {
     atol: 1e-14,
     max_steps: 200_000,
     dry_friction: DryFriction::Smooth,
+    deadline: None,
 };
 
 /// Which dissipation the linearised swing equation carries.

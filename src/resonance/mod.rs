@@ -132,6 +132,7 @@ const RUN_TOL: Tolerances = Tolerances {
     atol: 1e-13,
     max_steps: 5_000_000,
     dry_friction: DryFriction::Smooth,
+    deadline: None,
 };
 
 /// Simulate a run from its initial state over `times` and return the states.

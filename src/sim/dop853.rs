@@ -350,7 +350,11 @@ where
     let mut t = t0;
     let mut last_rejected = false;
     let started = std::time::Instant::now();
-    let seconds = super::time_budget(tol.max_steps, n);
+    let seconds = match tol.deadline {
+        Some(d) => super::time_budget(tol.max_steps, n)
+            .min(d.saturating_duration_since(started).as_secs_f64()),
+        None => super::time_budget(tol.max_steps, n),
+    };
 
     loop {
         check_budget(&stats, tol, t, h, started, seconds)?;

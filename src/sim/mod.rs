@@ -19,6 +19,10 @@ pub struct Tolerances {
     pub max_steps: usize,
     /// The model's smooth law, or its exact limit between located switches.
     pub dry_friction: DryFriction,
+    /// Stop with [`IntegrationError::TimeBudget`] at this instant (a
+    /// command's time budget, [`crate::budget`]): one stiff integration
+    /// inside a budgeted loop cannot carry it past the budget. Default none.
+    pub deadline: Option<std::time::Instant>,
 }
 
 impl Default for Tolerances {
@@ -28,6 +32,7 @@ impl Default for Tolerances {
             atol: 1e-12,
             max_steps: 2_000_000,
             dry_friction: DryFriction::Smooth,
+            deadline: None,
         }
     }
 }

@@ -328,6 +328,18 @@ pub struct DynamicOptions {
     pub stage_max_iterations: u64,
 }
 
+impl DynamicOptions {
+    /// These options with the fit stopped where `budget` is spent (none: as
+    /// they are), for the refits of a budgeted loop.
+    pub fn within(mut self, budget: Option<&crate::budget::Budget>) -> Self {
+        if let Some(b) = budget {
+            self.lm.deadline = Some(b.deadline());
+            self.tol.deadline = Some(b.deadline());
+        }
+        self
+    }
+}
+
 impl Default for DynamicOptions {
     fn default() -> Self {
         Self {

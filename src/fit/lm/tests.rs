@@ -428,3 +428,75 @@ fn a_failing_final_jacobian_gives_the_estimate_without_uncertainty() {
         Some(f.evaluations)
     );
 }
+
+/// m equal residuals `scale * p - 1`: one parameter, a Jacobian column of
+/// `scale` in every row (tall enough to be compressed).
+struct Tall {
+    scale: f64,
+    m: usize,
+}
+
+impl LeastSquaresProblem for Tall {
+    fn n_params(&self) -> usize {
+        1
+    }
+    fn n_residuals(&self) -> usize {
+        self.m
+    }
+    fn evaluate(&self, p: &DVector<f64>, want: bool) -> Result<Evaluation, EvalFailure> {
+        let r = DVector::from_element(self.m, self.scale * p[0] - 1.0);
+        Ok(Evaluation {
+            residuals: r,
+            jacobian: want.then(|| DMatrix::from_element(self.m, 1, self.scale).into()),
+        })
+    }
+}
+
+#[test]
+fn a_jacobian_too_large_to_square_is_a_failure_not_a_zero_gradient() {
+    // Every entry is finite, but the column's norm over 5000 rows overflows:
+    // the reduced system holds infinities. Read as a zero gradient, this fit
+    // was once called converged at its start.
+    let p = Tall {
+        scale: 1e160,
+        m: 5000,
+    };
+    let r = fit(
+        &p,
+        &DVector::from_vec(vec![0.0]),
+        &Bounds::unbounded(1),
+        &LmOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(r.termination, Termination::NonFiniteSystem);
+    assert!(!r.converged);
+    // The same problem at a representable scale converges to p = 1 / scale.
+    let p = Tall {
+        scale: 1e3,
+        m: 5000,
+    };
+    let r = fit(
+        &p,
+        &DVector::from_vec(vec![0.0]),
+        &Bounds::unbounded(1),
+        &LmOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        r.converged && (r.parameters[0] - 1e-3).abs() < 1e-15,
+        "{r:?}"
+    );
+}
+
+#[test]
+fn a_fit_past_its_deadline_stops_unconverged() {
+    let p = rosen(f64::INFINITY);
+    let x0 = DVector::from_vec(vec![-1.2, 1.0]);
+    let options = LmOptions {
+        deadline: Some(std::time::Instant::now()),
+        ..LmOptions::default()
+    };
+    let r = fit(&p, &x0, &Bounds::unbounded(2), &options).unwrap();
+    assert_eq!(r.termination, Termination::Deadline);
+    assert!(!r.converged && r.iterations <= 1, "{r:?}");
+}

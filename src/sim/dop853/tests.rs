@@ -221,3 +221,26 @@ fn a_stalled_integration_ends_at_its_time_budget() {
     // It stops within 64 steps (the clock is read every 64) of the budget.
     assert!(took >= budget, "{took} s");
 }
+
+#[test]
+fn an_integration_past_its_deadline_stops_with_the_time_budget_error() {
+    // 6000 s of a 10 rad/s oscillator: far more than 64 steps, so the clock
+    // is read before the end.
+    let times: Vec<f64> = (0..=6000).map(|i| i as f64).collect();
+    let mut out = vec![0.0; 2 * times.len()];
+    let tol = Tolerances {
+        deadline: Some(std::time::Instant::now()),
+        ..Tolerances::default()
+    };
+    let e = integrate(
+        System::whole(oscillator(10.0)),
+        0.0,
+        &[1.0, 0.0],
+        &times,
+        2,
+        &tol,
+        &mut out,
+    )
+    .unwrap_err();
+    assert!(matches!(e, IntegrationError::TimeBudget { .. }), "{e:?}");
+}
