@@ -27,6 +27,12 @@ fn main() {
         "termination {:?}, cost {:.6}",
         fit.result.termination, fit.result.cost
     );
+    for s in &fit.stages {
+        println!(
+            "stage window {:>6.1} s: {} iterations, {} evaluations, chi2/dof {:.4}, {:?}",
+            s.window_s, s.iterations, s.evaluations, s.reduced_chi_square, s.termination
+        );
+    }
     for (p, t) in fit.params.iter().zip(HINGE_TRUTH) {
         println!("{p:.9e}  (truth {t:e})");
     }

@@ -602,6 +602,20 @@ pub struct MultiStart {
     pub starts: Vec<StartTried>,
 }
 
+/// Whether asking for the Jacobian with every trial evaluation pays for
+/// `model`: it saves the second simulation of an accepted step and wastes the
+/// sensitivities of a rejected one, so it pays while rejections are rare and
+/// sensitivities cheap. On the planar models (4 states) both hold (the bench's
+/// truth fit: 14 trials, none rejected; sensitivities 3.6 plain simulations).
+/// The hinged bob (6 states) needs a sixth state's columns and rows, its
+/// sensitivities cost 5.7 plain simulations, and its bench fit rejects 35 of
+/// 138 trials: asking afterwards gives the same iterates (the trial's
+/// residuals do not depend on whether sensitivities ride along) for about 30 %
+/// less time.
+fn speculation_pays(model: &dyn Model) -> bool {
+    model.n_states() <= 4
+}
+
 /// Fit `setup` with horizon continuation. Not converging is reported in the
 /// result (termination), not as an error; errors are malformed setups.
 pub fn fit_dynamic(
@@ -648,6 +662,8 @@ pub fn fit_dynamic(
                 },
             )
         };
+        let mut lm = lm;
+        lm.speculative_jacobian &= speculation_pays(model);
         let problem = DynamicProblem::new(model, &current, window, tol);
         let start = problem.start();
         let bounds = problem.bounds();

@@ -106,6 +106,25 @@ pub trait Model: Send + Sync {
     ) {
         self.jacobians(x, p, dfdx, dfdp);
     }
+    /// [`Model::jacobians`] (`sign: None`) or [`Model::jacobians_switched`]
+    /// (`Some(sign)`) where only the `df/dp` columns of `wanted` (indices into
+    /// `p`) are read: a model may skip the others (left zero). The simulator's
+    /// sensitivities ask for the fitted parameters only.
+    fn jacobians_wanted(
+        &self,
+        x: &[f64],
+        p: &[f64],
+        sign: Option<f64>,
+        wanted: &[usize],
+        dfdx: &mut [f64],
+        dfdp: &mut [f64],
+    ) {
+        let _ = wanted;
+        match sign {
+            Some(sign) => self.jacobians_switched(x, p, sign, dfdx, dfdp),
+            None => self.jacobians(x, p, dfdx, dfdp),
+        }
+    }
     /// Where a marker `marker_m` [m] beyond the end of the model's spring is, for
     /// camera-tracked runs, with `d(x, y)/dx` (2 x n, row-major) and `d(x, y)/dp`
     /// (2 x n_p) written into the slices. `None`: the model has no such point.

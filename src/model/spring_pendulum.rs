@@ -517,7 +517,7 @@ impl SpringPendulum {
         dfdp: &mut [f64],
     ) {
         if self.has(Feature::HingedBob) {
-            return hinge::jacobians(&self.full(p), &self.slots, x, dry, dfdx, dfdp);
+            return hinge::jacobians(&self.full(p), &self.slots, None, x, dry, dfdx, dfdp);
         }
         if self.general_form() {
             return self.jacobians_general(x, p, dry, dfdx, dfdp);
@@ -702,6 +702,25 @@ impl Model for SpringPendulum {
         dfdp: &mut [f64],
     ) {
         self.jacobians_with(x, p, DrySign::Held(sign), dfdx, dfdp);
+    }
+
+    fn jacobians_wanted(
+        &self,
+        x: &[f64],
+        p: &[f64],
+        sign: Option<f64>,
+        wanted: &[usize],
+        dfdx: &mut [f64],
+        dfdp: &mut [f64],
+    ) {
+        let dry = sign.map_or(DrySign::Smooth, DrySign::Held);
+        if self.has(Feature::HingedBob) {
+            // Each parameter column costs a 3x3 solve: skip the held ones
+            // (on the bench's hinged fit 4 of 13, a fifth of the columns).
+            let f = self.full(p);
+            return hinge::jacobians(&f, &self.slots, Some(wanted), x, dry, dfdx, dfdp);
+        }
+        self.jacobians_with(x, p, dry, dfdx, dfdp);
     }
 
     fn energy(&self, x: &[f64], p: &[f64]) -> Option<f64> {

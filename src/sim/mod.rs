@@ -293,16 +293,9 @@ fn run(
         lead,
         rest: Some(|_, z: &[f64], ds: &mut [f64]| {
             let (x, s) = z.split_at(n);
-            let held = match switched {
-                Some(_) => {
-                    model.jacobians_switched(x, p, sign.get(), &mut fx, &mut fp);
-                    sign.get() == 0.0
-                }
-                None => {
-                    model.jacobians(x, p, &mut fx, &mut fp);
-                    false
-                }
-            };
+            let held_sign = switched.map(|_| sign.get());
+            model.jacobians_wanted(x, p, held_sign, &spec.params, &mut fx, &mut fp);
+            let held = held_sign == Some(0.0);
             for i in 0..n {
                 let row = &mut ds[i * ns..(i + 1) * ns];
                 if held && i == v {

@@ -413,10 +413,12 @@ pub(super) fn rhs(f: &Full, x: &[f64], dry: DrySign, dx: &mut [f64]) {
     dx[PHI_DOT] = q.acc[2];
 }
 
-/// Exact `df/dx` (6 x 6) and `df/dp` (6 x n_p, the model's `slots`).
+/// Exact `df/dx` (6 x 6) and `df/dp` (6 x n_p, the model's `slots`); with
+/// `wanted` (indices into `slots`), only those `df/dp` columns (the others zero).
 pub(super) fn jacobians(
     f: &Full,
     slots: &[usize],
+    wanted: Option<&[usize]>,
     x: &[f64],
     dry: DrySign,
     dfdx: &mut [f64],
@@ -452,6 +454,9 @@ pub(super) fn jacobians(
         }
     }
     for (j, &slot) in slots.iter().enumerate() {
+        if wanted.is_some_and(|w| !w.contains(&j)) {
+            continue;
+        }
         let da = column(Var::Slot(slot));
         for (k, &row) in rows.iter().enumerate() {
             dfdp[row * np + j] = da[k];
