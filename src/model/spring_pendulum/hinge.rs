@@ -76,6 +76,9 @@ struct At {
     /// shared by every solve there (the rhs and all Jacobian columns). `None`
     /// when it is not positive (M not positive definite, solved by LU).
     schur: Option<f64>,
+    /// `M02 / M00` and `M12 / M11`, the block elimination's multipliers,
+    /// shared like `schur` (each column's solve then waits on two divisions).
+    elim: (f64, f64),
 }
 
 fn unit(angle_sin: f64, angle_cos: f64) -> Vector2<f64> {
@@ -169,14 +172,35 @@ impl At {
             acc: Vector3::zeros(),
             solve,
             schur: schur_on_phi(&mass),
+            elim: (mass[(0, 2)] / mass[(0, 0)], mass[(1, 2)] / mass[(1, 1)]),
         };
         at.acc = at.solve(&at.force);
         at
     }
 
     /// `M^-1 v` in the way `self.solve` says (Cholesky of the positive definite
-    /// mass matrix, or of its reduced block).
+    /// mass matrix, or of its reduced block). The common case inline: it runs
+    /// for the rhs and every Jacobian column.
+    #[inline]
     fn solve(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        match (self.solve, self.schur) {
+            (Solve::Full, Some(schur)) => {
+                // Block elimination of the r and theta rows (M's (0, 1) entry
+                // is zero): phi'' from the Schur complement, then r'' and
+                // theta'' by back substitution.
+                let m = &self.mass;
+                let (a, b, c, e) = (m[(0, 0)], m[(1, 1)], m[(0, 2)], m[(1, 2)]);
+                let (c_over_a, e_over_b) = self.elim;
+                let x2 = (v[2] - c_over_a * v[0] - e_over_b * v[1]) / schur;
+                Vector3::new((v[0] - c * x2) / a, (v[1] - e * x2) / b, x2)
+            }
+            _ => self.solve_otherwise(v),
+        }
+    }
+
+    /// [`Self::solve`] off its common case.
+    #[cold]
+    fn solve_otherwise(&self, v: &Vector3<f64>) -> Vector3<f64> {
         let m = &self.mass;
         let reduced = |i: usize, j: usize| -> Vector2<f64> {
             let block = Matrix2::new(m[(i, i)], m[(i, j)], m[(j, i)], m[(j, j)]);
@@ -187,17 +211,8 @@ impl At {
             }
         };
         match self.solve {
-            Solve::Full => match self.schur {
-                Some(schur) => {
-                    // Block elimination of the r and theta rows (M's (0, 1)
-                    // entry is zero): phi'' from the Schur complement, then
-                    // r'' and theta'' by back substitution.
-                    let (a, b, c, e) = (m[(0, 0)], m[(1, 1)], m[(0, 2)], m[(1, 2)]);
-                    let x2 = (v[2] - c / a * v[0] - e / b * v[1]) / schur;
-                    Vector3::new((v[0] - c * x2) / a, (v[1] - e * x2) / b, x2)
-                }
-                None => m.lu().solve(v).unwrap_or(Vector3::repeat(f64::NAN)),
-            },
+            // The Schur complement not positive: M not positive definite.
+            Solve::Full => m.lu().solve(v).unwrap_or(Vector3::repeat(f64::NAN)),
             Solve::Stuck if m[(2, 2)] == 0.0 => Vector3::new(v[0] / m[(0, 0)], 0.0, 0.0),
             Solve::Stuck => {
                 let a = reduced(0, 2);
