@@ -117,6 +117,36 @@ fn hinged_jacobians_are_exact_for_every_combination() {
     }
 }
 
+#[test]
+fn wanted_columns_are_the_full_jacobians_columns_and_the_rest_zero() {
+    let model = SpringPendulum::from_name("truth+hinged-bob+air-drag").unwrap();
+    let p = params_of(&model, &RIG);
+    let np = p.len();
+    let wanted: Vec<usize> = (0..np).filter(|j| j % 3 != 1).collect();
+    for sign in [None, Some(-1.0), Some(0.0), Some(1.0)] {
+        for x in STATES {
+            let (mut fx, mut fp) = (vec![0.0; 36], vec![0.0; 6 * np]);
+            match sign {
+                Some(s) => model.jacobians_switched(&x, &p, s, &mut fx, &mut fp),
+                None => model.jacobians(&x, &p, &mut fx, &mut fp),
+            }
+            let (mut wx, mut wp) = (vec![f64::NAN; 36], vec![f64::NAN; 6 * np]);
+            model.jacobians_wanted(&x, &p, sign, &wanted, &mut wx, &mut wp);
+            assert_eq!(wx, fx, "df/dx at {x:?}, sign {sign:?}");
+            for i in 0..6 {
+                for j in 0..np {
+                    let expected = if wanted.contains(&j) {
+                        fp[i * np + j]
+                    } else {
+                        0.0
+                    };
+                    assert_eq!(wp[i * np + j], expected, "df/dp ({i}, {j}) at {x:?}");
+                }
+            }
+        }
+    }
+}
+
 /// The model with the dry friction's sign held, as a [`Model`] whose `rhs`
 /// central differences can check.
 struct Held<'a>(&'a SpringPendulum, f64);
