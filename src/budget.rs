@@ -157,6 +157,21 @@ pub fn fit_seconds(samples: usize, variables: usize, profiles: bool) -> f64 {
     }
 }
 
+/// An investigation's cost in [`fit_seconds`] of the hierarchy's fullest
+/// model to every run: `springid bench --investigate datasets/craig-2017`
+/// measures a 22 s median on the reference machine, 1.7 times that estimate
+/// (its ~30 fits are mostly of smaller models, on part of the runs, and the
+/// screenings are short); twice that leaves a margin for a slower machine.
+const INVESTIGATION_FIT_TIMES: f64 = 4.0;
+
+/// Up-front estimate of an investigation's wall-clock time [s] from the
+/// size of its data (as [`fit_seconds`], for the hierarchy's fullest model),
+/// as rough as that one: used to refuse before work an investigation that
+/// would take far longer than asked.
+pub fn investigation_seconds(samples: usize, variables: usize) -> f64 {
+    INVESTIGATION_FIT_TIMES * fit_seconds(samples, variables, false)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

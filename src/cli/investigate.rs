@@ -38,6 +38,32 @@ pub struct InvestigateArgs {
     /// experimenter's hand is fitted from its release; `check` lists such runs).
     #[arg(long)]
     keep_start: bool,
+    /// Wall-clock budget [s]: an investigation projected past it from the size
+    /// of its data is refused before work (exit 2), saying how long it would
+    /// take; raise it to go on. (The climb does not yet watch the clock.)
+    #[arg(long, default_value_t = super::limits::INVESTIGATE_TIME_BUDGET_S)]
+    time_budget: f64,
+}
+
+/// An investigation whose data would take it far past the time budget is
+/// refused before work, saying how long it would take.
+fn refuse_long_investigation(
+    ds: &springid::data::Dataset,
+    budget: &springid::budget::Budget,
+) -> anyhow::Result<()> {
+    let samples: usize = ds
+        .runs
+        .iter()
+        .map(|r| r.time_s.len() * r.channels().len())
+        .sum();
+    let fullest = springid::model::SpringPendulum::new(&springid::model::Feature::ALL);
+    let variables = springid::model::Model::parameters(&fullest).len() + 4 * ds.runs.len();
+    let seconds = springid::budget::investigation_seconds(samples, variables);
+    let what =
+        format!("the investigation of {samples} samples (fits of up to {variables} variables)");
+    budget
+        .refuse_projection(&what, 1, seconds, 1)
+        .map_err(|o| super::limits::over_budget(&o))
 }
 
 /// The list of files the last investigation wrote (its stale ones are removed
@@ -67,6 +93,8 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
         &ds,
         &ds.runs.iter().map(|r| r.name.clone()).collect::<Vec<_>>(),
     )?;
+    let budget = super::limits::time_budget(a.time_budget)?;
+    refuse_long_investigation(&ds, &budget)?;
     if let Some(v) = &a.validate {
         springid::investigate::check_validation_runs(&ds, v)
             .map_err(|e| BadInput(e.to_string()))?;

@@ -60,6 +60,10 @@ fn advice(further: &str) -> String {
 /// answers within half a minute unless asked for more (`--time-budget`).
 pub const DEFAULT_TIME_BUDGET_S: f64 = 30.0;
 
+/// Default `--time-budget` of `investigate` [s]: ten times what the shipped
+/// datasets take, so only data far beyond them are refused.
+pub const INVESTIGATE_TIME_BUDGET_S: f64 = 300.0;
+
 /// The range of `--time-budget` [s] (one second to a day).
 pub const TIME_BUDGET_S: (f64, f64) = (1.0, 86_400.0);
 

@@ -594,6 +594,14 @@ pub fn import_into(
     opts: &Options,
 ) -> Result<ImportReport, ImportError> {
     check_run_name(&dest.run)?;
+    // A zero factor turns a column into zeros, a constant that check could
+    // take for a reading; no unit conversion is a factor of zero.
+    if let Some((target, _)) = opts.scale.iter().find(|(_, g)| *g == 0.0 || !g.is_finite()) {
+        return Err(ImportError::Usage(format!(
+            "--scale: a factor of zero for {} would erase the column (a sign flip is -1, a unit change e.g. 0.001)",
+            target.column()
+        )));
+    }
     if let Some(role) = &dest.role {
         if role != "estimate" && role != "validate" {
             return Err(ImportError::Usage(format!(

@@ -97,7 +97,7 @@ import sys
 rows=[l for l in open('$ROOT/datasets/craig-2017/runs/free-1.csv') if l[0].isdigit()]
 open('$WORK/plain.csv','w').write('time,stretch,angle\n'+''.join(rows))"
 D=$(craig scale0)
-row "import csv --scale stretch=0" "$BIN" import csv "$WORK/plain.csv" --into "$D" --run s0 --map t=time,stretch=stretch,angle=angle --scale stretch=0
+row "import csv --scale stretch=0" "$BIN" import csv "$WORK/plain.csv" --into "$D" --run s0 --map t=time:s,stretch=stretch:m,angle=angle:rad --scale stretch=0
 D=$(craig short); maprows "$D/runs/free-1.csv" 'v if v[0] <= 0.5 else None'
 row "a 0.5 s record: fit" "$BIN" fit "$D" --runs free-1 --no-profile --fits-dir "$D/f"
 D=$(craig swing); maprows "$D/runs/free-1.csv" '[v[0], v[2]]'; sed -i 's/^time_s,stretch_m,angle_rad/time_s,angle_rad/' "$D/runs/free-1.csv"

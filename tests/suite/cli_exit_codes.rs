@@ -56,6 +56,8 @@ const TABLE: &[(&[&str], i32, &str)] = &[
     (&["plan", "{ds}", "--runs", "free3", "--out", "{tmp}/p"], 2, "it has bounce-decay, free-1, free-2, free-3, swing-decay"),
     (&["resonance", "{ds}", "--model", "truth", "--fits-dir", "{tmp}/f"], 2, "run `springid fit"),
     (&["investigate", "/no/such/dataset"], 2, "/no/such"),
+    // craig-2017's data project the investigation to tens of seconds.
+    (&["investigate", "{ds}", "--time-budget", "1", "--fits-dir", "{tmp}/f", "--reports-dir", "{tmp}/r"], 2, "give --time-budget"),
     (&["investigate", "{ds}", "--thresholds", "/no/such/t.toml"], 2, "/no/such"),
     // An unknown validation run: told before any work, with the runs there are.
     (&["investigate", "{ds}", "--validate", "free9", "--fits-dir", "{tmp}/f", "--reports-dir", "{tmp}/r"], 2, "no run 'free9' to validate on (the dataset has bounce-decay, free-1, free-2, free-3, swing-decay)"),
@@ -76,6 +78,7 @@ const TABLE: &[(&[&str], i32, &str)] = &[
     (&["verdict-check", "/no/such/recipe.toml"], 2, "/no/such"),
     (&["import", "csv", "/no/such/export.csv", "--into", "{tmp}/imported", "--run", "r1"], 2, "/no/such"),
     (&["import", "spreadsheet", "{ds}/runs/free-1.csv", "--into", "{tmp}/imported", "--run", "r1"], 2, "spreadsheet"),
+    (&["import", "csv", "{ds}/runs/free-1.csv", "--into", "{tmp}/imported", "--run", "r0", "--map", "t=time_s,stretch=stretch_m,angle=angle_rad", "--scale", "stretch=0"], 2, "factor of zero"),
     (&["verdict-check", "{ds}/recipe.toml", "--n", "0"], 2, "--n"),
     // 2: every size bounded before work starts (issue 25): the message names
     // the option and its range.
