@@ -267,6 +267,15 @@ fn trusted(document: &springid::entry::FitDocument) -> anyhow::Result<()> {
         ))
         .into());
     }
+    // A value on a bound of its range is not an estimate: the data ask for
+    // one the model forbids (negative damping) or cannot set it (a short
+    // record). Holding it there (--fix) or relaxing the model says which.
+    if let Some((name, side)) = document.summary.on_bound.iter().next() {
+        return Err(super::NoTrustworthyResult(format!(
+            "{name} ended on its {side} bound, so it was not estimated; the result written is not trustworthy (hold it with --fix {name}=<value>, or see `springid investigate`)"
+        ))
+        .into());
+    }
     // A fit of a model that does not explain the data finished without a
     // result to trust (exit 1), as `investigate` without an adequate model.
     if let Some(v) = document.adequacy.as_ref().filter(|v| !v.adequate()) {

@@ -201,6 +201,11 @@ pub struct FitSummary {
     pub condition_number: f64,
     /// Plain warnings: unidentifiable parameters, degeneracies, parameters at a bound.
     pub warnings: Vec<String>,
+    /// Estimated quantities that ended on a bound of their range, with the
+    /// side ("lower" or "upper"): the data ask for a value the model's range
+    /// forbids, or cannot set it. Empty when none did.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub on_bound: BTreeMap<String, String>,
     /// Solver iterations over all continuation stages.
     pub iterations: u64,
     /// Evaluations (simulations) over all stages.

@@ -145,6 +145,7 @@ pub fn summarise(
         correlation,
         condition_number: cond,
         warnings,
+        on_bound: on_bound(prepared, fit, model),
         iterations: fit.total_iterations,
         evaluations: fit.total_evaluations,
         failed_evaluations: r.failed_evaluations.clone(),
@@ -312,6 +313,26 @@ fn column_name(prepared: &Prepared, fit: &DynamicFit, model: &SpringPendulum, c:
 
 /// What the solution itself says is doubtful: values the data cannot
 /// identify, values on a bound, no convergence, no Jacobian.
+/// The estimated quantities on a bound, by name, with the side.
+fn on_bound(
+    prepared: &Prepared,
+    fit: &DynamicFit,
+    model: &SpringPendulum,
+) -> BTreeMap<String, String> {
+    let r = &fit.result;
+    r.at_bound
+        .iter()
+        .enumerate()
+        .filter_map(|(c, side)| {
+            let side = match (*side)? {
+                super::super::BoundSide::Lower => "lower",
+                super::super::BoundSide::Upper => "upper",
+            };
+            Some((column_name(prepared, fit, model, c), side.to_string()))
+        })
+        .collect()
+}
+
 fn solution_warnings(
     ds: &Dataset,
     prepared: &Prepared,

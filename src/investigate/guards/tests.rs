@@ -153,6 +153,7 @@ fn summary(
         correlation: vec![],
         condition_number: 1.0,
         warnings: vec![],
+        on_bound: Default::default(),
         iterations: 0,
         evaluations: 0,
         failed_evaluations: vec![],
