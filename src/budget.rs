@@ -28,7 +28,7 @@ pub struct OverBudget {
     pub budget_s: f64,
     /// Items done when it stopped (0: refused before work).
     pub done: usize,
-    /// Items asked for.
+    /// Items asked for (0: a loop of open length, stopped as it ran).
     pub total: usize,
 }
 
@@ -84,6 +84,15 @@ impl Budget {
         let projected_s = self.elapsed() + rounds * seconds_each;
         if projected_s > self.seconds {
             return Err(self.over(what, projected_s, 0, total));
+        }
+        Ok(())
+    }
+
+    /// An error once the budget is spent, for a loop of open length (`done`
+    /// steps so far; `total` 0: not known in advance).
+    pub fn spent(&self, what: &str, done: usize) -> Result<(), OverBudget> {
+        if self.elapsed() > self.seconds {
+            return Err(self.over(what, self.elapsed(), done, 0));
         }
         Ok(())
     }

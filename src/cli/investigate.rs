@@ -40,7 +40,8 @@ pub struct InvestigateArgs {
     keep_start: bool,
     /// Wall-clock budget [s]: an investigation projected past it from the size
     /// of its data is refused before work (exit 2), saying how long it would
-    /// take; raise it to go on. (The climb does not yet watch the clock.)
+    /// take, and the climb stops (exit 2, nothing written) once it is spent:
+    /// the clock is read before every step. Raise it to go on.
     #[arg(long, default_value_t = super::limits::INVESTIGATE_TIME_BUDGET_S)]
     time_budget: f64,
 }
@@ -123,6 +124,7 @@ pub fn run(a: &InvestigateArgs) -> anyhow::Result<()> {
     let made_from = super::outputs::fingerprint("investigate", &options, &ds.input_sha256);
     super::outputs::refuse_before_work(&fits.join("investigation.json"), &made_from, a.force)?;
     opts.progress = Some(super::progress::step);
+    opts.budget = Some(budget);
     // The error's type says whose fault it is: bad input (exit 2), or valid
     // input without a trustworthy result (exit 1).
     let inv = investigate(&ds, &opts).map_err(|e| match e.kind() {

@@ -76,7 +76,9 @@ pub fn time_budget(seconds: f64) -> anyhow::Result<springid::budget::Budget> {
 /// A loop refused or stopped by its budget: bad input (exit 2), saying how
 /// long it would take and the option that lets it run.
 pub fn over_budget(o: &springid::budget::OverBudget) -> anyhow::Error {
-    let when = if o.done == 0 {
+    let when = if o.total == 0 {
+        format!("stopped when it was spent, after {} steps", o.done)
+    } else if o.done == 0 {
         "refused before it started".to_string()
     } else {
         format!("stopped after {} of {}", o.done, o.total)

@@ -29,6 +29,10 @@ pub struct InvestigateOptions {
     /// screening AIC first; see `investigate::candidates`); `None` fits every
     /// one (an exhaustive forward selection).
     pub fit_best_candidates: Option<usize>,
+    /// Wall-clock budget: the climb reads it before every step and stops
+    /// with [`InvestigateError::OverBudget`] (no partial answer) once it is
+    /// spent. `None`: no limit.
+    pub budget: Option<crate::budget::Budget>,
 }
 
 impl Default for InvestigateOptions {
@@ -42,6 +46,7 @@ impl Default for InvestigateOptions {
             progress: None,
             split_fraction: 0.6,
             fit_best_candidates: Some(2),
+            budget: None,
         }
     }
 }
@@ -377,6 +382,9 @@ pub enum InvestigateError {
     /// A computation failed on valid input.
     #[error(transparent)]
     Failed(#[from] InvestigateFailure),
+    /// The climb ran past its time budget ([`InvestigateOptions::budget`]).
+    #[error(transparent)]
+    OverBudget(#[from] crate::budget::OverBudget),
 }
 
 /// What is wrong with the input of an investigation.
@@ -439,7 +447,8 @@ impl InvestigateError {
     pub fn kind(&self) -> ErrorKind {
         use crate::fit::identify::IdentifyError;
         match self {
-            InvestigateError::Input(_) => ErrorKind::BadInput,
+            // As every budget: the options asked for less time than the work takes.
+            InvestigateError::Input(_) | InvestigateError::OverBudget(_) => ErrorKind::BadInput,
             InvestigateError::Identify(IdentifyError::Fit(_)) => ErrorKind::NoResult,
             InvestigateError::Identify(_) => ErrorKind::BadInput,
             InvestigateError::NotIdentifiable(_) | InvestigateError::Failed(_) => {

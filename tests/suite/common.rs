@@ -29,7 +29,8 @@ pub fn stdout_ok(out: &Output) -> String {
 
 /// The JSON a `springid fit --json` printed: a fit that converged, exit 0
 /// when it is adequate, exit 1 when its own verdict says the model does not
-/// explain the data (the document is printed and written either way).
+/// explain the data or an estimated value ended on a bound (`on_bound`; the
+/// document is printed and written either way).
 pub fn fit_stdout_json(out: &Output) -> Value {
     let text = String::from_utf8_lossy(&out.stdout);
     let doc: Value = serde_json::from_str(&text).unwrap_or_else(|e| {
@@ -40,7 +41,12 @@ pub fn fit_stdout_json(out: &Output) -> Value {
         )
     });
     let verdict = doc["adequacy"]["verdict"].as_str().unwrap_or("absent");
-    let expected = if verdict == "not-adequate" { 1 } else { 0 };
+    let on_bound = doc["on_bound"].as_object().is_some_and(|m| !m.is_empty());
+    let expected = if verdict == "not-adequate" || on_bound {
+        1
+    } else {
+        0
+    };
     assert_eq!(
         out.status.code(),
         Some(expected),

@@ -519,3 +519,20 @@ fn check_counts_missing_frames_as_gaps_not_as_tracker_jumps() {
         .collect();
     assert_eq!(jumps, expected);
 }
+
+#[test]
+fn an_investigation_whose_budget_is_spent_stops_with_no_partial_answer() {
+    let ds = springid::data::load_dataset(&root()).unwrap();
+    let opts = springid::investigate::InvestigateOptions {
+        budget: Some(springid::budget::Budget::new(0.0)),
+        ..Default::default()
+    };
+    // The clock is read before the climb's first step: no step, no result.
+    match springid::investigate::investigate(&ds, &opts) {
+        Err(springid::investigate::InvestigateError::OverBudget(o)) => {
+            assert_eq!((o.done, o.total), (0, 0), "{o:?}")
+        }
+        Err(e) => panic!("expected OverBudget, got {e}"),
+        Ok(inv) => panic!("expected OverBudget, got a result: {:?}", inv.chosen),
+    }
+}

@@ -165,6 +165,9 @@ impl<'s, 'a> Climb<'s, 'a> {
     /// Fit and judge the current model, record it (unless it is to be
     /// fitted to convergence first) and say what follows.
     fn next_step(&mut self, log: &mut Log) -> Result<Step, InvestigateError> {
+        if let Some(b) = &self.setting.opts.budget {
+            b.spent("the investigation's climb", self.steps.len())?;
+        }
         let fitted = self.fit(log)?;
         let assessed = self.assess(&fitted, log);
         if assessed.judgement.verdict.adequate && !self.converging {
