@@ -452,36 +452,23 @@ impl LeastSquaresProblem for Tall {
     }
 }
 
+/// The fit of [`Tall`] at `scale` over 5000 rows, from p = 0.
+fn fit_tall(scale: f64) -> FitResult {
+    let p = Tall { scale, m: 5000 };
+    let start = DVector::from_vec(vec![0.0]);
+    fit(&p, &start, &Bounds::unbounded(1), &LmOptions::default()).unwrap()
+}
+
 #[test]
 fn a_jacobian_too_large_to_square_is_a_failure_not_a_zero_gradient() {
     // Every entry is finite, but the column's norm over 5000 rows overflows:
     // the reduced system holds infinities. Read as a zero gradient, this fit
     // was once called converged at its start.
-    let p = Tall {
-        scale: 1e160,
-        m: 5000,
-    };
-    let r = fit(
-        &p,
-        &DVector::from_vec(vec![0.0]),
-        &Bounds::unbounded(1),
-        &LmOptions::default(),
-    )
-    .unwrap();
+    let r = fit_tall(1e160);
     assert_eq!(r.termination, Termination::NonFiniteSystem);
     assert!(!r.converged);
     // The same problem at a representable scale converges to p = 1 / scale.
-    let p = Tall {
-        scale: 1e3,
-        m: 5000,
-    };
-    let r = fit(
-        &p,
-        &DVector::from_vec(vec![0.0]),
-        &Bounds::unbounded(1),
-        &LmOptions::default(),
-    )
-    .unwrap();
+    let r = fit_tall(1e3);
     assert!(
         r.converged && (r.parameters[0] - 1e-3).abs() < 1e-15,
         "{r:?}"
