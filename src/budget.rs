@@ -133,7 +133,10 @@ impl Budget {
                 return Err(self.over(what, projected_s, out.len(), total));
             }
             first = false;
-            if out.len() < total && self.elapsed() > self.seconds {
+            // Also after the last batch: its refits were given the budget's
+            // end as a deadline, so a batch that ran past it holds refits cut
+            // short, and the loop's answer would be a partial one.
+            if self.elapsed() > self.seconds {
                 return Err(self.over(what, projected_s, out.len(), total));
             }
         }

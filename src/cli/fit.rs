@@ -217,6 +217,22 @@ pub fn require_rig_keys(
     .into())
 }
 
+/// The size of a fit of `model` to `runs`, for the up-front time estimates
+/// (`springid::budget`): recorded samples, and decision variables (the
+/// model's parameters and four initial states a run).
+pub fn fit_size<'r>(
+    runs: impl Iterator<Item = &'r springid::data::Run>,
+    model: &SpringPendulum,
+) -> (usize, usize) {
+    let (samples, states) = runs.fold((0, 0), |(s, n), r| {
+        (s + r.time_s.len() * r.channels().len(), n + 4)
+    });
+    (
+        samples,
+        springid::model::Model::parameters(model).len() + states,
+    )
+}
+
 /// A fit whose size (samples x variables) makes it far longer than the time
 /// budget is refused before work, saying how long it would take.
 fn refuse_long_fit(
@@ -227,10 +243,7 @@ fn refuse_long_fit(
     budget: &springid::budget::Budget,
 ) -> anyhow::Result<()> {
     let fitted = ds.runs.iter().filter(|r| runs.contains(&r.name));
-    let (samples, states): (usize, usize) = fitted.fold((0, 0), |(s, n), r| {
-        (s + r.time_s.len() * r.channels().len(), n + 4)
-    });
-    let variables = springid::model::Model::parameters(&req.model).len() + states;
+    let (samples, variables) = fit_size(fitted, &req.model);
     let seconds = springid::budget::fit_seconds(samples, variables, profiles);
     let what = format!(
         "the fit of {samples} samples and about {variables} variables{}",

@@ -52,13 +52,8 @@ fn refuse_long_investigation(
     ds: &springid::data::Dataset,
     budget: &springid::budget::Budget,
 ) -> anyhow::Result<()> {
-    let samples: usize = ds
-        .runs
-        .iter()
-        .map(|r| r.time_s.len() * r.channels().len())
-        .sum();
     let fullest = springid::model::SpringPendulum::new(&springid::model::Feature::ALL);
-    let variables = springid::model::Model::parameters(&fullest).len() + 4 * ds.runs.len();
+    let (samples, variables) = super::fit::fit_size(ds.runs.iter(), &fullest);
     let seconds = springid::budget::investigation_seconds(samples, variables);
     let what =
         format!("the investigation of {samples} samples (fits of up to {variables} variables)");
