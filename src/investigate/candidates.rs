@@ -238,6 +238,9 @@ pub(super) struct Screened {
     /// when it failed or was not screened.
     pub(super) aic: Option<f64>,
     pub(super) start: Option<ScreenedStart>,
+    /// Why its screening fit failed, when it did (said in the trail's notes
+    /// if the candidate is then not fitted in full: never silently dropped).
+    pub(super) failure: Option<String>,
 }
 
 impl Screened {
@@ -247,6 +250,7 @@ impl Screened {
             relaxation,
             aic: None,
             start: None,
+            failure: None,
         }
     }
 }
@@ -473,8 +477,16 @@ pub(super) fn screened_order(ctx: &Context, remaining: &[Relaxation]) -> Vec<Scr
                 relaxation: *r,
                 aic: Some(aic),
                 start: Some(start),
+                failure: None,
             },
-            _ => Screened::unscreened(*r),
+            Ok(_) => Screened {
+                failure: Some("its AIC was not finite".into()),
+                ..Screened::unscreened(*r)
+            },
+            Err(e) => Screened {
+                failure: Some(e.to_string()),
+                ..Screened::unscreened(*r)
+            },
         })
         .collect();
     // Stable: ties keep the hierarchy's order.

@@ -24,10 +24,19 @@ pub(super) fn with_relaxation(spec: &ModelSpec, r: Relaxation) -> ModelSpec {
         Relaxation::Switch(f) => {
             let mut m = model_of(spec).features().to_vec();
             m.push(f);
+            // A switch may replace another (the hinge replaces the fixed
+            // extended bob): values held for parameters the new model no
+            // longer has go with the replaced switch.
+            let relaxed = SpringPendulum::new(&m);
             ModelSpec {
-                model: SpringPendulum::new(&m).name(),
+                model: relaxed.name(),
                 stretch_latency: spec.stretch_latency,
-                held: spec.held.clone(),
+                held: spec
+                    .held
+                    .iter()
+                    .filter(|(n, _)| relaxed.param_index(n).is_some())
+                    .cloned()
+                    .collect(),
             }
         }
     }
@@ -214,5 +223,31 @@ pub(super) fn request(
         loss: opts.loss,
         latency,
         options: DynamicOptions::default(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The hinge replaces the fixed extended bob: a value held for the
+    /// extended bob's inertia goes with it, so the relaxed specification is a
+    /// model the loop can build (it used to carry `I_cm` into the hinged
+    /// model, and the hinge's screening failed on every step after the
+    /// extended bob was taken).
+    #[test]
+    fn a_replacing_switch_takes_the_replaced_ones_held_values_with_it() {
+        let spec = ModelSpec {
+            model: "design+air-drag+extended-bob".into(),
+            stretch_latency: false,
+            held: vec![("I_cm".into(), 0.0), ("c_d".into(), 0.0)],
+        };
+        let hinged = with_relaxation(&spec, Relaxation::Switch(Feature::HingedBob));
+        let model = model_of(&hinged);
+        assert!(model.has(Feature::HingedBob) && !model.has(Feature::ExtendedBob));
+        assert_eq!(hinged.held, vec![("c_d".to_string(), 0.0)]);
+        for (name, _) in &hinged.held {
+            assert!(model.param_index(name).is_some(), "{name} held");
+        }
     }
 }

@@ -213,6 +213,11 @@ pub(super) fn try_relaxations(
                 outcome: CandidateOutcome::ScreenedOnly,
                 swapped_out: vec![],
             });
+        } else if let Some(why) = &o.failure {
+            choice.notes.push(format!(
+                "{}: its screening fit failed ({why}), and it was not fitted in full",
+                o.relaxation.name()
+            ));
         }
     }
     mark_outcomes(&mut choice, level);
