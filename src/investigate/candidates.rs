@@ -68,6 +68,7 @@ impl Precision {
             // the steps): ranking needs no smooth objective, a fit to
             // convergence does (see `DryFriction`).
             req.options.tol.dry_friction = crate::sim::DryFriction::Switched;
+            req.options.tol.step_budget = crate::sim::StepBudget::RANKING;
         }
     }
 }
@@ -147,6 +148,15 @@ fn candidate_request(ctx: &Context, next: &ModelSpec, from: &FitSummary) -> Iden
             values.push((p.name.to_string(), 0.0));
         }
     }
+    // A parameter the current model holds starts at its held value (unless
+    // `from`, a screening fit, freed it): the start is the current model.
+    for (name, v) in &ctx.spec.held {
+        let carried = from.parameters.get(name).is_some_and(|e| e.is_free());
+        if !carried && next_model.param_index(name).is_some() {
+            values.retain(|(n, _)| n != name);
+            values.push((name.clone(), *v));
+        }
+    }
     // A screening fit of the hinge (`from`) carries its own values.
     if hinge_new && !from.parameters.contains_key("d_h") {
         hinge_start(&mut values, from);
@@ -162,6 +172,20 @@ fn candidate_request(ctx: &Context, next: &ModelSpec, from: &FitSummary) -> Iden
     );
     Precision::Ranking.apply(&mut req);
     req
+}
+
+/// The specification a candidate is fitted as: the current one with `r`
+/// relaxed and every hold released. A hold is a decision the current model's
+/// fit made (the data did not resolve the parameter *then*); the new term may
+/// change that (an extended bob's inertia held at zero until the spring's
+/// mass arrives), so each candidate decides its holds again: it starts at the
+/// held values (reproducing the current model, so nesting holds) and holds
+/// again only what its own fit drives back onto a bound.
+pub(super) fn candidate_spec(current: &ModelSpec, r: Relaxation) -> ModelSpec {
+    ModelSpec {
+        held: vec![],
+        ..with_relaxation(current, r)
+    }
 }
 
 /// The parameters the hinged bob adds.
@@ -258,7 +282,7 @@ impl Screened {
 /// A short fit of the whole record, started from the current model's
 /// solution: its AIC is an upper bound on the candidate's that ranks it.
 fn screen(ctx: &Context, r: Relaxation) -> Result<(f64, ScreenedStart), InvestigateError> {
-    let next = with_relaxation(ctx.spec, r);
+    let next = candidate_spec(ctx.spec, r);
     // Started where the relaxation is off (see `candidate_request`): the
     // screening AIC cannot exceed the current model's by more than the
     // penalty of the new parameters.
@@ -302,7 +326,7 @@ pub(super) fn nested(r: Relaxation) -> bool {
 /// broke the invariant (it cannot, by descent, unless the start was not the
 /// current model): it is fitted again from the current model itself.
 fn fit_candidate(ctx: &Context, r: Relaxation, screened: Option<&ScreenedStart>) -> Tried {
-    let next = with_relaxation(ctx.spec, r);
+    let next = candidate_spec(ctx.spec, r);
     let cal = (ctx.calibration_of)(&next);
     // A screening that kept no nested start is not continued (its end could
     // not be held to the invariant).
@@ -315,7 +339,14 @@ fn fit_candidate(ctx: &Context, r: Relaxation, screened: Option<&ScreenedStart>)
     } else {
         first.into_parts()
     };
-    if above_parent(ctx, r, &solved) {
+    // A relaxation not nested by a parameter value (the weighed spring's
+    // mass, the hinge) has no privileged start in the current model's
+    // solution: started there its fit can stay in the basin of a compromise
+    // the model made for the missing term (an extended bob's inertia held at
+    // zero for a spring mass not yet modelled, the design model's frequencies
+    // bent to fit a decaying record), so it is fitted from the physical seeds
+    // as well, and the lower of the two is its result.
+    if !nested(r) {
         fits += 1;
         solved = lower_of(solved, fit_from_seeds(ctx, &next, cal.as_ref()));
     }
@@ -328,7 +359,7 @@ fn fit_candidate(ctx: &Context, r: Relaxation, screened: Option<&ScreenedStart>)
                 .filter_map(|o| match o {
                     Objection::OnBound {
                         parameter, value, ..
-                    } if ctx.model.param_index(&parameter).is_none()
+                    } if undecided(ctx, &parameter)
                         && next_model.param_index(&parameter).is_some() =>
                     {
                         Some((parameter, value))
@@ -338,8 +369,18 @@ fn fit_candidate(ctx: &Context, r: Relaxation, screened: Option<&ScreenedStart>)
                 .collect()
         })
         .unwrap_or_default();
-    let added_params = next_model.parameters().len() - ctx.model.parameters().len();
-    if new_on_bound.is_empty() || new_on_bound.len() >= added_params {
+    // The relaxation's own parameters (the hinge brings three and replaces
+    // the extended bob's two).
+    let added_params = next_model
+        .parameters()
+        .iter()
+        .filter(|p| ctx.model.param_index(p.name).is_none())
+        .count();
+    let relaxation_on_bound = new_on_bound
+        .iter()
+        .filter(|(n, _)| ctx.model.param_index(n).is_none())
+        .count();
+    if new_on_bound.is_empty() || relaxation_on_bound >= added_params {
         return Tried {
             relaxation: r,
             spec: next,
@@ -366,17 +407,10 @@ fn fit_candidate(ctx: &Context, r: Relaxation, screened: Option<&ScreenedStart>)
     }
 }
 
-/// Whether a relaxation that is not nested by a parameter value (the
-/// weighed spring's mass, the hinge) ended above the model it relaxes. Started
-/// from that model's solution its fit can stay in the basin of a compromise
-/// the model made for the missing term (the design model's frequencies bent
-/// to fit a decaying record, say), so it is fitted again from the physical
-/// seeds before its score is believed.
-fn above_parent(ctx: &Context, r: Relaxation, solved: &Result<Solved, InvestigateError>) -> bool {
-    !nested(r)
-        && solved
-            .as_ref()
-            .is_ok_and(|s| s.summary.objective > ctx.scored.summary.objective + NESTING_SLACK)
+/// Whether a candidate's fit decides `parameter`'s hold: a parameter the
+/// relaxation adds, or one the current model holds (see [`candidate_spec`]).
+fn undecided(ctx: &Context, parameter: &str) -> bool {
+    ctx.model.param_index(parameter).is_none() || ctx.spec.held.iter().any(|(n, _)| n == parameter)
 }
 
 /// `spec` fitted from the physical seeds (decay runs, pull test), not from
@@ -532,6 +566,28 @@ pub(super) fn stand_ins(ctx: &Context, objections: &[Objection]) -> Vec<Relaxati
         }
     }
     out
+}
+
+/// The current model with the term `out` exchanged for the relaxation
+/// `into`, fitted from the current solution (`into`'s parameters where its
+/// effect is off; `out`'s gone): the specification, its prior and the fit.
+pub(super) fn fit_replacement(
+    ctx: &Context,
+    out: Relaxation,
+    into: Relaxation,
+) -> (
+    ModelSpec,
+    Option<Calibration>,
+    Result<Solved, InvestigateError>,
+) {
+    let spec = candidate_spec(&without_relaxation(ctx.spec, out), into);
+    let cal = (ctx.calibration_of)(&spec);
+    let mut req = candidate_request(ctx, &spec, &ctx.scored.summary);
+    let model = model_of(&spec);
+    req.values
+        .retain(|(n, _)| model.param_index(n).is_some() || n == MARKER);
+    let result = fit_and_predict_from(ctx.ds, &req, cal.as_ref(), Some(&ctx.scored.fit.solved));
+    (spec, cal, result)
 }
 
 /// A swap: the candidate `tried` with the stand-ins it drove to their bound

@@ -25,6 +25,7 @@ use super::*;
 use solver::climb;
 
 mod solver;
+mod swaps;
 
 /// What every climb of one investigation shares.
 #[derive(Clone, Copy)]
@@ -77,16 +78,32 @@ fn summary(direction: &'static str, steps: &[ModelStep]) -> Direction {
     }
 }
 
-/// The fullest model the dataset supports: every relaxation it may try.
-fn fullest(ds: &Dataset) -> ModelSpec {
-    Relaxation::for_dataset(ds).into_iter().fold(
+/// The fullest models the dataset supports: every relaxation it may try, and
+/// where that holds the hinge, the same with the bob fixed to the spring
+/// instead (`extended-bob`). The hinge's locked limit is no parameter value
+/// (a stiff hook), so a fixed bob is not inside the hinged fullest model and
+/// the backward direction starts from each.
+fn fullest(ds: &Dataset) -> Vec<(&'static str, ModelSpec)> {
+    let every = Relaxation::for_dataset(ds).into_iter().fold(
         ModelSpec {
             model: "design".into(),
             stretch_latency: false,
             held: vec![],
         },
         |s, r| with_relaxation(&s, r),
-    )
+    );
+    let mut out = vec![];
+    if model_of(&every).has(Feature::HingedBob) {
+        let fixed = with_relaxation(
+            &without_relaxation(&every, Relaxation::Switch(Feature::HingedBob)),
+            Relaxation::Switch(Feature::ExtendedBob),
+        );
+        out.push(("backward", every));
+        out.push(("backward-fixed-bob", fixed));
+    } else {
+        out.push(("backward", every));
+    }
+    out
 }
 
 /// Both directions; the trail of the one whose model is chosen.
@@ -114,16 +131,17 @@ pub(super) fn two_way(
         setting.opts,
         "backward search from the fullest model (the forward climb reached no adequate model without objections)",
     );
-    let backward = match climb(setting, log, fullest(setting.ds), true) {
-        Ok(b) => b,
-        Err(e) => {
-            log.notes.push(format!(
-                "the backward search from the fullest model failed ({e}); the forward climb is reported"
-            ));
-            vec![]
+    let mut directions = vec![(summary("forward", &forward), forward)];
+    for (name, start) in fullest(setting.ds) {
+        match climb(setting, log, start, true) {
+            Ok(b) => directions.push((summary(name, &b), b)),
+            // The budget is no failure of one direction: nothing is reported.
+            Err(e @ InvestigateError::OverBudget(_)) => return Err(e),
+            Err(e) => log.notes.push(format!(
+                "the {name} search from the fullest model failed ({e}); it is not reported"
+            )),
         }
-    };
-    let (f, b) = (summary("forward", &forward), summary("backward", &backward));
+    }
     let simpler = |x: &Direction, y: &Direction| match (x.n_estimated, y.n_estimated) {
         (Some(nx), Some(ny)) => {
             nx < ny
@@ -133,17 +151,39 @@ pub(super) fn two_way(
         (None, Some(_)) => false,
         (None, None) => true,
     };
-    let take_forward = simpler(&f, &b);
-    if f.chosen != b.chosen {
+    // The first of the simplest: forward wins a tie.
+    let mut taken = 0;
+    for (i, (d, _)) in directions.iter().enumerate().skip(1) {
+        if !simpler(&directions[taken].0, d) {
+            taken = i;
+        }
+    }
+    let chosen: Vec<Option<&str>> = directions
+        .iter()
+        .map(|(d, _)| d.chosen.as_deref())
+        .collect();
+    if chosen.iter().any(|c| *c != chosen[0]) {
+        let said: Vec<String> = directions
+            .iter()
+            .map(|(d, _)| {
+                let from = if d.direction == "forward" {
+                    "from the design model"
+                } else {
+                    "from the fullest model"
+                };
+                match &d.chosen {
+                    Some(c) => format!("{} {from} chose {c}", d.direction),
+                    None => format!("{} {from} reached no adequate model", d.direction),
+                }
+            })
+            .collect();
         log.notes.push(format!(
-            "the two directions of the search disagree: forward from the design model {}, backward from the fullest model {}; the {} one is reported",
-            f.chosen.as_deref().map_or("reached no adequate model".to_string(), |c| format!("chose {c}")),
-            b.chosen.as_deref().map_or("reached no adequate model".to_string(), |c| format!("chose {c}")),
-            if take_forward { "forward" } else { "backward" }
+            "the directions of the search disagree: {}; the {} one is reported",
+            said.join(", "),
+            directions[taken].0.direction
         ));
     }
-    let mut dirs = vec![f, b];
-    dirs[usize::from(!take_forward)].reported = true;
-    log.directions = dirs;
-    Ok(if take_forward { forward } else { backward })
+    directions[taken].0.reported = true;
+    log.directions = directions.iter().map(|(d, _)| d.clone()).collect();
+    Ok(directions.swap_remove(taken).1)
 }

@@ -203,7 +203,7 @@ pub(super) fn try_relaxations(
         if let Some(aic) = o.aic {
             let r = o.relaxation;
             choice.candidates.push(Candidate {
-                relaxation: candidate_name(r, ctx.spec, &with_relaxation(ctx.spec, r)),
+                relaxation: candidate_name(r, ctx.spec, &candidates::candidate_spec(ctx.spec, r)),
                 aic,
                 fitted: false,
                 delta_aic: aic - ctx.scored.summary.aic,

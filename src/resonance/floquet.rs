@@ -26,6 +26,7 @@ const ORBIT_TOL: Tolerances = Tolerances {
     max_steps: 200_000,
     dry_friction: DryFriction::Smooth,
     deadline: None,
+    step_budget: crate::sim::StepBudget::DEFAULT,
 };
 
 /// Which dissipation the linearised swing equation carries.

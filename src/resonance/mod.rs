@@ -133,6 +133,7 @@ const RUN_TOL: Tolerances = Tolerances {
     max_steps: 5_000_000,
     dry_friction: DryFriction::Smooth,
     deadline: None,
+    step_budget: crate::sim::StepBudget::DEFAULT,
 };
 
 /// Simulate a run from its initial state over `times` and return the states.

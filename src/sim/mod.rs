@@ -23,6 +23,45 @@ pub struct Tolerances {
     /// command's time budget, [`crate::budget`]): one stiff integration
     /// inside a budgeted loop cannot carry it past the budget. Default none.
     pub deadline: Option<std::time::Instant>,
+    /// Steps one integration may take, by its number of output times (see
+    /// [`StepBudget`]); `max_steps` caps it too.
+    pub step_budget: StepBudget,
+}
+
+/// Steps an integration with `n` output times may take: `fixed + per_output
+/// n`. A well-posed run takes a few steps per sample; a stiff or blowing-up
+/// trial fails quickly instead of grinding to the global cap. Proportional to
+/// the record, so the worst case of every command scales with its data.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StepBudget {
+    /// Steps allowed whatever the record's length.
+    pub fixed: usize,
+    /// Steps allowed per output time.
+    pub per_output: usize,
+}
+
+impl StepBudget {
+    /// Every integration but a ranking fit's: 300 steps per output.
+    pub const DEFAULT: StepBudget = StepBudget {
+        fixed: 50_000,
+        per_output: 300,
+    };
+    /// A ranking fit's (the investigation's candidates): 30 steps per output,
+    /// ten times what its well-posed runs take. A trial point whose
+    /// integration needs more resolves dynamics far faster than the samples
+    /// (an inertia driven to zero gives a mode without bound): its evaluation
+    /// fails, and the fit steps back, instead of spending minutes on a model
+    /// the data cannot inform.
+    pub const RANKING: StepBudget = StepBudget {
+        fixed: 2_000,
+        per_output: 30,
+    };
+
+    /// The steps for `n_outputs` output times.
+    pub fn steps(self, n_outputs: usize) -> usize {
+        self.fixed
+            .saturating_add(n_outputs.saturating_mul(self.per_output))
+    }
 }
 
 impl Default for Tolerances {
@@ -33,6 +72,7 @@ impl Default for Tolerances {
             max_steps: 2_000_000,
             dry_friction: DryFriction::Smooth,
             deadline: None,
+            step_budget: StepBudget::DEFAULT,
         }
     }
 }
@@ -55,13 +95,10 @@ pub enum DryFriction {
     Switched,
 }
 
-/// Step budget of one integration with `n_outputs` output times: a fixed
-/// allowance plus 300 steps per output (a well-posed run takes a few steps per
-/// sample; a stiff or blowing-up trial fails quickly instead of grinding to the
-/// global cap of [`Tolerances::default`]). Proportional to the record, so the
-/// worst case of every command scales with its data.
+/// Step budget of one integration with `n_outputs` output times, by
+/// [`StepBudget::DEFAULT`].
 pub fn step_budget(n_outputs: usize) -> usize {
-    50_000usize.saturating_add(n_outputs.saturating_mul(300))
+    StepBudget::DEFAULT.steps(n_outputs)
 }
 
 /// Wall-clock allowance per step and state component [s]: a step of an

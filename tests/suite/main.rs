@@ -41,6 +41,7 @@ mod import_readers;
 mod import_real;
 mod independent_bobs;
 mod independent_climb;
+mod independent_hinge;
 mod independent_recovery;
 mod investigate_craig;
 mod investigate_guards;

@@ -142,7 +142,10 @@ impl DynamicProblem<'_> {
             .collect();
         let times = &run.time_s[..self.used[ri]];
         let tol = Tolerances {
-            max_steps: self.tol.max_steps.min(crate::sim::step_budget(times.len())),
+            max_steps: self
+                .tol
+                .max_steps
+                .min(self.tol.step_budget.steps(times.len())),
             ..self.tol
         };
         let traj = simulate(

@@ -11,6 +11,8 @@
 //! - not adequate: [`Step::Accept`], the relaxation the one test of `select`
 //!   takes; when none passes, [`Step::DropStandIn`], a term the data do not
 //!   need dropped (a stand-in taken before the term that explains the data);
+//!   when every term is needed, [`Step::Swap`], a term exchanged for one
+//!   still to try (`swaps`);
 //! - else [`Step::Stop`].
 
 use super::super::candidates::Precision;
@@ -54,6 +56,12 @@ pub(super) enum Step {
     /// test, dropped and never offered again (so the climb cannot cycle).
     DropStandIn {
         unneeded: backward::Unneeded,
+        because: String,
+    },
+    /// Stuck, with no stand-in to drop: a term exchanged for a relaxation
+    /// still to try (see `swaps`), the term never offered again.
+    Swap {
+        swap: super::swaps::Swap,
         because: String,
     },
     /// The climb ends.
@@ -207,6 +215,16 @@ impl<'s, 'a> Climb<'s, 'a> {
                 self.removed = Some(unneeded.relaxation.name().to_string());
                 self.spec = unneeded.spec;
                 self.current = Some(unneeded.solved);
+                self.converging = false;
+                self.stuck_drop = true;
+            }
+            Step::Swap { swap, because } => {
+                self.because = vec![because];
+                self.dropped.push(swap.out);
+                self.added = Some(swap.into.name().to_string());
+                self.removed = Some(swap.out.name().to_string());
+                self.spec = swap.spec;
+                self.current = Some(swap.solved);
                 self.converging = false;
                 self.stuck_drop = true;
             }
@@ -622,6 +640,43 @@ impl<'s, 'a> Climb<'s, 'a> {
                     unneeded: u,
                     because,
                 }
+            }
+            None => self.swap(fitted, log),
+        }
+    }
+
+    /// Stuck with every term needed: the swap `swaps` takes, if any.
+    fn swap(&self, fitted: &Fitted, log: &mut Log) -> Step {
+        let terms: Vec<Relaxation> = Relaxation::for_dataset(self.setting.ds)
+            .into_iter()
+            .filter(|r| holds(&self.spec, *r))
+            .collect();
+        let remaining: Vec<Relaxation> = fitted
+            .remaining
+            .iter()
+            .copied()
+            .filter(|r| !self.dropped.contains(r))
+            .collect();
+        progress(
+            self.setting.opts,
+            &format!(
+                "stuck at {}: exchange each of its {} terms for each of {} relaxations",
+                self.spec.label(),
+                terms.len(),
+                remaining.len()
+            ),
+        );
+        let ctx = self.context(fitted);
+        let (swap, fits) =
+            super::swaps::best_swap(self.setting, &ctx, &terms, &remaining, fitted.precision);
+        log.work.fits += fits;
+        log.work.candidate_fits += fits;
+        log.work.warm_started += fits;
+        match swap {
+            Some(swap) => {
+                let because = super::swaps::because(&swap, &self.spec, fitted.scored.summary.aic);
+                log.notes.push(because.clone());
+                Step::Swap { swap, because }
             }
             None => Step::Stop(ClimbEnd::Stuck),
         }
