@@ -48,6 +48,13 @@ pub fn information(
             }
         }
     }
+    // Never rank on garbage: an overflowed sensitivity (issue 25's release at
+    // rest, before the integrator controlled the sensitivities' error) makes
+    // entries infinite or NaN, and the marginal and eigenvalues built on them
+    // mean nothing.
+    if f.iter().any(|v| !v.is_finite()) {
+        return Err("the sensitivities of this design do not converge: its Fisher information has non-finite entries".into());
+    }
     Ok(f)
 }
 

@@ -3,21 +3,46 @@
 //! Differential Equations I", 2nd ed., Springer 1993, section II.10.
 //!
 //! Dense output at the data's sample times, error control on the leading
-//! components only (sensitivities ride along, computed only on steps that pass
-//! the error test: a fifth of the truth model's steps are rejected at its
-//! Coulomb switches); at the
+//! components first (sensitivities are computed only on steps that pass the
+//! state's error test: a fifth of the truth model's steps are rejected at its
+//! Coulomb switches), then on the sensitivities at a looser tolerance (see
+//! [`SENSITIVITY_TOLERANCE_FACTOR`]); at the
 //! tolerances the fitter uses (rtol ~1e-9) its 8th order takes far fewer
 //! right-hand-side evaluations than DOPRI5 for a smaller error.
 //!
 //! Written here because no well-kept crate offers what the fitter needs in one
-//! piece: dense output at arbitrary sample times, error control restricted to
-//! the state (not its sensitivities), allocation-free stepping, and step
+//! piece: dense output at arbitrary sample times, error control staged from
+//! the state to its sensitivities, allocation-free stepping, and step
 //! statistics.
 
 mod tableau;
 
 use super::{IntegrationError, Stats, Tolerances};
 use tableau::*;
+
+/// The sensitivities' tolerances are this many times the state's (relative
+/// to each sensitivity column's largest entry, see [`System::rest_columns`]).
+///
+/// Why they are controlled at all: the variational equations can be stiff
+/// where the state is not. A bob at rest in the smooth Coulomb law
+/// (`tau_c tanh(theta'/eps)`) does not move, so the state's error is zero
+/// and the steps grow to seconds, but the swing's sensitivities obey
+/// `s'' = -(tau_c / (eps I)) s' - ...`, a mode decaying at ~40 /s that a step
+/// of 1 s takes far outside the method's stability region: left to ride
+/// along they grew to 1e305 (issue 25, a planned release at rest). Their
+/// error estimate catches that at any tolerance, since an unstable mode grows
+/// by orders of magnitude per step. Why looser: the fitter and the planner
+/// need the Jacobian to a few digits, not to the state's 1e-9, and a looser
+/// test seldom decides a step of a moving run, where the state's steps
+/// already resolve the sensitivities. Measured on `springid fit` of all of
+/// craig-2017's runs (truth model): at this factor the sensitivities shorten
+/// 1074 steps (near the swing's stops, where the sensitivities change
+/// fastest) and reject 31; `investigate` moves its fitted values by 1e-8 of
+/// their values or less and chooses the same model and k. No factor leaves
+/// that fit bit-identical and still catches the stiff case: at 1e8 the fit
+/// would keep its steps (from the logged errors) but the bob at rest is
+/// still 10 times off in its release-angle column.
+pub const SENSITIVITY_TOLERANCE_FACTOR: f64 = 1e3;
 
 /// `out[i] = y[i] + h * sum_j a_j k_j[i]` for `i` in `range`, over the `(j, a_j)`
 /// pairs of `row` (`k` holds the stages, `n` values each).
@@ -142,6 +167,13 @@ pub struct System<L, R> {
     pub lead: L,
     /// `rest(t, y, dy_rest)`: `y` is the whole vector, leading part first.
     pub rest: Option<R>,
+    /// The rest read as a row-major matrix of this many columns (one per
+    /// sensitivity: rest component `i * rest_columns + j` is row `i` of
+    /// column `j`). Each column's error is scaled by the column's largest
+    /// entry, so a column's units and size (a parameter in N/m or in N m)
+    /// do not matter, and a large but accurate sensitivity does not stall
+    /// the steps. At least 1 when there is a rest.
+    pub rest_columns: usize,
 }
 
 impl<L, R> System<L, R>
@@ -169,6 +201,7 @@ impl<L: FnMut(f64, &[f64], &mut [f64])> System<L, NoRest> {
         Self {
             lead: f,
             rest: None,
+            rest_columns: 0,
         }
     }
 }
@@ -289,6 +322,11 @@ where
         system.rest.is_some() || e == n,
         "a system without rest is all lead"
     );
+    let columns = system.rest_columns;
+    assert!(
+        e == n || (columns > 0 && (n - e) % columns == 0),
+        "the rest is a matrix of rest_columns columns"
+    );
     assert_eq!(out.len(), n * t_out.len(), "output buffer size");
     let mut stats = Stats::default();
     let mut next_out = start_outputs(t0, y0, t_out, out)?;
@@ -372,14 +410,20 @@ where
             err = f64::INFINITY;
         }
         if err <= 1.0 && e < n {
-            // Accepted by the error test: now the rest of the step.
+            // Accepted by the state's error test: now the rest of the step,
+            // and its own test. The step is judged by the larger of the two
+            // errors; the rest's is zero where it was not computed, so a
+            // step it does not decide is the state's alone, to the bit.
             for s in 1..12 {
                 rest_stage!(s, t, h);
             }
             combine(&mut y1, &y, h, &k, n, B, e..n);
-            if y1[e..].iter().any(|v| !v.is_finite()) {
-                err = f64::INFINITY;
-            }
+            let rest_err = rest_error_estimate(&y, &y1, &k, n, e, columns, h, tol);
+            err = if rest_err.is_finite() && y1[e..].iter().all(|v| v.is_finite()) {
+                err.max(rest_err)
+            } else {
+                f64::INFINITY
+            };
         }
 
         let t_new = if t + h >= t_end { t_end } else { t + h };
@@ -537,6 +581,44 @@ fn error_estimate(
     let deno = err5 + 0.01 * err3;
     let deno = if deno > 0.0 { deno } else { 1.0 };
     h.abs() * err5 * (1.0 / (e as f64 * deno)).sqrt()
+}
+
+/// The scaled error of the rest (components `e..n`, a row-major matrix of
+/// `columns` columns) over the step of size `h` from `y` to `y1`, Hairer's
+/// combined estimate as [`error_estimate`]'s, each component scaled by the
+/// tolerances times [`SENSITIVITY_TOLERANCE_FACTOR`] and its column's largest
+/// entry at either end of the step (a column-wise relative error, as a
+/// sensitivity's size is that of its parameter's unit).
+#[allow(clippy::too_many_arguments)]
+fn rest_error_estimate(
+    y: &[f64],
+    y1: &[f64],
+    k: &[f64],
+    n: usize,
+    e: usize,
+    columns: usize,
+    h: f64,
+    tol: &Tolerances,
+) -> f64 {
+    let (mut err5, mut err3) = (0.0, 0.0);
+    for j in 0..columns {
+        let component = |i: usize| e + i * columns + j;
+        let rows = (n - e) / columns;
+        let largest = (0..rows)
+            .map(|i| y[component(i)].abs().max(y1[component(i)].abs()))
+            .fold(0.0, f64::max);
+        let sk = SENSITIVITY_TOLERANCE_FACTOR * (tol.atol + tol.rtol * largest);
+        for i in (0..rows).map(component) {
+            let bk: f64 = B.iter().map(|&(j, b)| b * k[j * n + i]).sum();
+            let e3 = bk - BHH.iter().map(|&(j, b)| b * k[j * n + i]).sum::<f64>();
+            let e5: f64 = ER.iter().map(|&(j, c)| c * k[j * n + i]).sum();
+            err3 += (e3 / sk) * (e3 / sk);
+            err5 += (e5 / sk) * (e5 / sk);
+        }
+    }
+    let deno = err5 + 0.01 * err3;
+    let deno = if deno > 0.0 { deno } else { 1.0 };
+    h.abs() * err5 * (1.0 / ((n - e) as f64 * deno)).sqrt()
 }
 
 /// Write the outputs up to `t_stop` of the accepted step `(t, h, t_new)`:

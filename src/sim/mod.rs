@@ -196,8 +196,11 @@ pub fn integrator_work() -> u64 {
 
 /// Simulate `model` with parameters `p` from state `x0` at time `t0`, output at
 /// `times` (non-decreasing, `>= t0`). With `sens`, integrates the variational
-/// equations `S' = f_x S + f_p` alongside; error control covers the state only
-/// (the sensitivities inherit its step sequence, as in CVODES' partial error control).
+/// equations `S' = f_x S + f_p` alongside. Error control covers the state and,
+/// at a looser tolerance, each sensitivity column (CVODES' full error control,
+/// `errconS`; see [`dop853::SENSITIVITY_TOLERANCE_FACTOR`]): the sensitivities
+/// of a run at rest in the smooth friction law are stiff where the state is
+/// not, and riding along on the state's steps they blew up.
 ///
 /// With [`DryFriction::Switched`] a model's switched term is integrated by
 /// its exact law (see [`switching`]).
@@ -322,6 +325,7 @@ fn run(
                 }
             }
         }),
+        rest_columns: ns,
     };
     let stats = dop853::integrate_with_events(system, t0, &z0, times, n, tol, &mut out, events)?;
     count_work(&stats, n, dim);

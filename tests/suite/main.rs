@@ -56,6 +56,7 @@ mod report_demo;
 mod report_html;
 mod resonance;
 mod schema_files;
+mod sim_at_rest;
 mod sim_camera;
 mod sim_physics;
 mod switching;

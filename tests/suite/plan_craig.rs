@@ -371,3 +371,51 @@ fn plan_command_writes_json_and_a_loadable_run_toml() {
     assert!(!again.status.success());
     assert!(String::from_utf8_lossy(&again.stderr).contains("force"));
 }
+
+/// Issue 25: a release at rest at the static stretch (nothing moves) informs
+/// the parameters only through the static stretch `r_s = (mu g - Ft) / k`:
+/// every parameter's sensitivity is `dr_s/dp` times one response, so its
+/// information on the physical parameters has rank one. With its
+/// sensitivities blown up to 1e305 it had full rank and `plan` on free-1
+/// ranked it first; now the command does not propose it.
+#[test]
+fn a_release_at_rest_informs_only_the_static_stretch_and_is_not_proposed() {
+    let ctx = context(&["free-1"], "truth", false);
+    let rs = ctx.static_stretch();
+    let f = ctx.design_information(&release(rs, 0.0)).unwrap();
+    let n = ctx.names.len();
+    let mut rel = f.view((0, 0), (n, n)).into_owned();
+    for i in 0..n {
+        for j in 0..n {
+            rel[(i, j)] *= ctx.scales[i] * ctx.scales[j];
+        }
+    }
+    assert!(rel.iter().all(|v| v.is_finite()), "{rel}");
+    let mut eig: Vec<f64> = rel.symmetric_eigenvalues().iter().copied().collect();
+    eig.sort_by(|a, b| b.total_cmp(a));
+    assert!(eig[0] > 0.0, "the static stretch is measured: {eig:?}");
+    assert!(
+        eig[1].abs() <= 1e-9 * eig[0],
+        "rank one expected, relative eigenvalues {eig:?}"
+    );
+
+    let out = tempfile::tempdir().unwrap();
+    let run = Command::new(env!("CARGO_BIN_EXE_springid"))
+        .args(["plan", DATASET, "--runs", "free-1", "--json", "--out"])
+        .arg(out.path())
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    for p in v["proposals"].as_array().unwrap() {
+        let at_rest = p["theta0"].as_f64().unwrap().abs() < 1e-3
+            && p["theta_dot0"].as_f64().unwrap() == 0.0
+            && p["r_dot0"].as_f64().unwrap() == 0.0
+            && (p["r0"].as_f64().unwrap() - rs).abs() < 1e-3;
+        assert!(!at_rest, "a release at rest proposed: {p}");
+    }
+}

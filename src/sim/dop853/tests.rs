@@ -84,6 +84,7 @@ fn the_rest_rides_along_without_changing_the_lead() {
             ds[0] = z[3];
             ds[1] = -2.0 * w * z[0] - w * w * z[2];
         }),
+        rest_columns: 1,
     };
     let mut both = vec![0.0; 4 * times.len()];
     integrate(
@@ -243,4 +244,35 @@ fn an_integration_past_its_deadline_stops_with_the_time_budget_error() {
     )
     .unwrap_err();
     assert!(matches!(e, IntegrationError::TimeBudget { .. }), "{e:?}");
+}
+
+/// The rest can be stiff where the lead is not (issue 25: a bob at rest in
+/// the smooth Coulomb law, its swing's sensitivities damped at ~40 /s): a
+/// lead at rest (y' = 0, zero error on any step) with the rest
+/// s' = -lambda s, exactly s = exp(-lambda t). Riding on the lead's steps,
+/// which grow to the whole record, the rest left the method's stability
+/// region (|lambda h| below about 6) and grew to 1e305; its own error test
+/// keeps it within the tolerance of the exact decay.
+#[test]
+fn a_stiff_rest_under_a_lead_at_rest_stays_on_its_exact_decay() {
+    let lambda = 40.0_f64;
+    let times: Vec<f64> = (0..=6000).map(|i| i as f64 * 0.01).collect();
+    let system = System {
+        lead: |_: f64, _: &[f64], dy: &mut [f64]| dy[0] = 0.0,
+        rest: Some(move |_: f64, z: &[f64], ds: &mut [f64]| ds[0] = -lambda * z[1]),
+        rest_columns: 1,
+    };
+    let mut out = vec![0.0; 2 * times.len()];
+    let tol = Tolerances::default();
+    let stats = integrate(system, 0.0, &[0.0, 1.0], &times, 1, &tol, &mut out).unwrap();
+    let worst = times
+        .iter()
+        .enumerate()
+        .map(|(k, t)| (out[2 * k + 1] - (-lambda * t).exp()).abs())
+        .fold(0.0, f64::max);
+    // Local errors of 1e3 * rtol = 1e-6 of the column's size, over a decay
+    // that damps them as it goes.
+    assert!(worst < 1e-5, "worst error {worst:e} ({stats:?})");
+    // Stability, not accuracy, sets the steps: about 60 s / (6 / lambda).
+    assert!(stats.steps < 2000, "{stats:?}");
 }
