@@ -324,7 +324,7 @@ where
     );
     let columns = system.rest_columns;
     assert!(
-        e == n || (columns > 0 && (n - e) % columns == 0),
+        e == n || (columns > 0 && (n - e).is_multiple_of(columns)),
         "the rest is a matrix of rest_columns columns"
     );
     assert_eq!(out.len(), n * t_out.len(), "output buffer size");
