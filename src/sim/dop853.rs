@@ -323,9 +323,10 @@ where
         "a system without rest is all lead"
     );
     let columns = system.rest_columns;
+    let rest_is_matrix = columns > 0 && (n - e).is_multiple_of(columns);
     assert!(
-        e == n || (columns > 0 && (n - e).is_multiple_of(columns)),
-        "the rest is a matrix of rest_columns columns"
+        e == n || rest_is_matrix,
+        "the rest has rest_columns columns"
     );
     assert_eq!(out.len(), n * t_out.len(), "output buffer size");
     let mut stats = Stats::default();
@@ -410,20 +411,13 @@ where
             err = f64::INFINITY;
         }
         if err <= 1.0 && e < n {
-            // Accepted by the state's error test: now the rest of the step,
-            // and its own test. The step is judged by the larger of the two
-            // errors; the rest's is zero where it was not computed, so a
-            // step it does not decide is the state's alone, to the bit.
+            // Passed the state's test: the rest, and its own test (a step it
+            // does not decide is the state's alone, to the bit).
             for s in 1..12 {
                 rest_stage!(s, t, h);
             }
             combine(&mut y1, &y, h, &k, n, B, e..n);
-            let rest_err = rest_error_estimate(&y, &y1, &k, n, e, columns, h, tol);
-            err = if rest_err.is_finite() && y1[e..].iter().all(|v| v.is_finite()) {
-                err.max(rest_err)
-            } else {
-                f64::INFINITY
-            };
+            err = err.max(rest_error_estimate(&y, &y1, &k, n, e, columns, h, tol));
         }
 
         let t_new = if t + h >= t_end { t_end } else { t + h };
@@ -588,7 +582,8 @@ fn error_estimate(
 /// combined estimate as [`error_estimate`]'s, each component scaled by the
 /// tolerances times [`SENSITIVITY_TOLERANCE_FACTOR`] and its column's largest
 /// entry at either end of the step (a column-wise relative error, as a
-/// sensitivity's size is that of its parameter's unit).
+/// sensitivity's size is that of its parameter's unit). Infinite when the
+/// step's rest is not finite (never NaN, which `f64::max` would drop).
 #[allow(clippy::too_many_arguments)]
 fn rest_error_estimate(
     y: &[f64],
@@ -618,7 +613,12 @@ fn rest_error_estimate(
     }
     let deno = err5 + 0.01 * err3;
     let deno = if deno > 0.0 { deno } else { 1.0 };
-    h.abs() * err5 * (1.0 / ((n - e) as f64 * deno)).sqrt()
+    let err = h.abs() * err5 * (1.0 / ((n - e) as f64 * deno)).sqrt();
+    if err.is_finite() && all_finite(&y1[e..]) {
+        err
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Write the outputs up to `t_stop` of the accepted step `(t, h, t_new)`:
