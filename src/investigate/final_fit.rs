@@ -15,8 +15,9 @@
 //! conditional on a value the data never chose (an inertia held at 0 moves
 //! into the centre-of-mass distance). If it returns to the bound, it is named
 //! as held there, with the one-sided interval of its profile (the profile
-//! ends on the bound and crosses the threshold on the other side). The
-//! reported intervals are the profile ones (see [`profile_intervals`]).
+//! ends on the bound and crosses the threshold on the other side); so is a
+//! relaxation's parameter the climb left free that this fit puts on a bound.
+//! The reported intervals are the profile ones (see [`profile_intervals`]).
 
 use super::*;
 use crate::data::Channel;
@@ -263,13 +264,20 @@ fn refit(
     fit.provenance.options.insert("basis".into(), basis.clone());
     let mut on_bound = vec![];
     let mut objections = vec![];
+    // A relaxation's parameter on its bound is what the climb holds there
+    // (each candidate decides its holds again, so the chosen model may carry
+    // one free that this longer fit puts on the bound): named as held, with
+    // its one-sided interval. The design model's own k and Ft on a bound are
+    // objections.
+    let design = SpringPendulum::new(&[]);
+    let holdable = |p: &str| freed.iter().any(|f| f == p) || design.param_index(p).is_none();
     for o in guards::fit_objections(&model, &fit, calibration.as_ref()) {
         match &o {
             Objection::OnBound {
                 parameter,
                 value,
                 side,
-            } if freed.contains(parameter) => on_bound.push(OnBoundEstimate {
+            } if holdable(parameter) => on_bound.push(OnBoundEstimate {
                 parameter: parameter.clone(),
                 bound: *value,
                 side: *side,
