@@ -415,7 +415,7 @@ fn undecided(ctx: &Context, parameter: &str) -> bool {
 
 /// `spec` fitted from the physical seeds (decay runs, pull test), not from
 /// the current model's solution.
-fn fit_from_seeds(
+pub(super) fn fit_from_seeds(
     ctx: &Context,
     spec: &ModelSpec,
     cal: Option<&Calibration>,

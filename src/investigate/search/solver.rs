@@ -58,6 +58,10 @@ pub(super) enum Step {
         unneeded: backward::Unneeded,
         because: String,
     },
+    /// Stuck: the same model refitted from the physical seeds ended lower
+    /// (its solution was a compromise carried from a model without the terms
+    /// it has now); the climb goes on from that fit.
+    Restart { solved: Solved, because: String },
     /// Stuck, with no stand-in to drop: a term exchanged for a relaxation
     /// still to try (see `swaps`), the term never offered again.
     Swap {
@@ -88,6 +92,9 @@ pub(super) struct Climb<'s, 'a> {
     dropped: Vec<Relaxation>,
     /// The last step dropped a stand-in.
     stuck_drop: bool,
+    /// Models refitted from the physical seeds where the climb was stuck
+    /// (once each).
+    restarted: Vec<String>,
     /// Fits of models the climb passes by need only rank them: they are
     /// solved at `Precision::Ranking`. A model judged adequate on a ranking
     /// fit is fitted to convergence and judged again (`converging`).
@@ -166,6 +173,7 @@ impl<'s, 'a> Climb<'s, 'a> {
             current: None,
             dropped: vec![],
             stuck_drop: false,
+            restarted: vec![],
             converging: from_full,
         }
     }
@@ -217,6 +225,14 @@ impl<'s, 'a> Climb<'s, 'a> {
                 self.current = Some(unneeded.solved);
                 self.converging = false;
                 self.stuck_drop = true;
+            }
+            Step::Restart { solved, because } => {
+                self.restarted.push(self.spec.label());
+                self.because = vec![because];
+                self.added = None;
+                self.removed = None;
+                self.current = Some(solved);
+                self.converging = false;
             }
             Step::Swap { swap, because } => {
                 self.because = vec![because];
@@ -626,6 +642,9 @@ impl<'s, 'a> Climb<'s, 'a> {
         let label = self.spec.label();
         log.notes
             .extend(refused_better.iter().map(|w| format!("{label}: {w}")));
+        if let Some(step) = self.restart(fitted, log) {
+            return step;
+        }
         match self.backward_check(fitted, log).1 {
             Some(u) => {
                 let because = format!(
@@ -643,6 +662,38 @@ impl<'s, 'a> Climb<'s, 'a> {
             }
             None => self.swap(fitted, log),
         }
+    }
+
+    /// Stuck: the current model refitted once from the physical seeds; the
+    /// restart when that fit ends lower by more than the band of equal
+    /// support. Its fit from the step before carries the compromise that
+    /// model made for terms it lacked (a hinge's geometry bent to stand in
+    /// for the spring's mass), a basin the terms added since need not leave.
+    fn restart(&self, fitted: &Fitted, log: &mut Log) -> Option<Step> {
+        let label = self.spec.label();
+        if self.restarted.contains(&label) {
+            return None;
+        }
+        progress(
+            self.setting.opts,
+            &format!("stuck at {label}: refit it from the physical seeds"),
+        );
+        log.work.fits += 1;
+        let ctx = self.context(fitted);
+        let refit =
+            candidates::fit_from_seeds(&ctx, &self.spec, fitted.calibration.as_ref()).ok()?;
+        let (was, now) = (fitted.scored.summary.aic, refit.summary.aic);
+        (now < was - super::swaps::EQUAL_SUPPORT_AIC).then(|| {
+            let because = format!(
+                "no relaxation of {label} passes; refitted from the physical seeds, the same model ends {:.1} AIC units lower ({now:.1} against {was:.1}): its fit had stayed in the basin of a model without its later terms, and the climb goes on from the refit",
+                was - now
+            );
+            log.notes.push(because.clone());
+            Step::Restart {
+                solved: refit,
+                because,
+            }
+        })
     }
 
     /// Stuck with every term needed: the swap `swaps` takes, if any.
