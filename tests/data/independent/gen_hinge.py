@@ -63,11 +63,17 @@ def points(p, q, qd):
     return (big_l * e_r, j_h, a_h), (big_l * e_r + p["d_h"] * u, j_c, a_c)
 
 
-def rhs_factory(p):
+FREE = np.eye(3)
+
+
+def rhs_factory(p, s=FREE):
+    """q'' of the hinged system (s = FREE), or of a constrained reduction q = s q_reduced
+    (gen_hook.py's locked hook: S^T M S q'' = S^T (Q - b))."""
     m, ms, g = p["m"], p["m_s"], p["g"]
+    n = s.shape[1]
 
     def rhs(_t, x):
-        q, qd = x[0:3], x[3:6]
+        q, qd = s @ x[0:n], s @ x[n:2 * n]
         (_, j_h, a_h), (_, j_c, a_c) = points(p, q, qd)
         mass = m * j_c.T @ j_c + (ms / 3.0) * j_h.T @ j_h
         mass[2, 2] += p["I_h"]
@@ -80,8 +86,8 @@ def rhs_factory(p):
         force[2] -= p["c_h"] * slip
         w = j_c @ qd
         force -= p["c_d"] * np.linalg.norm(w) * (j_c.T @ w)
-        qdd = np.linalg.solve(mass, force - bias)
-        return np.concatenate([qd, qdd])
+        qdd = np.linalg.solve(s.T @ mass @ s, s.T @ (force - bias))
+        return np.concatenate([x[n:2 * n], qdd])
 
     return rhs
 

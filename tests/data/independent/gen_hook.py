@@ -24,14 +24,12 @@ Run: python3 tests/data/independent/gen_hook.py (numpy, scipy). It writes the
 three folders beside it; the same script gives the same bytes.
 """
 
-import math
-
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from gen import (CAMERA_DECIMALS, CAMERA_SD_M, HERE, PULL_EXTENSION_SD_M, PULL_FORCE_SD_N,
                  SIGMA_R_M, SIGMA_THETA_RAD, pull_test)
-from gen_hinge import energy, points
+from gen_hinge import FREE, energy, rhs_factory
 
 # A 0.35 kg bottle, 7 cm across and 14 cm tall, its centre 7 cm below the
 # hook's eye; I_h = m (R^2/4 + h^2/12) about its centre. A 22 N/m spring.
@@ -49,33 +47,7 @@ PULL_FORCES = [0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0]
 PULL_SEED = 73
 HINGED_EFFECTS = ["spring-mass", "radial-damping", "air-drag", "hinged-bob"]
 LOCKED_EFFECTS = ["spring-mass", "radial-damping", "air-drag", "extended-bob"]
-FREE = np.eye(3)
 LOCKED = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 1.0]])
-
-
-def rhs_factory(p, s):
-    """q'' of the hinged system (s = FREE) or of its locked reduction (s = LOCKED)."""
-    m, ms, g = p["m"], p["m_s"], p["g"]
-    n = s.shape[1]
-
-    def rhs(_t, x):
-        q, qd = s @ x[0:n], s @ x[n:2 * n]
-        (_, j_h, a_h), (_, j_c, a_c) = points(p, q, qd)
-        mass = m * j_c.T @ j_c + (ms / 3.0) * j_h.T @ j_h
-        mass[2, 2] += p["I_h"]
-        bias = m * j_c.T @ a_c + (ms / 3.0) * j_h.T @ a_h
-        y_up = np.array([0.0, 1.0])
-        force = -(m * g * j_c.T @ y_up + (ms / 2.0) * g * j_h.T @ y_up)
-        force[0] -= p["k"] * q[0] + p["Ft"] + p["c_r"] * qd[0]
-        slip = qd[2] - qd[1]
-        force[1] += p["c_h"] * slip
-        force[2] -= p["c_h"] * slip
-        w = j_c @ qd
-        force -= p["c_d"] * np.linalg.norm(w) * (j_c.T @ w)
-        qdd = np.linalg.solve(s.T @ mass @ s, s.T @ (force - bias))
-        return np.concatenate([x[n:2 * n], qdd])
-
-    return rhs
 
 
 def simulate(p, state0, t, s):
