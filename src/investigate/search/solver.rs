@@ -11,8 +11,9 @@
 //! - not adequate: [`Step::Accept`], the relaxation the one test of `select`
 //!   takes; when none passes, [`Step::DropStandIn`], a term the data do not
 //!   need dropped (a stand-in taken before the term that explains the data);
-//!   when every term is needed, [`Step::Swap`], a term exchanged for one
-//!   still to try (`swaps`);
+//!   when every term is needed, [`Step::Restart`] (the same model refitted
+//!   from the physical seeds, when that ends lower) or [`Step::Swap`] (a term
+//!   exchanged for one still to try; `swaps`);
 //! - else [`Step::Stop`].
 
 use super::super::candidates::Precision;
@@ -664,62 +665,43 @@ impl<'s, 'a> Climb<'s, 'a> {
         }
     }
 
-    /// Stuck: the current model refitted once from the physical seeds; the
-    /// restart when that fit ends lower by more than the band of equal
-    /// support. Its fit from the step before carries the compromise that
-    /// model made for terms it lacked (a hinge's geometry bent to stand in
-    /// for the spring's mass), a basin the terms added since need not leave.
+    /// Stuck: the current model refitted once from the physical seeds (see
+    /// `swaps::restart`).
     fn restart(&self, fitted: &Fitted, log: &mut Log) -> Option<Step> {
-        let label = self.spec.label();
-        if self.restarted.contains(&label) {
+        if self.restarted.contains(&self.spec.label()) {
             return None;
         }
         progress(
             self.setting.opts,
-            &format!("stuck at {label}: refit it from the physical seeds"),
+            &format!(
+                "stuck at {}: refit it from the physical seeds",
+                self.spec.label()
+            ),
         );
         log.work.fits += 1;
         let ctx = self.context(fitted);
-        let refit =
-            candidates::fit_from_seeds(&ctx, &self.spec, fitted.calibration.as_ref()).ok()?;
-        let (was, now) = (fitted.scored.summary.aic, refit.summary.aic);
-        (now < was - super::swaps::EQUAL_SUPPORT_AIC).then(|| {
-            let because = format!(
-                "no relaxation of {label} passes; refitted from the physical seeds, the same model ends {:.1} AIC units lower ({now:.1} against {was:.1}): its fit had stayed in the basin of a model without its later terms, and the climb goes on from the refit",
-                was - now
-            );
-            log.notes.push(because.clone());
-            Step::Restart {
-                solved: refit,
-                because,
-            }
-        })
+        let (solved, because) = super::swaps::restart(&ctx, fitted.calibration.as_ref())?;
+        log.notes.push(because.clone());
+        Some(Step::Restart { solved, because })
     }
 
     /// Stuck with every term needed: the swap `swaps` takes, if any.
     fn swap(&self, fitted: &Fitted, log: &mut Log) -> Step {
-        let terms: Vec<Relaxation> = Relaxation::for_dataset(self.setting.ds)
-            .into_iter()
-            .filter(|r| holds(&self.spec, *r))
-            .collect();
-        let remaining: Vec<Relaxation> = fitted
-            .remaining
-            .iter()
-            .copied()
-            .filter(|r| !self.dropped.contains(r))
-            .collect();
         progress(
             self.setting.opts,
             &format!(
-                "stuck at {}: exchange each of its {} terms for each of {} relaxations",
-                self.spec.label(),
-                terms.len(),
-                remaining.len()
+                "stuck at {}: exchange its terms for the relaxations still to try",
+                self.spec.label()
             ),
         );
         let ctx = self.context(fitted);
-        let (swap, fits) =
-            super::swaps::best_swap(self.setting, &ctx, &terms, &remaining, fitted.precision);
+        let (swap, fits) = super::swaps::best_swap(
+            self.setting,
+            &ctx,
+            &fitted.remaining,
+            &self.dropped,
+            fitted.precision,
+        );
         log.work.fits += fits;
         log.work.candidate_fits += fits;
         log.work.warm_started += fits;

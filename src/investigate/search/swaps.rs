@@ -12,6 +12,10 @@
 //! the climb's own judge, do. The swap taken is the adequate one of lowest
 //! AIC, else one that lowers the AIC by more than that band. The term swapped
 //! out is never offered again, so the climb cannot cycle.
+//!
+//! Before any swap, the stuck model is refitted once from the physical seeds
+//! ([`restart`]): reached by a chain of warm starts, its fit may sit in the
+//! basin of a model without its later terms.
 
 use super::super::candidates::{self, Precision};
 use super::super::*;
@@ -32,19 +36,28 @@ pub(super) struct Swap {
     pub(super) adequate: bool,
 }
 
-/// The swap to take from the stuck model of `ctx` (its terms `terms`, the
-/// relaxations still to try `remaining`), and the fits it cost.
+/// The swap to take from the stuck model of `ctx` (the relaxations still to
+/// try `remaining`, less the terms `dropped` before), and the fits it cost.
 pub(super) fn best_swap(
     setting: &Setting<'_>,
     ctx: &candidates::Context<'_>,
-    terms: &[Relaxation],
     remaining: &[Relaxation],
+    dropped: &[Relaxation],
     precision: Precision,
 ) -> (Option<Swap>, usize) {
     use rayon::prelude::*;
+    let terms: Vec<Relaxation> = Relaxation::for_dataset(setting.ds)
+        .into_iter()
+        .filter(|r| holds(ctx.spec, *r))
+        .collect();
     let pairs: Vec<(Relaxation, Relaxation)> = terms
         .iter()
-        .flat_map(|t| remaining.iter().map(move |r| (*t, *r)))
+        .flat_map(|t| {
+            remaining
+                .iter()
+                .filter(|r| !dropped.contains(r))
+                .map(move |r| (*t, *r))
+        })
         // The hinge for the fixed bob is the hinge's own candidate.
         .filter(|(t, r)| {
             !(*t == Relaxation::Switch(Feature::ExtendedBob)
@@ -107,4 +120,25 @@ pub(super) fn because(swap: &Swap, from: &ModelSpec, current_aic: f64) -> String
         swap.into.name(),
         swap.out.name()
     )
+}
+
+/// The stuck model of `ctx` refitted once from the physical seeds, and why,
+/// when that fit ends lower by more than the band of equal support. Its fit
+/// from the step before carries the compromise that model made for terms it
+/// lacked (a hinge's geometry bent to stand in for the spring's mass), a
+/// basin the terms added since need not leave.
+pub(super) fn restart(
+    ctx: &candidates::Context<'_>,
+    calibration: Option<&Calibration>,
+) -> Option<(Solved, String)> {
+    let refit = candidates::fit_from_seeds(ctx, ctx.spec, calibration).ok()?;
+    let (was, now) = (ctx.scored.summary.aic, refit.summary.aic);
+    (now < was - EQUAL_SUPPORT_AIC).then(|| {
+        let because = format!(
+            "no relaxation of {} passes; refitted from the physical seeds, the same model ends {:.1} AIC units lower ({now:.1} against {was:.1}): its fit had stayed in the basin of a model without its later terms, and the climb goes on from the refit",
+            ctx.spec.label(),
+            was - now
+        );
+        (refit, because)
+    })
 }
