@@ -68,7 +68,6 @@ impl Precision {
             // the steps): ranking needs no smooth objective, a fit to
             // convergence does (see `DryFriction`).
             req.options.tol.dry_friction = crate::sim::DryFriction::Switched;
-            req.options.tol.step_budget = crate::sim::StepBudget::RANKING;
         }
     }
 }
@@ -171,6 +170,9 @@ fn candidate_request(ctx: &Context, next: &ModelSpec, from: &FitSummary) -> Iden
         ctx.opts,
     );
     Precision::Ranking.apply(&mut req);
+    // A candidate's trial points, not a model's judgement: the held-out fits
+    // that judge a model keep the full budget.
+    req.options.tol.step_budget = crate::sim::StepBudget::RANKING;
     req
 }
 

@@ -46,8 +46,9 @@ impl StepBudget {
         fixed: 50_000,
         per_output: 300,
     };
-    /// A ranking fit's (the investigation's candidates): 30 steps per output,
-    /// ten times what its well-posed runs take. A trial point whose
+    /// The investigation's candidate fits: 30 steps per output, ten times
+    /// what their well-posed runs take (the held-out fits that judge a model
+    /// keep [`StepBudget::DEFAULT`]). A trial point whose
     /// integration needs more resolves dynamics far faster than the samples
     /// (an inertia driven to zero gives a mode without bound): its evaluation
     /// fails, and the fit steps back, instead of spending minutes on a model
