@@ -71,6 +71,8 @@ pub struct BoundedLm {
     consecutive_failures: usize,
     failures: Vec<FailedEvaluation>,
     termination: Option<Termination>,
+    /// Chi-square after each of the last [`STALL_ITERATIONS`] + 1 iterations.
+    recent_costs: std::collections::VecDeque<f64>,
 }
 
 /// Check an evaluation's sizes and finiteness; a non-finite value is a failure.
@@ -154,17 +156,33 @@ struct WeightedSystem {
 /// hundredth of the Delta chi^2 = 1 that separates statistically different fits.
 const NOISE_CHI_SQUARE: f64 = 0.01;
 
+/// The stall test (see [`Termination::Stalled`]): over this many iterations
+/// the cost must fall by at least [`STALL_CHI_SQUARE`] (x s^2, chi-square units
+/// of noise-weighted residuals) ...
+const STALL_ITERATIONS: usize = 10;
+const STALL_CHI_SQUARE: f64 = 0.01;
+/// ... unless the Gauss-Newton step promises more than this (x s^2): a
+/// decrease of 0.25 in chi-square is a step of half a standard error.
+const STALL_PROMISE_CHI_SQUARE: f64 = 0.25;
+
 /// Bates & Watts' relative offset test: the Gauss-Newton decrease |Q1^T r|^2
 /// (`qtf_n`: the first entries of Q^T r of the free columns) per parameter
 /// against the residual variance |Q2^T r|^2 / (m - n), capped at 1, the variance
 /// noise-weighted residuals have at an adequate fit: far from the optimum s^2 is
 /// large and must not loosen the test. True when the offset is within `tol`.
 fn offset_within(qtf_n: &[f64], rt_norm: f64, m: usize, tol: f64) -> bool {
+    let (q1, s2) = gauss_newton_promise(qtf_n, rt_norm, m);
+    q1 / qtf_n.len() as f64 <= tol * tol * s2
+}
+
+/// The Gauss-Newton decrease |Q1^T r|^2 and the residual variance s^2 of
+/// [`offset_within`] (capped at 1).
+fn gauss_newton_promise(qtf_n: &[f64], rt_norm: f64, m: usize) -> (f64, f64) {
     let nf = qtf_n.len();
     let q1: f64 = qtf_n.iter().map(|v| v * v).sum();
     let q2 = (rt_norm * rt_norm - q1).max(0.0);
     let dof = m.saturating_sub(nf).max(1) as f64;
-    q1 / nf as f64 <= tol * tol * (q2 / dof).min(1.0)
+    (q1, (q2 / dof).min(1.0))
 }
 
 impl BoundedLm {
@@ -195,6 +213,21 @@ impl BoundedLm {
         let mut qtf = system.b.clone();
         qr_pivot(system.a.select_columns(&free), &mut qtf);
         offset_within(&qtf.as_slice()[..free.len()], system.rt_norm, self.m, tol).then_some(system)
+    }
+
+    /// [`Termination::Stalled`] after an accepted step, given the Gauss-Newton
+    /// promise `(q1, s^2)` of the point the step left. Integrated costs only:
+    /// elsewhere the tolerances end the fit.
+    fn stall_test(&mut self, (q1, s2): (f64, f64)) -> Option<Termination> {
+        self.options.relative_offset_tol?;
+        self.recent_costs.push_back(self.fnorm * self.fnorm);
+        if self.recent_costs.len() <= STALL_ITERATIONS {
+            return None;
+        }
+        self.recent_costs.pop_front();
+        let gained = self.recent_costs.front()? - self.recent_costs.back()?;
+        (gained < STALL_CHI_SQUARE * s2 && q1 <= STALL_PROMISE_CHI_SQUARE * s2)
+            .then_some(Termination::Stalled)
     }
 
     fn robust_fnorm(&self, r: &DVector<f64>) -> f64 {
@@ -350,7 +383,9 @@ impl<O: LeastSquaresProblem> Solver<O, LmState> for BoundedLm {
             perm: &perm,
             qtf_n: &qtf_n,
         };
-        let termination = self.trial_steps(problem, &factor, &mut r, gnorm);
+        let termination = self
+            .trial_steps(problem, &factor, &mut r, gnorm)
+            .or_else(|| self.stall_test(gauss_newton_promise(&qtf_n, rtnorm, self.m)));
 
         let cost = 0.5 * self.fnorm * self.fnorm;
         let mut state = state.param(self.x.clone()).cost(cost);
@@ -474,6 +509,7 @@ pub fn fit_with_observers<P: LeastSquaresProblem>(
         evaluations: 1,
         jacobian_evaluations: 1,
         consecutive_failures: 0,
+        recent_costs: std::collections::VecDeque::new(),
         failures: Vec::new(),
         termination: None,
     };

@@ -495,6 +495,13 @@ pub enum Termination {
     /// A trial whose cost rose by integration noise only (chi-square within
     /// 0.01) and whose relative offset is below `relative_offset_tol`.
     RelativeOffsetAtNoise,
+    /// The cost fell by less than 0.01 of chi-square over the last 10
+    /// iterations while the Gauss-Newton step still promised a gain, and that
+    /// promise is within a quarter of chi-square (the step within half a
+    /// standard error): the Jacobian's accuracy floor (sensitivities solved to
+    /// a looser tolerance than the cost, a smoothed friction law) is reached,
+    /// next to the optimum. Only with `relative_offset_tol` (integrated costs).
+    Stalled,
     /// Stopped from outside (argmin interrupt).
     Interrupted,
     /// Stopped at [`LmOptions::deadline`] (the time budget).
@@ -521,6 +528,7 @@ impl Termination {
                 | Termination::GtolMachine
                 | Termination::RelativeOffset
                 | Termination::RelativeOffsetAtNoise
+                | Termination::Stalled
         )
     }
 
@@ -541,6 +549,9 @@ impl Termination {
             Termination::RelativeOffset => "relative offset below tolerance (Bates-Watts)",
             Termination::RelativeOffsetAtNoise => {
                 "relative offset below tolerance (Bates-Watts) after a step within the cost's integration noise"
+            }
+            Termination::Stalled => {
+                "stalled within half a standard error of the optimum (the Jacobian's accuracy floor)"
             }
             Termination::Interrupted => "interrupted",
             Termination::Deadline => "stopped at the time budget",

@@ -29,6 +29,7 @@ mod fit_coverage;
 mod fit_jacobian;
 mod fit_multistart;
 mod fit_recovery;
+mod fit_stall;
 mod fit_then_resonance;
 mod fit_wild_start;
 mod fuzz_loaders;
