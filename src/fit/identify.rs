@@ -340,7 +340,8 @@ impl FitSummary {
         if let Some(b) = profiles.better_minimum {
             self.warnings.push(format!(
                 "a profile found a lower objective ({b:.6e}) than the fit's ({:.6e}): the fit stopped short of its \
-                 minimum; the profile deltas are measured from the lower one",
+                 minimum, and its estimates are not the minimum's; the profile intervals are measured from the fit's \
+                 own objective, so each holds both points and is wider than the minimum's would be",
                 self.objective
             ));
         }

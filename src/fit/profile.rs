@@ -174,7 +174,8 @@ pub struct Profiles {
     /// Residual evaluations (simulations) spent over all refits.
     pub evaluations: usize,
     /// Best objective found on a profile below the fit's own, when one was
-    /// (the fit had not reached its minimum; deltas are against the best).
+    /// (the fit had not reached its minimum; deltas stay against the fit's
+    /// own objective, so the intervals hold both points).
     pub better_minimum: Option<f64>,
 }
 
@@ -217,7 +218,13 @@ pub fn profile_all(
             (lo, hi)
         })
         .collect();
-    // Deltas against the best objective seen (the fit's, unless a profile found lower).
+    // Deltas against the fit's own objective, as the search stepped out by.
+    // A profile point below it means the fit stopped short of its minimum;
+    // measured from that lower point, the estimate itself would sit part of
+    // the way to the threshold and every interval would shrink around a
+    // value that is not the minimum (half the Wald width on a hook rig).
+    // Measured from the fit's objective the interval holds the estimate and
+    // the lower point, wider than the minimum's: conservative, and said.
     let best = sides
         .iter()
         .flat_map(|(a, b)| a.points.iter().chain(&b.points).map(|p| p.1))
@@ -232,7 +239,7 @@ pub fn profile_all(
         .map(|((name, target), (lo, hi))| {
             refits += lo.refits + hi.refits;
             evaluations += lo.evaluations + hi.evaluations;
-            profiler.assemble(name, *target, (lo, hi), best, &names, &target_cols)
+            profiler.assemble(name, *target, (lo, hi), obj_hat, &names, &target_cols)
         })
         .collect();
     Some(Profiles {

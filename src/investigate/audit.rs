@@ -107,7 +107,7 @@ pub(super) fn conclude(
             )
         });
         let text = format!(
-            "The simplest adequate model is {}: on the held-out run(s) its residuals are at the noise floor \
+            "The chosen model is {}: it is adequate, on the held-out run(s) its residuals are at the noise floor \
              and white. It was reached from {} in {} {}: {}.{}{}{}",
             step.spec.label(),
             from,

@@ -106,6 +106,54 @@ fn fullest(ds: &Dataset) -> Vec<(&'static str, ModelSpec)> {
     out
 }
 
+/// Whether the direction that reached `other` replaces the one that reached
+/// `current`: an adequate model where `current` has none; of two adequate
+/// ones with as many estimated values, the lower AIC; else the simpler one,
+/// unless the larger one's gain over it passes the likelihood-ratio test at
+/// `level` (the test the climb takes a relaxation by; the two need not be
+/// nested by a parameter value, as a relaxation that is not nested is tested
+/// in the climb). A model the data support by the search's own rule is not
+/// given up for having more parameters.
+fn replaces(current: &[ModelStep], other: &[ModelStep], level: f64) -> bool {
+    let (Some(a), Some(b)) = (chosen_step(current), chosen_step(other)) else {
+        return chosen_step(current).is_none() && chosen_step(other).is_some();
+    };
+    let (na, nb) = (a.fit.n_estimated, b.fit.n_estimated);
+    if na == nb {
+        return b.fit.aic < a.fit.aic;
+    }
+    let (small, large) = if na < nb { (a, b) } else { (b, a) };
+    let larger_wins =
+        RatioTest::of(small.fit.objective, &large.fit, small.fit.n_estimated).passes(level);
+    // `other` replaces when it is the one the rule prefers.
+    (larger_wins && nb > na) || (!larger_wins && nb < na)
+}
+
+/// Why the reported direction's model is larger than another adequate one,
+/// when it is: its likelihood-ratio test against the simplest.
+fn why_larger(directions: &[(Direction, Vec<ModelStep>)], taken: usize, level: f64) -> String {
+    let Some(t) = chosen_step(&directions[taken].1) else {
+        return String::new();
+    };
+    let simplest = directions
+        .iter()
+        .filter_map(|(_, steps)| chosen_step(steps))
+        .min_by_key(|s| s.fit.n_estimated);
+    match simplest {
+        Some(s) if s.fit.n_estimated < t.fit.n_estimated => {
+            let test = RatioTest::of(s.fit.objective, &t.fit, s.fit.n_estimated);
+            format!(
+                " (against the simpler {}, its gain of {:.1} in chi-square with {} more estimated values has p = {:.3} < {level})",
+                s.spec.label(),
+                test.gain,
+                test.dof,
+                test.p_value
+            )
+        }
+        _ => String::new(),
+    }
+}
+
 /// Both directions; the trail of the one whose model is chosen.
 pub(super) fn two_way(
     setting: &Setting<'_>,
@@ -142,19 +190,12 @@ pub(super) fn two_way(
             )),
         }
     }
-    let simpler = |x: &Direction, y: &Direction| match (x.n_estimated, y.n_estimated) {
-        (Some(nx), Some(ny)) => {
-            nx < ny
-                || (nx == ny && x.aic.unwrap_or(f64::INFINITY) <= y.aic.unwrap_or(f64::INFINITY))
-        }
-        (Some(_), None) => true,
-        (None, Some(_)) => false,
-        (None, None) => true,
-    };
-    // The first of the simplest: forward wins a tie.
+    // The first of the simplest, unless a larger adequate model passes the
+    // search's one test against it: forward wins a tie.
+    let level = setting.opts.selection_level;
     let mut taken = 0;
-    for (i, (d, _)) in directions.iter().enumerate().skip(1) {
-        if !simpler(&directions[taken].0, d) {
+    for i in 1..directions.len() {
+        if replaces(&directions[taken].1, &directions[i].1, level) {
             taken = i;
         }
     }
@@ -178,9 +219,10 @@ pub(super) fn two_way(
             })
             .collect();
         log.notes.push(format!(
-            "the directions of the search disagree: {}; the {} one is reported",
+            "the directions of the search disagree: {}; the {} one is reported{}",
             said.join(", "),
-            directions[taken].0.direction
+            directions[taken].0.direction,
+            why_larger(&directions, taken, level)
         ));
     }
     directions[taken].0.reported = true;

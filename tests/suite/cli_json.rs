@@ -374,7 +374,7 @@ fn committed_outputs_validate() {
     // tests/suite/investigate_craig.rs checks these are what `investigate`
     // writes; every document kind has a published schema, none is skipped.
     let mut seen = 0;
-    for dir in ["fits/craig-2017", "fits/video-rig"] {
+    for dir in ["fits/craig-2017", "fits/video-rig", "fits/hook-rig"] {
         let dir = root().join(dir);
         for entry in std::fs::read_dir(&dir).unwrap() {
             let path = entry.unwrap().path();

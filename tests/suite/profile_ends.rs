@@ -232,3 +232,64 @@ fn a_cubed_drifts_profile_ends_sit_on_the_threshold() {
     // Both ends of five records, the upper of three (their lower sides reach 0).
     assert_eq!(checked, 13);
 }
+
+/// A fit that stopped short of its minimum (the plain hinged fit of
+/// datasets/hook-rig: a profile refit finds an objective 7.4 lower) must not
+/// have its intervals shrunk around the estimate: measured from the lower
+/// point, the estimate itself sat part of the way to the threshold and the
+/// profile intervals collapsed to zero width. Each interval must hold the
+/// estimate and every profile point below the threshold.
+#[test]
+fn profiles_of_a_fit_short_of_its_minimum_are_not_shrunk_around_it() {
+    use crate::common::{root, springid};
+    let tmp = tempfile::tempdir().unwrap();
+    let fits = tmp.path().join("fits");
+    let ds = root().join("datasets/hook-rig");
+    let out = springid(
+        tmp.path(),
+        &[
+            "fit",
+            ds.to_str().unwrap(),
+            "--model",
+            "design+spring-mass+radial-damping+pivot-viscous+hinged-bob",
+            "--fits-dir",
+            fits.to_str().unwrap(),
+            "--quiet",
+        ],
+    );
+    let path = std::fs::read_dir(fits.join("hook-rig"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| p.extension().is_some_and(|e| e == "json"))
+        .unwrap_or_else(|| panic!("no fit written: {}", String::from_utf8_lossy(&out.stderr)));
+    let doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let mut checked = 0;
+    for p in doc["profiles"]["profiles"].as_array().unwrap() {
+        let name = p["name"].as_str().unwrap();
+        let (est, lo, hi) = (
+            p["estimate"].as_f64().unwrap(),
+            p["ci95"][0].as_f64().unwrap(),
+            p["ci95"][1].as_f64().unwrap(),
+        );
+        assert!(
+            lo < est && est < hi,
+            "{name}: estimate {est} outside [{lo}, {hi}]"
+        );
+        for q in p["points"].as_array().unwrap() {
+            let (v, d, t) = (
+                q["value"].as_f64().unwrap(),
+                q["delta"].as_f64().unwrap(),
+                q["threshold"].as_f64().unwrap(),
+            );
+            if d < t {
+                assert!(
+                    lo <= v && v <= hi,
+                    "{name}: point {v} (delta {d}) outside [{lo}, {hi}]"
+                );
+            }
+        }
+        checked += 1;
+    }
+    assert!(checked >= 7, "{checked} profiles");
+}
