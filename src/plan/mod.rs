@@ -142,6 +142,13 @@ pub enum Infeasible {
     },
     /// The simulation failed.
     Simulation(String),
+    /// The bob would hardly move: on every recorded channel the simulated
+    /// record spreads (max - min) less than the channel's noise, so the run
+    /// carries no information about the dynamics (a release at rest).
+    NoMotion {
+        /// The largest spread over the noise, of the recorded channels.
+        spread_over_noise: f64,
+    },
 }
 
 /// Fraction of the release box width kept clear of each edge by the grid: a
@@ -367,6 +374,7 @@ impl<'a> PlanContext<'a> {
             .records(Channel::Angle)
             .then_some(self.limits.angle)
             .flatten();
+        self.check_motion(d, &traj, times.len())?;
         for (k, &t) in times.iter().enumerate() {
             let r = traj.state(k, 0);
             let th = traj.state(k, 1);
@@ -391,6 +399,34 @@ impl<'a> PlanContext<'a> {
                     });
                 }
             }
+        }
+        Ok(())
+    }
+
+    /// [`Infeasible::NoMotion`] when no recorded channel of the simulated
+    /// run moves by as much as its noise.
+    fn check_motion(
+        &self,
+        d: &Design,
+        traj: &crate::sim::Trajectory,
+        n: usize,
+    ) -> Result<(), Infeasible> {
+        let mut most = 0.0f64;
+        for (channel, state) in [(Channel::Stretch, 0), (Channel::Angle, 1)] {
+            let Some(&sigma) = self.noise.get(&channel).filter(|_| d.records(channel)) else {
+                continue;
+            };
+            let (lo, hi) = (0..n)
+                .map(|k| traj.state(k, state))
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                    (a.min(v), b.max(v))
+                });
+            most = most.max((hi - lo) / sigma);
+        }
+        if most < 1.0 {
+            return Err(Infeasible::NoMotion {
+                spread_over_noise: most,
+            });
         }
         Ok(())
     }
@@ -429,9 +465,16 @@ impl<'a> PlanContext<'a> {
     }
 
     /// A design's information on the shared columns, after its own nuisance
-    /// columns (release state, offsets) are eliminated. Checks the limits first.
+    /// columns (release state, offsets) are eliminated. Checks the limits
+    /// and that the bob moves first.
     pub fn design_information(&self, d: &Design) -> Result<DMatrix<f64>, Infeasible> {
         self.feasibility(d)?;
+        self.information_of(d)
+    }
+
+    /// [`Self::design_information`] without its checks: what a run made so
+    /// would tell, moving or not.
+    pub fn information_of(&self, d: &Design) -> Result<DMatrix<f64>, Infeasible> {
         let run = self
             .design_run(d, "candidate")
             .map_err(|e| Infeasible::Simulation(e.to_string()))?;

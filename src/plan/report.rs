@@ -146,6 +146,7 @@ fn infeasible_key(i: &Infeasible) -> String {
         Infeasible::SpringSlack { .. } => "spring slack".into(),
         Infeasible::OutOfRange { channel, .. } => format!("{channel} out of range"),
         Infeasible::Simulation(_) => "simulation failed".into(),
+        Infeasible::NoMotion { .. } => "no motion".into(),
     }
 }
 
@@ -392,6 +393,12 @@ pub fn text(r: &PlanReport) -> String {
             (Some(p), _) => s.push_str(&format!(
                 "candidate theta0 = {:+.4} rad, r0 = {:.4} m: criterion {:.4e}\n",
                 d.theta0, d.r0, p.criterion_value
+            )),
+            (None, Some(Infeasible::NoMotion { spread_over_noise })) => s.push_str(&format!(
+                "candidate theta0 = {:+.4} rad, r0 = {:.4} m: no motion: the simulated record spreads at most \
+                 {spread_over_noise:.2} times the noise on its channels, so the run would carry no information \
+                 about the dynamics (release the bob away from rest)\n",
+                d.theta0, d.r0
             )),
             (None, Some(i)) => s.push_str(&format!(
                 "candidate theta0 = {:+.4} rad, r0 = {:.4} m is outside the limits: {i:?}\n",

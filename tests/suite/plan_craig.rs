@@ -382,7 +382,14 @@ fn plan_command_writes_json_and_a_loadable_run_toml() {
 fn a_release_at_rest_informs_only_the_static_stretch_and_is_not_proposed() {
     let ctx = context(&["free-1"], "truth", false);
     let rs = ctx.static_stretch();
-    let f = ctx.design_information(&release(rs, 0.0)).unwrap();
+    // Nothing moves: the plan does not score it (its record would be refused
+    // by `fit` as carrying no information about the dynamics) ...
+    assert!(matches!(
+        ctx.design_information(&release(rs, 0.0)),
+        Err(Infeasible::NoMotion { spread_over_noise }) if spread_over_noise < 1.0
+    ));
+    // ... and what it would tell is the static stretch alone.
+    let f = ctx.information_of(&release(rs, 0.0)).unwrap();
     let n = ctx.names.len();
     let mut rel = f.view((0, 0), (n, n)).into_owned();
     for i in 0..n {
@@ -418,4 +425,26 @@ fn a_release_at_rest_informs_only_the_static_stretch_and_is_not_proposed() {
             && (p["r0"].as_f64().unwrap() - rs).abs() < 1e-3;
         assert!(!at_rest, "a release at rest proposed: {p}");
     }
+
+    // A candidate of the user's own at rest is said to have no motion, in
+    // the JSON and in words; one that swings is scored.
+    let run = Command::new(env!("CARGO_BIN_EXE_springid"))
+        .args(["plan", DATASET, "--runs", "free-1", "--grid", "2", "--out"])
+        .arg(out.path())
+        .args(["--force", "--candidate"])
+        .arg(format!("r={rs},theta=0"))
+        .args(["--candidate", "r=0.09,theta=0.1"])
+        .output()
+        .unwrap();
+    let said = String::from_utf8_lossy(&run.stdout);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert!(
+        said.contains("m: no motion: the simulated record spreads"),
+        "{said}"
+    );
+    assert!(said.contains("r0 = 0.0900 m: criterion"), "{said}");
 }
