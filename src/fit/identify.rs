@@ -395,13 +395,33 @@ pub fn camera_polar(x: &[f64], y: &[f64], pivot: (f64, f64), reach: f64) -> (Vec
         .unzip()
 }
 
+/// Multiples of the critical damping the hinge's viscous loss may reach
+/// (see [`hinge_damping_cap`]).
+pub const HINGE_DAMPING_RATIO_CAP: f64 = 10.0;
+
+/// Upper bound of the hinge's damping `c_h` [N m s/rad] for a bob of mass `m`
+/// [kg] and size `size` [m] under gravity `g` [m/s^2]:
+/// [`HINGE_DAMPING_RATIO_CAP`] times the critical damping `2 sqrt(J m g d_h)`
+/// of the largest bob the size allows (`J = I_h + m d_h^2 <= 2 m size^2`,
+/// `d_h <= size`), so `c_h <= 10 * 2 m sqrt(2 g size^3)`. A hinge damped
+/// past it creeps on its hook more slowly than the record shows; its limit is
+/// the bob locked on the hook, the `extended-bob` model the search fits on its
+/// own. Unbounded, a hinged fit crawled towards that limit, and its fast
+/// relaxation `J / c_h` (76 us at c_h = 49 on a 0.35 kg bottle) cost the
+/// integrator 275 000 steps per evaluation.
+pub fn hinge_damping_cap(m: f64, size: f64, g: f64) -> f64 {
+    HINGE_DAMPING_RATIO_CAP * 2.0 * m * (2.0 * g * size.powi(3)).sqrt()
+}
+
 /// Bounds from the bob's measured size (rig.toml `[bob] size_m`): the centre of
-/// mass lies within the bob, `0 <= d_cm <= size`, and a body's radius of
-/// gyration about its centre is at most its size, `I_cm <= m size^2`.
+/// mass lies within the bob, `0 <= d_cm <= size`, a body's radius of gyration
+/// about its centre is at most its size, `I_cm <= m size^2`, and a hinge is
+/// damped at most [`hinge_damping_cap`].
 pub fn geometry_limits(model: &SpringPendulum, ds: &Dataset) -> Vec<ParamLimit> {
     let (Some(size), Some(m)) = (ds.bob.size_m, ds.rig.mass_kg) else {
         return vec![];
     };
+    let g = ds.rig.gravity_m_s2.unwrap_or(9.81);
     let source = format!("the bob's size {size} m ([bob] size_m)");
     let mut out = vec![];
     // The centre within the bob's size of the spring's end (or of the hook),
@@ -411,6 +431,7 @@ pub fn geometry_limits(model: &SpringPendulum, ds: &Dataset) -> Vec<ParamLimit> 
         ("I_cm", m * size * size),
         ("d_h", size),
         ("I_h", m * size * size),
+        ("c_h", hinge_damping_cap(m, size, g)),
     ] {
         if let Some(param) = model.param_index(name) {
             out.push(ParamLimit {
@@ -433,4 +454,30 @@ pub fn solve(
     let mut options = req.options.clone();
     options.lm.loss = req.loss;
     Ok(starts::fit_checked(model, &prepared.setup, &options)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cap never binds a hinge damped less than ten times critically:
+    /// for every bob the size allows (centre within it, radius of gyration at
+    /// most it), the cap is at least HINGE_DAMPING_RATIO_CAP times that bob's
+    /// own critical damping 2 sqrt(J m g d_h), J = I_h + m d_h^2.
+    #[test]
+    fn the_hinge_damping_cap_is_ten_critical_dampings_of_the_largest_bob() {
+        let (g, m, size) = (9.81, 0.35, 0.14);
+        let cap = hinge_damping_cap(m, size, g);
+        let mut tightest = f64::INFINITY;
+        for i in 1..=20 {
+            for j in 0..=20 {
+                let d = size * i as f64 / 20.0;
+                let inertia = m * size * size * j as f64 / 20.0;
+                let critical = 2.0 * ((inertia + m * d * d) * m * g * d).sqrt();
+                tightest = tightest.min(cap / critical);
+            }
+        }
+        // The largest bob (d = size, I = m size^2) meets the cap exactly.
+        assert!((tightest - HINGE_DAMPING_RATIO_CAP).abs() < 1e-12 * HINGE_DAMPING_RATIO_CAP);
+    }
 }

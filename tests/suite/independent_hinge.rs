@@ -180,3 +180,8 @@ fn the_climb_finds_the_hinge_of_a_bob_swinging_on_its_hook_from_the_springs_sens
 fn the_climb_keeps_a_bob_on_a_locked_hook_fixed() {
     hinge_bars("hook-locked", false);
 }
+
+#[test]
+fn the_climb_finds_the_hinge_of_a_bob_swinging_on_its_hook_on_camera() {
+    hinge_bars("hook-camera", true);
+}

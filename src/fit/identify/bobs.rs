@@ -85,6 +85,7 @@ pub(super) fn bob_set(
         .filter_map(|n| model.param_index(n))
         .collect();
     let l = ds.rig.unstretched_length_m.unwrap_or(0.0);
+    let g = ds.rig.gravity_m_s2.unwrap_or(9.81);
     let terms = bobs
         .iter()
         .zip(camera)
@@ -109,6 +110,7 @@ pub(super) fn bob_set(
                 let cap = match (spec.name, size) {
                     ("d_cm" | "d_h", Some(s)) => s,
                     ("I_cm" | "I_h", Some(s)) => m * s * s,
+                    ("c_h", Some(s)) => super::hinge_damping_cap(m, s, g),
                     _ => spec.upper,
                 };
                 lower.push(spec.lower);
