@@ -226,9 +226,21 @@ impl Run {
     }
 }
 
+/// Why a rig whose bob hangs on a hook is not searched for a hand release.
+pub const HOOK_HAND_RELEASE_NOTE: &str = "hand release not looked for: the bob hangs on a hook \
+([bob] mount = \"hook\"), and a bob swinging about its hook moves in three coordinates that \
+the test's two free-motion equations do not describe (its own swing would read as the \
+experimenter's hand); if a run starts in the hand, give its [initial] state or cut those frames";
+
 impl super::types::Dataset {
     /// Every run's hand start (see [`detect_hand_start`]), none left out yet.
+    /// None on a rig whose bob may swing on a hook ([`HOOK_HAND_RELEASE_NOTE`]):
+    /// on the independent hook-camera rig (gen_hook.py) a bottle released at
+    /// rest was taken to be in the hand for its first 2.2 s.
     pub fn detect_hand_starts(&self) -> Vec<HandStart> {
+        if self.bob.may_swing() {
+            return vec![];
+        }
         let pivot = (
             self.camera.pivot_x_m.unwrap_or(0.0),
             self.camera.pivot_y_m.unwrap_or(0.0),
@@ -247,6 +259,9 @@ impl super::types::Dataset {
     /// into the fit JSON and the report. With `keep_start` (`--keep-start`)
     /// the frames are kept and the finding is still said.
     pub fn exclude_hand_starts(&mut self, keep_start: bool) {
+        if self.bob.may_swing() {
+            self.warnings.push(HOOK_HAND_RELEASE_NOTE.to_string());
+        }
         let mut found = self.detect_hand_starts();
         for hs in &mut found {
             let Some(run) = self.runs.iter_mut().find(|r| r.name == hs.run) else {

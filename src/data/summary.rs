@@ -221,7 +221,16 @@ pub fn summarise(ds: &Dataset) -> DatasetSummary {
             })
             .collect(),
         runs,
-        warnings: ds.warnings.clone(),
+        warnings: ds
+            .warnings
+            .iter()
+            .cloned()
+            .chain(
+                ds.bob
+                    .may_swing()
+                    .then(|| super::release::HOOK_HAND_RELEASE_NOTE.to_string()),
+            )
+            .collect(),
     }
 }
 

@@ -185,3 +185,65 @@ fn the_climb_keeps_a_bob_on_a_locked_hook_fixed() {
 fn the_climb_finds_the_hinge_of_a_bob_swinging_on_its_hook_on_camera() {
     hinge_bars("hook-camera", true);
 }
+
+/// A bob on a hook is not searched for a hand release: its own swing about
+/// the hook misses the two free-motion equations the test fits, so the
+/// hook-camera bottle, released at rest (gen_hook.py), was taken to be in
+/// the hand for its first 2.2 s and those frames would have been cut from a
+/// run without an `[initial]`. `check` and `fit` say why it is not looked for.
+#[test]
+fn a_bob_on_a_hook_released_at_rest_keeps_its_first_frames() {
+    let tmp = tempfile::tempdir().unwrap();
+    let src = crate::common::root().join("tests/data/independent/hook-camera");
+    let ds = tmp.path().join("hook");
+    std::fs::create_dir_all(ds.join("runs")).unwrap();
+    for f in ["rig.toml", "pull-test.csv"] {
+        std::fs::copy(src.join(f), ds.join(f)).unwrap();
+    }
+    for run in ["release-1", "release-2"] {
+        std::fs::copy(
+            src.join(format!("runs/{run}.csv")),
+            ds.join(format!("runs/{run}.csv")),
+        )
+        .unwrap();
+        let toml = std::fs::read_to_string(src.join(format!("runs/{run}.toml"))).unwrap();
+        let without_initial = toml.split("[initial]").next().unwrap();
+        std::fs::write(ds.join(format!("runs/{run}.toml")), without_initial).unwrap();
+    }
+    let check = crate::common::stdout_ok(&crate::common::springid(tmp.path(), &["check", "hook"]));
+    assert!(check.contains("hand release not looked for"), "{check}");
+    assert!(!check.contains("moved by hand"), "{check}");
+    let out = crate::common::springid(
+        tmp.path(),
+        &[
+            "fit",
+            "hook",
+            "--model",
+            "design+spring-mass+radial-damping+air-drag+hinged-bob",
+            "--json",
+        ],
+    );
+    let doc = crate::common::fit_stdout_json(&out);
+    let warnings: Vec<&str> = doc["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(Value::as_str)
+        .collect();
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains("hand release not looked for")),
+        "{warnings:?}"
+    );
+    assert!(
+        !warnings.iter().any(|w| w.contains("moved by hand")),
+        "{warnings:?}"
+    );
+    // 751 frames of release-1 (the estimation run), two coordinates each.
+    assert_eq!(
+        doc["n_samples"].as_u64(),
+        Some(2 * 751),
+        "every frame is fitted"
+    );
+}
