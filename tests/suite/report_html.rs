@@ -311,3 +311,42 @@ fn committed_reports_use_one_number_style() {
         }
     }
 }
+
+/// The parameter table states each interval's kind, and a parameter that
+/// cannot be negative (damping, friction, drag, the bob's offsets and
+/// inertias, the spring's mass) never gets an interval reaching below zero:
+/// the profile interval, which respects the bound, is shown where the fit
+/// has one (the symmetric Wald interval of c_h on hook-rig reached -77e-6).
+#[test]
+fn committed_reports_never_show_a_negative_interval_for_a_non_negative_parameter() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    let non_negative = [
+        "c_r", "c_theta", "tau_c", "c_d", "c_h", "d_h", "I_h", "d_cm", "I_cm", "m_s",
+    ];
+    for dataset in ["craig-2017", "video-rig", "hook-rig"] {
+        let md =
+            std::fs::read_to_string(root.join("reports").join(dataset).join("summary.md")).unwrap();
+        let mut rows = 0;
+        for line in md.lines() {
+            let cells: Vec<&str> = line.split('|').map(str::trim).collect();
+            // | name | estimate | interval (kind) | free |
+            if cells.len() != 6
+                || !(cells[3].ends_with("(profile)") || cells[3].ends_with("(Wald)"))
+            {
+                continue;
+            }
+            rows += 1;
+            let name = cells[1].replace("\\_", "_");
+            if non_negative.contains(&name.as_str()) {
+                assert!(
+                    !cells[3].starts_with("[-"),
+                    "{dataset}: {name}'s interval reaches below zero: {line}"
+                );
+            }
+        }
+        assert!(
+            rows > 0,
+            "{dataset}: no parameter row states its interval's kind"
+        );
+    }
+}

@@ -16,9 +16,7 @@ pub(super) fn parameter_rows(fit: &FitSummary) -> Table {
             } else {
                 format!("{} {} (held)", fmt_sig(p.value, 6), p.unit)
             },
-            p.ci95
-                .map(|[lo, hi]| fmt_ci(lo, hi, &p.unit))
-                .unwrap_or_else(|| "-".into()),
+            interval_cell(p),
             if p.is_free() { "yes" } else { "no" }.into(),
         ]);
     }
@@ -33,6 +31,19 @@ pub(super) fn parameter_rows(fit: &FitSummary) -> Table {
         ]);
     }
     t
+}
+
+/// A parameter's 95 % interval as the report states it: the profile
+/// interval where the fit has one with both ends (it follows the model's
+/// nonlinearity and respects the parameter's bounds, so a damping's interval
+/// no longer reaches below zero, as the symmetric Wald interval did for c_h
+/// on datasets/hook-rig), else the Wald interval; each says which it is.
+fn interval_cell(p: &crate::estimate::Estimate) -> String {
+    match (p.ci95_profile, p.ci95) {
+        (Some([Some(lo), Some(hi)]), _) => format!("{} (profile)", fmt_ci(lo, hi, &p.unit)),
+        (_, Some([lo, hi])) => format!("{} (Wald)", fmt_ci(lo, hi, &p.unit)),
+        _ => "-".into(),
+    }
 }
 
 pub(super) fn calibration_table(fit: &FitSummary, beside: &[StaticBesideDynamic]) -> Table {
