@@ -16,7 +16,7 @@ pub(super) fn parameter_rows(fit: &FitSummary) -> Table {
             } else {
                 format!("{} {} (held)", fmt_sig(p.value, 6), p.unit)
             },
-            interval_cell(p),
+            interval_cell(p, 1.0, &p.unit),
             if p.is_free() { "yes" } else { "no" }.into(),
         ]);
     }
@@ -24,9 +24,7 @@ pub(super) fn parameter_rows(fit: &FitSummary) -> Table {
         t.push_row([
             format!("latency of {ch}"),
             fmt_value_unc(p.value * 1e3, p.std_err.map_or(f64::NAN, |s| s * 1e3), "ms"),
-            p.ci95
-                .map(|[lo, hi]| fmt_ci(lo * 1e3, hi * 1e3, "ms"))
-                .unwrap_or_else(|| "-".into()),
+            interval_cell(p, 1e3, "ms"),
             "yes".into(),
         ]);
     }
@@ -38,10 +36,13 @@ pub(super) fn parameter_rows(fit: &FitSummary) -> Table {
 /// nonlinearity and respects the parameter's bounds, so a damping's interval
 /// no longer reaches below zero, as the symmetric Wald interval did for c_h
 /// on datasets/hook-rig), else the Wald interval; each says which it is.
-fn interval_cell(p: &crate::estimate::Estimate) -> String {
+/// `scale` and `unit` give the unit shown (a latency in ms).
+fn interval_cell(p: &crate::estimate::Estimate, scale: f64, unit: &str) -> String {
     match (p.ci95_profile, p.ci95) {
-        (Some([Some(lo), Some(hi)]), _) => format!("{} (profile)", fmt_ci(lo, hi, &p.unit)),
-        (_, Some([lo, hi])) => format!("{} (Wald)", fmt_ci(lo, hi, &p.unit)),
+        (Some([Some(lo), Some(hi)]), _) => {
+            format!("{} (profile)", fmt_ci(lo * scale, hi * scale, unit))
+        }
+        (_, Some([lo, hi])) => format!("{} (Wald)", fmt_ci(lo * scale, hi * scale, unit)),
         _ => "-".into(),
     }
 }
