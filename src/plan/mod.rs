@@ -412,8 +412,12 @@ impl<'a> PlanContext<'a> {
         n: usize,
     ) -> Result<(), Infeasible> {
         let mut most = 0.0f64;
-        for (channel, state) in [(Channel::Stretch, 0), (Channel::Angle, 1)] {
-            let Some(&sigma) = self.noise.get(&channel).filter(|_| d.records(channel)) else {
+        // Every recorded channel the model observes as a state (the angular
+        // rate of a gyroscope too), as the design's run will record it.
+        for channel in &d.channels {
+            let (Some(&sigma), Some(state)) =
+                (self.noise.get(channel), self.model.observed_state(*channel))
+            else {
                 continue;
             };
             let (lo, hi) = (0..n)
