@@ -262,6 +262,26 @@ pub struct FitBench {
     pub reduced_chi_square: f64,
     /// Whether the final stage converged.
     pub converged: bool,
+    /// When the row times one fit per noise realisation (the median then is
+    /// over realisations, not over repeats of one deterministic fit): each
+    /// realisation's time and outcome.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub realisations: Option<Vec<RealisationFit>>,
+}
+
+/// One noise realisation's fit in a [`FitBench`] row.
+#[derive(Debug, Clone, Serialize, schemars::JsonSchema)]
+pub struct RealisationFit {
+    /// Seed of the realisation's noise.
+    pub seed: u64,
+    /// Wall time of its fit [ms].
+    pub ms: f64,
+    /// Solver iterations over all stages.
+    pub iterations: u64,
+    /// Whether its final stage converged.
+    pub converged: bool,
+    /// Why its final stage stopped.
+    pub termination: String,
 }
 
 /// A timed bootstrap.
@@ -556,6 +576,7 @@ fn fit_row(
         failed_evaluations: f.result.failed_evaluations.len(),
         reduced_chi_square: f.stages.last().map_or(f64::NAN, |s| s.reduced_chi_square),
         converged: f.result.converged,
+        realisations: None,
     }
 }
 
@@ -662,7 +683,11 @@ pub fn run_benchmarks(options: &BenchOptions) -> Result<BenchReport, Integration
         ),
     ];
     progress("fit: the hinged bob on a 25 s camera track");
-    fit.push(hinge::hinged_fit_bench(options.fit_repeats, options.seed, &dyn_options)?.0);
+    fit.push(hinge::hinged_realisations_bench(
+        options.fit_repeats,
+        options.seed,
+        &dyn_options,
+    )?);
     let joint_scaling = JointScaling {
         joint_one_thread_ms: median(&joint_one_t) * 1e3,
         work_ratio: paired(&joint_one_t, &single_t),

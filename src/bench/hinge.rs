@@ -2,7 +2,7 @@
 //! track at 30 frames/s of a slotted mass on a hook (the rig of
 //! `datasets/hook-rig`), fitted with the model that made it.
 
-use super::{median_time, FitBench};
+use super::{median_time, FitBench, RealisationFit};
 use crate::data::Channel;
 use crate::fit::dynamic::{
     fit_dynamic, ChannelData, DynamicFit, DynamicOptions, FitSetup, MarkerOffset, Observation,
@@ -157,4 +157,61 @@ pub fn hinged_fit_bench(
         &fit,
     );
     Ok((row, fit))
+}
+
+/// Time one fit per noise realisation (seeds `seed`, `seed + 1`, ...) on one
+/// thread; the row's median is over the realisations. The fit's path depends
+/// on the noise (the bob's own mode and the pivot's damping terms form curved,
+/// nearly flat valleys), so repeats of one realisation time one path only.
+pub fn hinged_realisations_bench(
+    realisations: usize,
+    seed: u64,
+    options: &DynamicOptions,
+) -> Result<FitBench, IntegrationError> {
+    let model = SpringPendulum::from_name(HINGE_MODEL).expect("a known model");
+    let one = super::pool(1);
+    let mut timed = vec![];
+    for s in seed..seed + realisations.max(1) as u64 {
+        let setup = hinged_setup(hinged_camera_run(s)?);
+        let (seconds, fit) = one.install(|| {
+            median_time(1, || {
+                fit_dynamic(&model, &setup, options).expect("the fit starts")
+            })
+        });
+        timed.push((s, seconds, fit));
+    }
+    timed.sort_by(|a, b| a.1.total_cmp(&b.1));
+    let n = timed.len();
+    let seconds = crate::signal::median(&timed.iter().map(|t| t.1).collect::<Vec<_>>());
+    let seeds = match n {
+        1 => format!("seed {seed}"),
+        _ => format!("seeds {seed}-{}", seed + n as u64 - 1),
+    };
+    let mut row = super::fit_row(
+        (
+            format!(
+                "{HINGE_MODEL}, 1 camera run 25 s @ 30 frames/s (hook-rig truth), 9 parameters + 6 initial states free (phi0, phi'0 among them), marker held; one fit per noise realisation ({seeds}), the median over them"
+            ),
+            1,
+            n,
+        ),
+        ((seconds, 1.0, seconds), "the bar of issue 27: 1 s".into()),
+        (1.0, super::BarOn::Seconds),
+        &timed[n / 2].2,
+    );
+    row.converged = timed.iter().all(|t| t.2.result.converged);
+    timed.sort_by_key(|t| t.0);
+    row.realisations = Some(
+        timed
+            .iter()
+            .map(|(s, secs, fit)| RealisationFit {
+                seed: *s,
+                ms: secs * 1e3,
+                iterations: fit.total_iterations,
+                converged: fit.result.converged,
+                termination: fit.result.termination.text().to_string(),
+            })
+            .collect(),
+    );
+    Ok(row)
 }

@@ -37,6 +37,19 @@ impl BenchReport {
                 if f.converged { "converged" } else { "NOT converged" },
                 f.case
             ));
+            for r in f.realisations.iter().flatten() {
+                out.push_str(&format!(
+                    "      seed {}: {:.1} ms, {} iterations, {}\n",
+                    r.seed,
+                    r.ms,
+                    r.iterations,
+                    if r.converged {
+                        format!("converged ({})", r.termination)
+                    } else {
+                        format!("NOT converged ({})", r.termination)
+                    }
+                ));
+            }
         }
         let j = &self.joint_scaling;
         out.push_str(&format!(

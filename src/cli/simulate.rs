@@ -75,7 +75,8 @@ pub struct BenchArgs {
     /// Repeats behind each simulation median.
     #[arg(long, default_value_t = 21)]
     repeats: usize,
-    /// Repeats behind each fit median.
+    /// Repeats behind each fit median (the hinged-bob fit: noise
+    /// realisations, one fit each).
     #[arg(long, default_value_t = 5)]
     fit_repeats: usize,
     /// Bootstrap replicates to time (0 skips).
