@@ -1,6 +1,7 @@
 //! The hinged-bob fit benchmark of `springid bench` (issue 27): a 25 s camera
 //! track at 30 frames/s of a slotted mass on a hook (the rig of
-//! `datasets/hook-rig`), fitted with the model that made it.
+//! `datasets/hook-rig`, its marker on the bob's lower edge, see [`MARKER_M`]),
+//! fitted with the model that made it.
 
 use super::{median_time, FitBench, RealisationFit};
 use crate::data::Channel;
@@ -25,7 +26,16 @@ pub const HINGE_TRUTH: [f64; 13] = [
 ];
 
 /// The marker on the bob, from the hook [m], and the tracking noise per axis [m].
-const MARKER_M: f64 = 0.04;
+///
+/// On the bob's lower edge, twice as far from the hook as the bob's centre
+/// (d_h = 0.04 m). A marker on the centre itself (hook-rig's 0.04 m) hardly
+/// sees the bob's swing about the hook, whose fast mode turns the bob about a
+/// point near its centre: there the fitted phi0 came out with standard errors
+/// of 0.2 to 9 rad over five noise realisations (seeds 2017-2021), and the
+/// fits crawled through that flat valley for 0.5 to 11 s (`springid bench` at
+/// 5286fd5). A benchmark times a well-posed fit: from the lower edge phi0's
+/// standard error is 0.004 to 0.013 rad.
+const MARKER_M: f64 = 0.08;
 const NOISE_M: f64 = 1e-3;
 
 /// The physical parameters fitted (indices into [`HINGE_TRUTH`]): all but the rig constants.
@@ -122,8 +132,8 @@ pub fn hinged_setup(run: RunData) -> FitSetup {
         marker: Some(MarkerOffset {
             value: MARKER_M,
             free: false,
-            lower: -0.06,
-            upper: 0.06,
+            lower: -1.5 * MARKER_M,
+            upper: 1.5 * MARKER_M,
         }),
         limits: vec![],
         bobs: None,
@@ -147,7 +157,7 @@ pub fn hinged_fit_bench(
     let row = super::fit_row(
         (
             format!(
-                "{HINGE_MODEL}, 1 camera run 25 s @ 30 frames/s (hook-rig truth), 9 parameters + 6 initial states free (phi0, phi'0 among them), marker held"
+                "{HINGE_MODEL}, 1 camera run 25 s @ 30 frames/s (hook-rig truth, the marker on the bob's lower edge 8 cm from the hook), 9 parameters + 6 initial states free (phi0, phi'0 among them), marker held"
             ),
             1,
             repeats.max(1),
@@ -190,7 +200,7 @@ pub fn hinged_realisations_bench(
     let mut row = super::fit_row(
         (
             format!(
-                "{HINGE_MODEL}, 1 camera run 25 s @ 30 frames/s (hook-rig truth), 9 parameters + 6 initial states free (phi0, phi'0 among them), marker held; one fit per noise realisation ({seeds}), the median over them"
+                "{HINGE_MODEL}, 1 camera run 25 s @ 30 frames/s (hook-rig truth, the marker on the bob's lower edge 8 cm from the hook), 9 parameters + 6 initial states free (phi0, phi'0 among them), marker held; one fit per noise realisation ({seeds}), the median over them"
             ),
             1,
             n,
