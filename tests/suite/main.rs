@@ -35,6 +35,7 @@ mod fit_wild_start;
 mod fuzz_loaders;
 mod garbage_cases;
 mod hand_release;
+mod hinge_marker;
 mod hinged_bob;
 mod hinged_climb;
 mod implausible_rigs;

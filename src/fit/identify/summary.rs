@@ -378,6 +378,7 @@ fn solution_warnings(
             ));
         }
     }
+    warnings.extend(unseen_hook_swing(fit, model));
     if !r.converged {
         warnings.push(format!(
             "the fit did not converge: {}",
@@ -389,6 +390,54 @@ fn solution_warnings(
             "no standard errors or intervals are given: the Jacobian at the solution could not be computed ({why}); the values are the fit's estimate without uncertainty."
         ));
     }
+}
+
+/// Largest standard error of a run's estimated start angle on the hook
+/// (`phi`) that goes without a warning [rad] (6 degrees).
+const PHI_START_SE_RAD: f64 = 0.1;
+
+/// A warning per filmed run whose bob's start angle on its hook the data do
+/// not fix (standard error above [`PHI_START_SE_RAD`], or none). In the bob's
+/// own mode the bob turns about a point near its centre, so a marker on the
+/// centre hardly sees it (docs/MODEL.md, the hinged bob).
+fn unseen_hook_swing(fit: &DynamicFit, model: &SpringPendulum) -> Vec<String> {
+    use crate::model::{Feature, Model};
+    let Some(u) = &fit.result.uncertainty else {
+        return vec![];
+    };
+    let (Some(marker), Some(d_h)) = (
+        fit.solved.marker.as_ref(),
+        model.param_index("d_h").map(|j| fit.params[j]),
+    ) else {
+        return vec![];
+    };
+    let phi = crate::model::STATE_NAMES.iter().position(|n| *n == "phi");
+    let Some(phi) = phi.filter(|_| model.has(Feature::HingedBob)) else {
+        return vec![];
+    };
+    let mut out = vec![];
+    for (run, block) in fit.solved.runs.iter().zip(&fit.layout.runs) {
+        let filmed = run
+            .channels
+            .iter()
+            .any(|c| matches!(c.observes, Observation::MarkerX | Observation::MarkerY));
+        let Some(&(_, c)) = block.initial.iter().find(|(i, _)| *i == phi) else {
+            continue;
+        };
+        let se = u.standard_errors.get(c).copied().flatten();
+        if !filmed || se.is_some_and(|s| s <= PHI_START_SE_RAD) {
+            continue;
+        }
+        let se = se.map_or("an undetermined".to_string(), |s| format!("+- {s:.2}"));
+        out.push(format!(
+            "{}: the bob's start angle on its hook (phi = {:.2} rad, {se} rad) is not fixed by the film, which hardly sees the bob swing about its hook. The marker is {:.3} m from the hook, the bob's centre {:.3} m: in the bob's own mode it turns about a point near its centre, so a marker near the centre barely moves. A marker on the bob's lower edge sees it (docs/MODEL.md, the hinged bob).",
+            run.name,
+            run.initial[phi],
+            marker.value,
+            d_h
+        ));
+    }
+    out
 }
 
 /// The options of the fit, for its provenance.
