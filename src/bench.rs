@@ -260,7 +260,8 @@ pub struct FitBench {
     pub failed_evaluations: usize,
     /// Reduced chi-square of the final stage.
     pub reduced_chi_square: f64,
-    /// Whether the final stage converged.
+    /// Whether the final stage converged (a row over noise realisations:
+    /// every realisation's).
     pub converged: bool,
     /// When the row times one fit per noise realisation (the median then is
     /// over realisations, not over repeats of one deterministic fit): each

@@ -25,18 +25,24 @@ pub const HINGE_TRUTH: [f64; 13] = [
     25.6, 0.8, 0.004, 2e-4, 0.0, 0.001, 1e-4, 0.04, 2.1e-4, 0.4, 0.03, 0.35, 9.81,
 ];
 
-/// The marker on the bob, from the hook [m], and the tracking noise per axis [m].
-///
-/// On the bob's lower edge, twice as far from the hook as the bob's centre
-/// (d_h = 0.04 m). A marker on the centre itself (hook-rig's 0.04 m) hardly
-/// sees the bob's swing about the hook, whose fast mode turns the bob about a
-/// point near its centre: there the fitted phi0 came out with standard errors
+/// The marker on the bob, from the hook [m]: on the bob's lower edge, twice
+/// as far from the hook as the bob's centre (d_h = 0.04 m). A marker on the
+/// centre itself (hook-rig's 0.04 m) hardly sees the bob's swing about the
+/// hook, whose fast mode turns the bob about a point near its centre: there the fitted phi0 came out with standard errors
 /// of 0.2 to 9 rad over five noise realisations (seeds 2017-2021), and the
 /// fits crawled through that flat valley for 0.5 to 11 s (`springid bench` at
 /// 5286fd5). A benchmark times a well-posed fit: from the lower edge phi0's
 /// standard error is 0.004 to 0.013 rad.
 const MARKER_M: f64 = 0.08;
+/// The tracking noise per axis [m].
 const NOISE_M: f64 = 1e-3;
+
+/// What the benchmark fits, for its row.
+fn case() -> String {
+    format!(
+        "{HINGE_MODEL}, 1 camera run 25 s @ 30 frames/s (hook-rig truth, the marker on the bob's lower edge 8 cm from the hook), 9 parameters + 6 initial states free (phi0, phi'0 among them), marker held"
+    )
+}
 
 /// The physical parameters fitted (indices into [`HINGE_TRUTH`]): all but the rig constants.
 const FREE: [usize; 9] = [0, 1, 2, 3, 4, 5, 6, 7, 8];
@@ -155,13 +161,7 @@ pub fn hinged_fit_bench(
         })
     });
     let row = super::fit_row(
-        (
-            format!(
-                "{HINGE_MODEL}, 1 camera run 25 s @ 30 frames/s (hook-rig truth, the marker on the bob's lower edge 8 cm from the hook), 9 parameters + 6 initial states free (phi0, phi'0 among them), marker held"
-            ),
-            1,
-            repeats.max(1),
-        ),
+        (case(), 1, repeats.max(1)),
         ((seconds, 1.0, seconds), "the bar of issue 27: 1 s".into()),
         (1.0, super::BarOn::Seconds),
         &fit,
@@ -200,7 +200,8 @@ pub fn hinged_realisations_bench(
     let mut row = super::fit_row(
         (
             format!(
-                "{HINGE_MODEL}, 1 camera run 25 s @ 30 frames/s (hook-rig truth, the marker on the bob's lower edge 8 cm from the hook), 9 parameters + 6 initial states free (phi0, phi'0 among them), marker held; one fit per noise realisation ({seeds}), the median over them"
+                "{}; one fit per noise realisation ({seeds}), the median over them",
+                case()
             ),
             1,
             n,
