@@ -31,7 +31,8 @@ pub const HINGE_TRUTH: [f64; 13] = [
 /// hook, whose fast mode turns the bob about a point near its centre: there the fitted phi0 came out with standard errors
 /// of 0.2 to 9 rad over five noise realisations (seeds 2017-2021), and the
 /// fits crawled through that flat valley for 0.5 to 11 s (`springid bench` at
-/// 5286fd5). A benchmark times a well-posed fit: from the lower edge phi0's
+/// 5286fd5; `cargo run --release --example hinge_marker` prints the standard
+/// errors). A benchmark times a well-posed fit: from the lower edge phi0's
 /// standard error is 0.004 to 0.013 rad.
 const MARKER_M: f64 = 0.08;
 /// The tracking noise per axis [m].
@@ -51,6 +52,11 @@ const FREE: [usize; 9] = [0, 1, 2, 3, 4, 5, 6, 7, 8];
 /// 30 frames/s, seeded white noise; its initial state starts from the first
 /// frames (the bob along the spring), as `fit` starts it.
 pub fn hinged_camera_run(seed: u64) -> Result<RunData, IntegrationError> {
+    hinged_camera_run_at(seed, MARKER_M)
+}
+
+/// [`hinged_camera_run`] with the marker `marker_m` from the hook.
+pub fn hinged_camera_run_at(seed: u64, marker_m: f64) -> Result<RunData, IntegrationError> {
     let model = SpringPendulum::from_name(HINGE_MODEL).expect("a known model");
     let times: Vec<f64> = (0..=750).map(|i| i as f64 / 30.0).collect();
     let tol = Tolerances {
@@ -67,13 +73,13 @@ pub fn hinged_camera_run(seed: u64) -> Result<RunData, IntegrationError> {
     for k in 0..times.len() {
         let x: Vec<f64> = (0..6).map(|i| traj.state(k, i)).collect();
         let pos = model
-            .marker_position(&x, &HINGE_TRUTH, MARKER_M, &mut ds, &mut dp)
+            .marker_position(&x, &HINGE_TRUTH, marker_m, &mut ds, &mut dp)
             .expect("a marker on the bob");
         xs.push(pos.x_m + normal.sample(&mut rng));
         ys.push(pos.y_m + normal.sample(&mut rng));
     }
     let l = HINGE_TRUTH[11];
-    let (r, theta) = camera_polar(&xs, &ys, (0.0, 0.0), l + MARKER_M);
+    let (r, theta) = camera_polar(&xs, &ys, (0.0, 0.0), l + marker_m);
     let (r0, r_dot0) = start_value_and_rate(&times, &r);
     let (theta0, theta_dot0) = start_value_and_rate(&times, &theta);
     let channel = |name, observes, values| ChannelData {
@@ -102,6 +108,11 @@ pub fn hinged_camera_run(seed: u64) -> Result<RunData, IntegrationError> {
 /// 60 s damping time constants, the bob's centre and radius of gyration a
 /// quarter of its 6 cm size), the marker held as rig.toml gives it.
 pub fn hinged_setup(run: RunData) -> FitSetup {
+    hinged_setup_at(run, MARKER_M)
+}
+
+/// [`hinged_setup`] for a run filmed with the marker `marker_m` from the hook.
+pub fn hinged_setup_at(run: RunData, marker_m: f64) -> FitSetup {
     let mut start = HINGE_TRUTH.to_vec();
     let (m, ms, l, g) = (start[9], start[10], start[11], start[12]);
     let big_m = m + ms / 3.0;
@@ -112,7 +123,7 @@ pub fn hinged_setup(run: RunData) -> FitSetup {
             &run.channels[0].values,
             &run.channels[1].values,
             (0.0, 0.0),
-            l + MARKER_M,
+            l + marker_m,
         )
         .0,
     );
@@ -136,10 +147,10 @@ pub fn hinged_setup(run: RunData) -> FitSetup {
         priors: vec![],
         latency: vec![],
         marker: Some(MarkerOffset {
-            value: MARKER_M,
+            value: marker_m,
             free: false,
-            lower: -1.5 * MARKER_M,
-            upper: 1.5 * MARKER_M,
+            lower: -1.5 * marker_m,
+            upper: 1.5 * marker_m,
         }),
         limits: vec![],
         bobs: None,
