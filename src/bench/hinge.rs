@@ -28,12 +28,13 @@ pub const HINGE_TRUTH: [f64; 13] = [
 /// The marker on the bob, from the hook [m]: on the bob's lower edge, twice
 /// as far from the hook as the bob's centre (d_h = 0.04 m). A marker on the
 /// centre itself (hook-rig's 0.04 m) hardly sees the bob's swing about the
-/// hook, whose fast mode turns the bob about a point near its centre: there the fitted phi0 came out with standard errors
-/// of 0.2 to 9 rad over five noise realisations (seeds 2017-2021), and the
-/// fits crawled through that flat valley for 0.5 to 11 s (`springid bench` at
-/// 5286fd5; `cargo run --release --example hinge_marker` prints the standard
-/// errors). A benchmark times a well-posed fit: from the lower edge phi0's
-/// standard error is 0.004 to 0.013 rad.
+/// hook, whose fast mode turns the bob about a point near its centre: there
+/// the fitted phi0 came out with standard errors of 0.2 to 9 rad over five
+/// noise realisations (seeds 2017-2021), and the fits crawled through that
+/// flat valley for 0.5 to 11 s (`springid bench` at 5286fd5; `cargo run
+/// --release --example hinge_marker` prints the standard errors). A benchmark
+/// times a well-posed fit: from the lower edge phi0's standard error is 0.004
+/// to 0.013 rad.
 const MARKER_M: f64 = 0.08;
 /// The tracking noise per axis [m].
 const NOISE_M: f64 = 1e-3;
@@ -189,17 +190,10 @@ pub fn hinged_realisations_bench(
     seed: u64,
     options: &DynamicOptions,
 ) -> Result<FitBench, IntegrationError> {
-    let model = SpringPendulum::from_name(HINGE_MODEL).expect("a known model");
-    let one = super::pool(1);
     let mut timed = vec![];
     for s in seed..seed + realisations.max(1) as u64 {
-        let setup = hinged_setup(hinged_camera_run(s)?);
-        let (seconds, fit) = one.install(|| {
-            median_time(1, || {
-                fit_dynamic(&model, &setup, options).expect("the fit starts")
-            })
-        });
-        timed.push((s, seconds, fit));
+        let (row, fit) = hinged_fit_bench(1, s, options)?;
+        timed.push((s, row.median_ms / 1e3, fit));
     }
     timed.sort_by(|a, b| a.1.total_cmp(&b.1));
     let n = timed.len();

@@ -39,15 +39,16 @@ impl BenchReport {
             ));
             for r in f.realisations.iter().flatten() {
                 out.push_str(&format!(
-                    "      seed {}: {:.1} ms, {} iterations, {}\n",
+                    "      seed {}: {:.1} ms, {} iterations, {} ({})\n",
                     r.seed,
                     r.ms,
                     r.iterations,
                     if r.converged {
-                        format!("converged ({})", r.termination)
+                        "converged"
                     } else {
-                        format!("NOT converged ({})", r.termination)
-                    }
+                        "NOT converged"
+                    },
+                    r.termination
                 ));
             }
         }

@@ -411,8 +411,10 @@ fn unseen_hook_swing(fit: &DynamicFit, model: &SpringPendulum) -> Vec<String> {
     ) else {
         return vec![];
     };
-    let phi = crate::model::STATE_NAMES.iter().position(|n| *n == "phi");
-    let Some(phi) = phi.filter(|_| model.has(Feature::HingedBob)) else {
+    if !model.has(Feature::HingedBob) {
+        return vec![];
+    }
+    let Some(phi) = crate::model::STATE_NAMES.iter().position(|n| *n == "phi") else {
         return vec![];
     };
     let mut out = vec![];
@@ -428,9 +430,11 @@ fn unseen_hook_swing(fit: &DynamicFit, model: &SpringPendulum) -> Vec<String> {
         if !filmed || se.is_some_and(|s| s <= PHI_START_SE_RAD) {
             continue;
         }
-        let se = se.map_or("an undetermined".to_string(), |s| format!("+- {s:.2}"));
+        let se = se.map_or("no standard error".to_string(), |s| {
+            format!("+- {s:.2} rad")
+        });
         out.push(format!(
-            "{}: the bob's start angle on its hook (phi = {:.2} rad, {se} rad) is not fixed by the film, which hardly sees the bob swing about its hook. The marker is {:.3} m from the hook, the bob's centre {:.3} m: in the bob's own mode it turns about a point near its centre, so a marker near the centre barely moves. A marker on the bob's lower edge sees it (docs/MODEL.md, the hinged bob).",
+            "{}: the bob's start angle on its hook (phi = {:.2} rad, {se}) is not fixed by the film, which hardly sees the bob swing about its hook. The marker is {:.3} m from the hook, the bob's centre {:.3} m: in the bob's own mode it turns about a point near its centre, so a marker near the centre barely moves. A marker on the bob's lower edge sees it (docs/MODEL.md, the hinged bob).",
             run.name,
             run.initial[phi],
             marker.value,
